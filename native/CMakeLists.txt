@@ -1,0 +1,32 @@
+cmake_minimum_required(VERSION 3.18...3.30)
+project(vxpg_core LANGUAGES CXX)
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+
+find_package(Python 3.11 REQUIRED COMPONENTS Interpreter Development.Module)
+execute_process(COMMAND "${Python_EXECUTABLE}" -m nanobind --cmake_dir
+                OUTPUT_STRIP_TRAILING_WHITESPACE OUTPUT_VARIABLE nanobind_ROOT)
+find_package(nanobind CONFIG REQUIRED)
+find_package(Threads REQUIRED)
+
+# Embree 4: headers and link library prepared by tools/fetch_embree.sh (never committed).
+set(EMBREE4_ROOT "${CMAKE_CURRENT_SOURCE_DIR}/../build/deps/embree4" CACHE PATH "prepared Embree 4 (include/, lib/)")
+set(EMBREE4_INCLUDE_DIR "${EMBREE4_ROOT}/include" CACHE PATH "directory containing embree4/rtcore.h")
+set(EMBREE4_LIBRARY "${EMBREE4_ROOT}/lib/libembree4.so.4" CACHE FILEPATH "libembree4.so.4 to link")
+if(NOT EXISTS "${EMBREE4_INCLUDE_DIR}/embree4/rtcore.h")
+  message(FATAL_ERROR "Embree 4 headers not found in ${EMBREE4_INCLUDE_DIR}: run tools/fetch_embree.sh")
+endif()
+add_library(embree4 SHARED IMPORTED)
+set_target_properties(embree4 PROPERTIES IMPORTED_LOCATION "${EMBREE4_LIBRARY}"
+                      INTERFACE_INCLUDE_DIRECTORIES "${EMBREE4_INCLUDE_DIR}")
+
+nanobind_add_module(_core NB_STATIC
+  cpp/bindings.cpp cpp/bsdf.cpp cpp/lights.cpp cpp/scene.cpp cpp/integrator.cpp cpp/renderer.cpp cpp/selfcheck.cpp)
+target_link_libraries(_core PRIVATE embree4 Threads::Threads ${CMAKE_DL_LIBS})
+target_compile_options(_core PRIVATE -Wall -Wextra -Wno-unused-parameter)
+target_link_options(_core PRIVATE -Wl,--as-needed)
+install(TARGETS _core LIBRARY DESTINATION vxpg_core)

@@ -1,0 +1,387 @@
+// Python binding (nanobind). Arrays come in through the buffer protocol; dicts describe
+// materials, lights and the camera so the Python exporter stays free of native types.
+#include <nanobind/nanobind.h>
+#include <nanobind/ndarray.h>
+#include <nanobind/stl/shared_ptr.h>
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/vector.h>
+
+#include <cstring>
+#include <stdexcept>
+
+#include "renderer.h"
+#include "selfcheck.h"
+
+namespace nb = nanobind;
+using namespace nb::literals;
+using namespace vxpg;
+
+namespace {
+
+template <typename T>
+using Arr = nb::ndarray<const T, nb::c_contig, nb::device::cpu>;
+
+float get_f(const nb::dict& d, const char* k, float def) {
+  return d.contains(k) ? nb::cast<float>(d[k]) : def;
+}
+int get_i(const nb::dict& d, const char* k, int def) { return d.contains(k) ? nb::cast<int>(d[k]) : def; }
+Vec3 get_v(const nb::dict& d, const char* k, Vec3 def) {
+  if (!d.contains(k)) return def;
+  nb::sequence s = nb::cast<nb::sequence>(d[k]);
+  if (nb::len(s) < 3) throw std::invalid_argument(std::string("expected 3 values for '") + k + "'");
+  return Vec3(nb::cast<float>(s[0]), nb::cast<float>(s[1]), nb::cast<float>(s[2]));
+}
+void get_m4(const nb::dict& d, const char* k, float* out) {
+  nb::sequence rows = nb::cast<nb::sequence>(d[k]);
+  if (nb::len(rows) != 4) throw std::invalid_argument(std::string(k) + " must be 4x4");
+  for (int r = 0; r < 4; ++r) {
+    nb::sequence row = nb::cast<nb::sequence>(rows[r]);
+    for (int c = 0; c < 4; ++c) out[4 * r + c] = nb::cast<float>(row[c]);
+  }
+}
+
+ClosureKind closure_kind(const std::string& s) {
+  if (s == "principled") return ClosureKind::Principled;
+  if (s == "diffuse") return ClosureKind::Diffuse;
+  if (s == "glossy") return ClosureKind::Glossy;
+  if (s == "glass") return ClosureKind::Glass;
+  throw std::invalid_argument("unknown closure kind '" + s + "'");
+}
+
+MaterialSide parse_side(const nb::dict& d) {
+  MaterialSide side;
+  if (d.contains("closures")) {
+    for (nb::handle h : nb::cast<nb::list>(d["closures"])) {
+      nb::dict c = nb::cast<nb::dict>(h);
+      Closure cl;
+      cl.kind = closure_kind(nb::cast<std::string>(c["kind"]));
+      cl.weight = get_f(c, "weight", 1);
+      cl.base = get_v(c, "base", Vec3(0.8f));
+      cl.metallic = get_f(c, "metallic", 0);
+      cl.roughness = get_f(c, "roughness", 0.5f);
+      cl.ior = get_f(c, "ior", 1.5f);
+      cl.transmission = get_f(c, "transmission", 0);
+      side.closures.push_back(cl);
+    }
+  }
+  side.emission = get_v(d, "emission", Vec3(0));
+  if (!is_finite(side.emission)) side.emission = Vec3(0);
+  return side;
+}
+
+Material parse_material(const nb::dict& d) {
+  Material m;
+  m.front = parse_side(nb::cast<nb::dict>(d["front"]));
+  m.back = (d.contains("back") && !d["back"].is_none()) ? parse_side(nb::cast<nb::dict>(d["back"])) : m.front;
+  std::string es = d.contains("emission_sampling") ? nb::cast<std::string>(d["emission_sampling"]) : "BOTH";
+  if (es == "NONE") m.emission_sampling = kEmitNone;
+  else if (es == "FRONT") m.emission_sampling = kEmitFront;
+  else if (es == "BACK") m.emission_sampling = kEmitBack;
+  else m.emission_sampling = kEmitBoth;  // BOTH and AUTO (sides without emission never contribute)
+  return m;
+}
+
+Light parse_light(const nb::dict& d) {
+  Light l;
+  std::string t = nb::cast<std::string>(d["type"]);
+  if (t == "POINT") l.type = LightType::Point;
+  else if (t == "SPOT") l.type = LightType::Spot;
+  else if (t == "SUN") l.type = LightType::Sun;
+  else if (t == "RECT") l.type = LightType::Rect;
+  else if (t == "ELLIPSE") l.type = LightType::Ellipse;
+  else throw std::invalid_argument("unknown light type '" + t + "'");
+  l.L = get_v(d, "L", Vec3(0));
+  l.pos = get_v(d, "pos", Vec3(0));
+  l.axis_u = get_v(d, "axis_u", Vec3(0.5f, 0, 0));
+  l.axis_v = get_v(d, "axis_v", Vec3(0, 0.5f, 0));
+  l.n = normalize(get_v(d, "n", Vec3(0, 0, -1)));
+  l.radius = std::max(0.0f, get_f(d, "radius", 0));
+  l.cos_spread = get_f(d, "cos_spread", 1);
+  l.spot_cos = get_f(d, "spot_cos", -1);
+  l.spot_smooth = get_f(d, "spot_smooth", 0);
+  if (l.type == LightType::Rect) l.area = 4 * length(cross(l.axis_u, l.axis_v));
+  if (l.type == LightType::Ellipse) l.area = kPi * length(cross(l.axis_u, l.axis_v));
+  if (!is_finite(l.L) || !is_finite(l.pos) || !is_finite(l.n)) throw std::invalid_argument("light with non-finite parameters");
+  return l;
+}
+
+Camera parse_camera(const nb::dict& d) {
+  Camera c;
+  float m[16];
+  get_m4(d, "cam_to_world", m);
+  for (int i = 0; i < 12; ++i) c.cam_to_world.m[i] = m[i];
+  get_m4(d, "inv_proj", c.inv_proj);
+  c.ortho = d.contains("ortho") && nb::cast<bool>(d["ortho"]);
+  c.clip_start = get_f(d, "clip_start", 1e-4f);
+  c.clip_end = get_f(d, "clip_end", 1e30f);
+  c.width = get_i(d, "width", 0);
+  c.height = get_i(d, "height", 0);
+  return c;
+}
+
+RenderSettings parse_settings(const nb::dict& d) {
+  RenderSettings s;
+  s.max_bounces = get_i(d, "max_bounces", s.max_bounces);
+  s.diffuse_bounces = get_i(d, "diffuse_bounces", s.diffuse_bounces);
+  s.glossy_bounces = get_i(d, "glossy_bounces", s.glossy_bounces);
+  s.transmission_bounces = get_i(d, "transmission_bounces", s.transmission_bounces);
+  s.film_transparent = d.contains("film_transparent") && nb::cast<bool>(d["film_transparent"]);
+  s.seed = uint64_t(get_i(d, "seed", 0));
+  s.filter_type = get_i(d, "filter_type", 1);
+  s.filter_width = get_f(d, "filter_width", 1.5f);
+  return s;
+}
+
+template <typename T>
+nb::ndarray<nb::numpy, T> make_array(std::vector<size_t> shape, const std::vector<T>& src) {
+  size_t n = 1;
+  for (size_t s : shape) n *= s;
+  T* data = new T[n];
+  std::memcpy(data, src.data(), n * sizeof(T));
+  nb::capsule owner(data, [](void* p) noexcept { delete[] static_cast<T*>(p); });
+  return nb::ndarray<nb::numpy, T>(data, shape.size(), shape.data(), owner);
+}
+
+// Film -> averaged passes, rows bottom-up like Blender's RenderPass.rect.
+nb::dict film_passes(const Film& f) {
+  const size_t n = size_t(f.width) * f.height;
+  const std::vector<size_t> s4{size_t(f.height), size_t(f.width), 4}, s3{size_t(f.height), size_t(f.width), 3},
+      s1{size_t(f.height), size_t(f.width), 1};
+  std::vector<float> comb(4 * n), nrm(3 * n), alb(3 * n), dn(3 * n);
+  for (size_t i = 0; i < n; ++i) {
+    float c = f.count[i], inv = c > 0 ? 1 / c : 0;
+    for (int k = 0; k < 4; ++k) comb[4 * i + k] = f.combined[4 * i + k] * inv;
+    Vec3 nv(f.normal[3 * i], f.normal[3 * i + 1], f.normal[3 * i + 2]);
+    float l = length(nv);
+    for (int k = 0; k < 3; ++k) {
+      nrm[3 * i + k] = l > 0 ? nv[k] / l : 0;
+      alb[3 * i + k] = f.albedo[3 * i + k] * inv;
+      dn[3 * i + k] = f.dnormal[3 * i + k] * inv;
+    }
+  }
+  nb::dict out;
+  out["Combined"] = make_array(s4, comb);
+  out["Depth"] = make_array(s1, f.depth);
+  out["Normal"] = make_array(s3, nrm);
+  out["Position"] = make_array(s3, f.position);
+  out["Denoising Albedo"] = make_array(s3, alb);
+  out["Denoising Normal"] = make_array(s3, dn);
+  out["Object Index"] = make_array(s1, f.object_index);
+  out["Sample Count"] = make_array(s1, f.count);
+  return out;
+}
+
+nb::dict stats_dict(const RenderStats& st) {
+  nb::dict d;
+  d["samples_done"] = st.samples_done;
+  d["wall_seconds"] = st.wall_seconds;
+  d["cpu_seconds"] = st.cpu_seconds;
+  d["first_sample_seconds"] = st.first_sample_seconds;
+  d["cancelled"] = st.cancelled;
+  d["paths"] = st.paths;
+  d["invalid_samples"] = st.invalid_samples;
+  return d;
+}
+
+Bsdf test_bsdf(const nb::dict& side, const Vec3& wo) {
+  Bsdf b;
+  b.frame = Frame(Vec3(0, 0, 1));
+  b.ng = Vec3(0, 0, 1);
+  build_bsdf(parse_side(side), std::fabs(wo.z), &b);
+  return b;
+}
+
+}  // namespace
+
+NB_MODULE(_core, m) {
+  m.doc() = "VXPG native core: Embree path tracer";
+
+  m.def("abi_selfcheck", [] {
+    SelfCheck r = abi_selfcheck();
+    nb::dict d;
+    d["ok"] = r.ok; d["hit_ok"] = r.hit_ok; d["canary_intact"] = r.canary_intact;
+    d["runtime_version"] = r.runtime_version; d["header_version"] = r.header_version;
+    d["native_ray8"] = r.ray8; d["native_ray16"] = r.ray16; d["packet_width"] = std::min(r.packet_width, 8);
+    d["embree_library_file"] = r.library_file;
+    return d;
+  });
+  m.def("process_cpu_seconds", &process_cpu_seconds);
+
+  nb::class_<Scene>(m, "Scene")
+      .def(nb::init<>())
+      .def("add_mesh",
+           [](Scene& s, Arr<float> P, Arr<uint32_t> tri, nb::object N, nb::object Nc, nb::object uv, nb::object slot) {
+             if (P.ndim() != 2 || P.shape(1) != 3) throw std::invalid_argument("positions must be (n, 3) float32");
+             if (tri.ndim() != 2 || tri.shape(1) != 3) throw std::invalid_argument("triangles must be (m, 3) uint32");
+             Mesh mesh;
+             mesh.P.assign(P.data(), P.data() + P.size());
+             mesh.tri.assign(tri.data(), tri.data() + tri.size());
+             if (!N.is_none()) { auto a = nb::cast<Arr<float>>(N); mesh.N.assign(a.data(), a.data() + a.size()); }
+             if (!Nc.is_none()) { auto a = nb::cast<Arr<float>>(Nc); mesh.Nc.assign(a.data(), a.data() + a.size()); }
+             if (!uv.is_none()) { auto a = nb::cast<Arr<float>>(uv); mesh.uv.assign(a.data(), a.data() + a.size()); }
+             if (!slot.is_none()) { auto a = nb::cast<Arr<int32_t>>(slot); mesh.slot.assign(a.data(), a.data() + a.size()); }
+             nb::gil_scoped_release nogil;
+             return s.add_mesh(std::move(mesh));
+           },
+           "positions"_a, "triangles"_a, "normals"_a = nb::none(), "corner_normals"_a = nb::none(),
+           "uvs"_a = nb::none(), "material_slots"_a = nb::none())
+      .def("add_instance",
+           [](Scene& s, int mesh, Arr<float> xf, std::vector<int32_t> mats, int object_index) {
+             if (xf.size() != 16) throw std::invalid_argument("transform must be 4x4 float32");
+             return s.add_instance(mesh, xf.data(), std::move(mats), object_index);
+           },
+           "mesh"_a, "transform"_a, "materials"_a, "object_index"_a = 0)
+      .def("add_instances",
+           [](Scene& s, int mesh, Arr<float> xfs, std::vector<int32_t> mats, Arr<int32_t> object_index) {
+             if (xfs.ndim() != 3 || xfs.shape(1) != 4 || xfs.shape(2) != 4) throw std::invalid_argument("transforms must be (k, 4, 4)");
+             size_t k = xfs.shape(0);
+             if (object_index.size() != k) throw std::invalid_argument("object_index must have one entry per transform");
+             for (size_t i = 0; i < k; ++i) s.add_instance(mesh, xfs.data() + 16 * i, mats, object_index.data()[i]);
+           },
+           "mesh"_a, "transforms"_a, "materials"_a, "object_index"_a)
+      .def("add_material", [](Scene& s, nb::dict d) { return s.add_material(parse_material(d)); })
+      .def("add_light", [](Scene& s, nb::dict d) { s.add_light(parse_light(d)); })
+      .def("set_world", [](Scene& s, std::vector<float> c) {
+        if (c.size() != 3) throw std::invalid_argument("world colour must have 3 values");
+        Vec3 L(c[0], c[1], c[2]);
+        s.set_world(is_finite(L) ? vmax(L, Vec3(0)) : Vec3(0));
+      })
+      .def("set_camera", [](Scene& s, nb::dict d) { s.set_camera(parse_camera(d)); })
+      .def("commit", [](Scene& s) { nb::gil_scoped_release nogil; s.commit(); })
+      .def_prop_ro("num_triangles", &Scene::num_triangles)
+      .def_prop_ro("num_lights", [](const Scene& s) { return s.lights().size(); })
+      .def_prop_ro("bad_vertices", &Scene::bad_vertices)
+      .def_prop_ro("bad_triangles", &Scene::bad_triangles)
+      .def_ro("build_seconds", &Scene::build_seconds)
+      .def_prop_ro("bounds", [](const Scene& s) {
+        Vec3 a = s.bounds_min(), b = s.bounds_max();
+        return std::vector<float>{a.x, a.y, a.z, b.x, b.y, b.z};
+      })
+      // Test hooks: light sampling as the integrator does it (selection pmf included).
+      .def("sample_lights", [](const Scene& s, std::vector<float> p, Arr<float> u) {
+        size_t n = u.shape(0);
+        std::vector<float> wi(3 * n), pdf(n), Le(3 * n), dist(n);
+        std::vector<int32_t> delta(n), light(n);
+        Vec3 P(p[0], p[1], p[2]);
+        for (size_t i = 0; i < n; ++i) {
+          const float* uu = u.data() + 3 * i;
+          float pmf = 0;
+          int li = s.light_sampler().sample(uu[0], &pmf);
+          LightSample ls;
+          light[i] = li;
+          if (li < 0 || !sample_light(s.lights()[li], P, Vec2{uu[1], uu[2]}, &ls)) continue;
+          for (int k = 0; k < 3; ++k) { wi[3 * i + k] = ls.wi[k]; Le[3 * i + k] = ls.Le[k]; }
+          pdf[i] = pmf * ls.pdf;
+          dist[i] = ls.dist;
+          delta[i] = ls.delta;
+        }
+        nb::dict d;
+        d["wi"] = make_array<float>({n, 3}, wi); d["pdf"] = make_array<float>({n}, pdf);
+        d["Le"] = make_array<float>({n, 3}, Le); d["dist"] = make_array<float>({n}, dist);
+        d["delta"] = make_array<int32_t>({n}, delta); d["light"] = make_array<int32_t>({n}, light);
+        return d;
+      })
+      // pdf with which NEE from p would have produced direction wi: the value MIS uses.
+      .def("light_pdf", [](const Scene& s, std::vector<float> p, Arr<float> wi) {
+        size_t n = wi.shape(0);
+        std::vector<float> out(n, 0.0f);
+        Vec3 P(p[0], p[1], p[2]);
+        const auto& L = s.lights();
+        for (size_t i = 0; i < n; ++i) {
+          Vec3 d(wi.data()[3 * i], wi.data()[3 * i + 1], wi.data()[3 * i + 2]);
+          Hit h;
+          bool hit = s.intersect(P, d, 0, kInf, &h);
+          float tg = hit ? h.t : kInf;
+          float acc = 0;
+          for (int li : s.analytic_lights()) {
+            float t = intersect_light(L[li], P, d);
+            if (t < tg) acc += s.light_sampler().pmf(li) * light_pdf(L[li], P, d, t);
+          }
+          if (hit) {
+            SurfacePoint sp = s.surface(h, d);
+            if (sp.light >= 0) acc += s.light_sampler().pmf(sp.light) * light_pdf(L[sp.light], P, d, h.t);
+          } else {
+            for (int li : s.infinite_lights()) acc += s.light_sampler().pmf(li) * light_pdf(L[li], P, d, kInf);
+          }
+          out[i] = acc;
+        }
+        return make_array<float>({n}, out);
+      });
+
+  nb::class_<Renderer>(m, "Renderer")
+      .def("__init__", [](Renderer* r, std::shared_ptr<Scene> s, nb::dict settings) {
+        new (r) Renderer(std::move(s), parse_settings(settings));
+      })
+      .def("render",
+           [](Renderer& r, int samples, double time_limit, int threads, nb::object progress) {
+             std::string cb_error;
+             ProgressFn fn;
+             if (!progress.is_none()) {
+               fn = [&](int done, int total, float frac) -> bool {
+                 nb::gil_scoped_acquire gil;
+                 bool keep = true;
+                 try {
+                   nb::object res = progress(done, total, frac);
+                   if (!res.is_none() && !nb::cast<bool>(res)) keep = false;
+                 } catch (nb::python_error& e) {
+                   cb_error = e.what();
+                   keep = false;
+                 }
+                 if (PyErr_CheckSignals() != 0) { PyErr_Clear(); keep = false; }
+                 return keep;
+               };
+             }
+             RenderStats st;
+             {
+               nb::gil_scoped_release nogil;
+               st = r.render(samples, time_limit, threads, fn);
+             }
+             nb::dict d = stats_dict(st);
+             d["callback_error"] = cb_error;
+             return d;
+           },
+           "samples"_a, "time_limit"_a = 0.0, "threads"_a = 0, "progress"_a = nb::none())
+      .def("cancel", &Renderer::cancel)
+      .def_prop_ro("samples_done", &Renderer::samples_done)
+      .def("passes", [](const Renderer& r) { return film_passes(r.film()); });
+
+  // Sampler test hooks (local frame, z = normal).
+  m.def("bsdf_sample", [](nb::dict side, std::vector<float> wo_v, Arr<float> u) {
+    Vec3 wo = normalize(Vec3(wo_v[0], wo_v[1], wo_v[2]));
+    Bsdf b = test_bsdf(side, wo);
+    size_t n = u.shape(0);
+    std::vector<float> wi(3 * n), weight(3 * n), pdf(n);
+    std::vector<int32_t> flags(n), ok(n);
+    for (size_t i = 0; i < n; ++i) {
+      const float* uu = u.data() + 3 * i;
+      BsdfSample bs;
+      if (!b.sample(wo, uu[0], Vec2{uu[1], uu[2]}, &bs)) continue;
+      ok[i] = 1;
+      for (int k = 0; k < 3; ++k) { wi[3 * i + k] = bs.wi[k]; weight[3 * i + k] = bs.weight[k]; }
+      pdf[i] = bs.pdf;
+      flags[i] = int32_t(bs.flags);
+    }
+    nb::dict d;
+    d["wi"] = make_array<float>({n, 3}, wi); d["weight"] = make_array<float>({n, 3}, weight);
+    d["pdf"] = make_array<float>({n}, pdf); d["flags"] = make_array<int32_t>({n}, flags);
+    d["ok"] = make_array<int32_t>({n}, ok);
+    return d;
+  });
+  m.def("bsdf_eval", [](nb::dict side, std::vector<float> wo_v, Arr<float> wi) {
+    Vec3 wo = normalize(Vec3(wo_v[0], wo_v[1], wo_v[2]));
+    Bsdf b = test_bsdf(side, wo);
+    size_t n = wi.shape(0);
+    std::vector<float> f(3 * n), pdf(n);
+    for (size_t i = 0; i < n; ++i) {
+      Vec3 w(wi.data()[3 * i], wi.data()[3 * i + 1], wi.data()[3 * i + 2]);
+      float p;
+      Color c = b.eval(wo, w, &p);
+      for (int k = 0; k < 3; ++k) f[3 * i + k] = c[k];
+      pdf[i] = p;
+    }
+    nb::dict d;
+    d["f"] = make_array<float>({n, 3}, f);
+    d["pdf"] = make_array<float>({n}, pdf);
+    return d;
+  });
+}

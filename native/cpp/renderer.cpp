@@ -1,0 +1,152 @@
+#include "renderer.h"
+
+#include <chrono>
+#include <ctime>
+#include <stdexcept>
+#include <thread>
+
+namespace vxpg {
+
+constexpr int kTile = 16;
+
+double process_cpu_seconds() {
+  timespec ts;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return ts.tv_sec + ts.tv_nsec * 1e-9;
+}
+
+void Film::allocate(int w, int h) {
+  width = w;
+  height = h;
+  size_t n = size_t(w) * size_t(h);
+  combined.assign(4 * n, 0.0f);
+  count.assign(n, 0.0f);
+  normal.assign(3 * n, 0.0f);
+  albedo.assign(3 * n, 0.0f);
+  dnormal.assign(3 * n, 0.0f);
+  depth.assign(n, 1e10f);
+  position.assign(3 * n, 0.0f);
+  object_index.assign(n, 0.0f);
+}
+
+Renderer::Renderer(std::shared_ptr<Scene> scene, const RenderSettings& settings)
+    : scene_(std::move(scene)), settings_(settings) {
+  if (!scene_ || !scene_->committed()) throw std::runtime_error("Renderer: scene is not committed");
+  const Camera& c = scene_->camera();
+  if (c.width <= 0 || c.height <= 0) throw std::runtime_error("Renderer: resolution must be positive");
+  filter_.build(settings_.filter_type == 0 ? FilterType::Box : FilterType::BlackmanHarris, settings_.filter_width);
+  film_.allocate(c.width, c.height);
+  tiles_x_ = (c.width + kTile - 1) / kTile;
+  tiles_y_ = (c.height + kTile - 1) / kTile;
+}
+
+void Renderer::render_tile(int pass, int tile, uint64_t* invalid) {
+  const Camera& cam = scene_->camera();
+  const int W = film_.width, H = film_.height;
+  int x0 = (tile % tiles_x_) * kTile, y0 = (tile / tiles_x_) * kTile;
+  int x1 = std::min(W, x0 + kTile), y1 = std::min(H, y0 + kTile);
+  Vec3 cam_pos = cam.position(), cam_fwd = cam.forward();
+  Frame cam_frame;
+  cam_frame.s = normalize(cam.cam_to_world.vector(Vec3(1, 0, 0)));
+  cam_frame.t = normalize(cam.cam_to_world.vector(Vec3(0, 1, 0)));
+  cam_frame.n = normalize(cam.cam_to_world.vector(Vec3(0, 0, 1)));
+  for (int y = y0; y < y1; ++y) {
+    for (int x = x0; x < x1; ++x) {
+      size_t pix = size_t(y) * W + x;
+      Rng rng(settings_.seed, pix, uint64_t(pass));
+      float fx = x + 0.5f + filter_.sample(rng.uniform());
+      float fy = y + 0.5f + filter_.sample(rng.uniform());
+      Vec3 o, d;
+      float tmin, tmax;
+      cam.generate_ray(fx, fy, &o, &d, &tmin, &tmax);
+      PathAux aux;
+      PathResult r = trace_path(*scene_, settings_, o, d, tmin, tmax, rng, &aux);
+      if (!is_finite(r.L) || !std::isfinite(r.alpha)) {  // never let a NaN reach the film
+        r.L = Color(0);
+        ++*invalid;
+      }
+      float* c = &film_.combined[4 * pix];
+      c[0] += r.L.x; c[1] += r.L.y; c[2] += r.L.z; c[3] += r.alpha;
+      film_.count[pix] += 1;
+      if (aux.hit && is_finite(aux.normal)) {
+        float* n = &film_.normal[3 * pix];
+        n[0] += aux.normal.x; n[1] += aux.normal.y; n[2] += aux.normal.z;
+        float* a = &film_.albedo[3 * pix];
+        a[0] += aux.albedo.x; a[1] += aux.albedo.y; a[2] += aux.albedo.z;
+        Vec3 cn = cam_frame.to_local(aux.normal);  // Cycles stores denoising normals in camera space
+        float* dn = &film_.dnormal[3 * pix];
+        dn[0] += cn.x; dn[1] += cn.y; dn[2] += -cn.z;
+      }
+      if (pass == 0) {  // data passes from the pixel-centre ray, like Cycles' sample 0
+        cam.generate_ray(x + 0.5f, y + 0.5f, &o, &d, &tmin, &tmax);
+        Hit h;
+        if (scene_->intersect(o, d, tmin, tmax, &h)) {
+          SurfacePoint sp = scene_->surface(h, d);
+          film_.depth[pix] = dot(sp.p - cam_pos, cam_fwd);
+          film_.position[3 * pix] = sp.p.x;
+          film_.position[3 * pix + 1] = sp.p.y;
+          film_.position[3 * pix + 2] = sp.p.z;
+          film_.object_index[pix] = float(sp.object_index);
+        }
+      }
+    }
+  }
+}
+
+RenderStats Renderer::render(int samples, double time_limit, int threads, const ProgressFn& progress) {
+  using Clock = std::chrono::steady_clock;
+  RenderStats st;
+  cancel_ = false;
+  auto t0 = Clock::now();
+  double cpu0 = process_cpu_seconds();
+  int nthreads = threads > 0 ? threads : int(std::max(1u, std::thread::hardware_concurrency()));
+  const int ntiles = tiles_x_ * tiles_y_;
+  std::vector<uint64_t> invalid(nthreads, 0);
+  auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - t0).count(); };
+  auto last_cb = Clock::now();
+  bool cb_cancel = false;
+  auto call_progress = [&](float frac) {
+    if (progress && !progress(samples_done_, samples, frac)) cb_cancel = true;
+    if (cb_cancel) cancel_ = true;
+  };
+  while (samples_done_ < samples && !cancel_) {
+    if (time_limit > 0 && st.samples_done > 0 && elapsed() >= time_limit) break;
+    const int pass = samples_done_;
+    std::atomic<int> next{0}, done_tiles{0}, finished{0};
+    std::vector<std::thread> pool;
+    pool.reserve(nthreads);
+    for (int t = 0; t < nthreads; ++t) {
+      pool.emplace_back([&, t] {
+        for (int tile; !cancel_ && (tile = next.fetch_add(1)) < ntiles;) {
+          render_tile(pass, tile, &invalid[t]);
+          done_tiles.fetch_add(1);
+        }
+        finished.fetch_add(1);
+      });
+    }
+    // The controlling thread polls (no condition_variable::wait_for: keeps the glibc floor low)
+    // so that cancellation and progress stay responsive during long passes.
+    while (finished.load() < nthreads) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+      if (Clock::now() - last_cb > std::chrono::milliseconds(100)) {
+        last_cb = Clock::now();
+        call_progress(float(done_tiles.load()) / ntiles);
+      }
+    }
+    for (auto& th : pool) th.join();
+    if (done_tiles.load() < ntiles) break;  // cancelled mid-pass: the partial pass stays in the film
+    ++samples_done_;
+    ++st.samples_done;
+    if (st.first_sample_seconds < 0) st.first_sample_seconds = elapsed();
+    last_cb = Clock::now();
+    call_progress(0.0f);
+  }
+  st.cancelled = cancel_.load();
+  st.wall_seconds = elapsed();
+  st.cpu_seconds = process_cpu_seconds() - cpu0;
+  st.paths = uint64_t(st.samples_done) * film_.width * film_.height;
+  for (uint64_t v : invalid) st.invalid_samples += v;
+  return st;
+}
+
+}  // namespace vxpg

@@ -1,0 +1,60 @@
+// Progressive renderer: sample passes over 16x16 tiles on a std::thread pool, an atomic cancel
+// flag, a time limit, and film accumulation. Sample s of pixel p always uses the random stream
+// (seed, p, s), so the image is independent of thread count and scheduling.
+#pragma once
+#include <atomic>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+#include "filter.h"
+#include "integrator.h"
+
+namespace vxpg {
+
+struct Film {
+  int width = 0, height = 0;
+  std::vector<float> combined;  // RGBA sums
+  std::vector<float> count;     // samples per pixel
+  std::vector<float> normal, albedo, dnormal;  // sums (3 per pixel)
+  std::vector<float> depth, position, object_index;  // from the pixel-centre ray of sample 0
+  void allocate(int w, int h);
+};
+
+struct RenderStats {
+  int samples_done = 0;
+  double wall_seconds = 0, cpu_seconds = 0;
+  double first_sample_seconds = -1;
+  bool cancelled = false;
+  uint64_t paths = 0, invalid_samples = 0;
+};
+
+// Called from the controlling thread (with the Python GIL re-acquired by the binding);
+// returns false to cancel. Arguments: samples done, samples total, fraction of current pass.
+using ProgressFn = std::function<bool(int, int, float)>;
+
+class Renderer {
+ public:
+  Renderer(std::shared_ptr<Scene> scene, const RenderSettings& settings);
+  // Render passes [samples_done, samples). May be called again to continue (progressive).
+  RenderStats render(int samples, double time_limit, int threads, const ProgressFn& progress);
+  void cancel() { cancel_ = true; }
+  bool cancel_requested() const { return cancel_; }
+  const Film& film() const { return film_; }
+  int samples_done() const { return samples_done_; }
+  const RenderSettings& settings() const { return settings_; }
+
+ private:
+  void render_tile(int pass, int tile, uint64_t* invalid);
+  std::shared_ptr<Scene> scene_;
+  RenderSettings settings_;
+  PixelFilter filter_;
+  Film film_;
+  std::atomic<bool> cancel_{false};
+  int samples_done_ = 0;
+  int tiles_x_ = 0, tiles_y_ = 0;
+};
+
+double process_cpu_seconds();
+
+}  // namespace vxpg

@@ -1,0 +1,329 @@
+#include "scene.h"
+
+#include <chrono>
+#include <stdexcept>
+
+namespace vxpg {
+
+std::string embree_error_string(RTCError e) {
+  switch (e) {
+    case RTC_ERROR_NONE: return "none";
+    case RTC_ERROR_UNKNOWN: return "unknown";
+    case RTC_ERROR_INVALID_ARGUMENT: return "invalid argument";
+    case RTC_ERROR_INVALID_OPERATION: return "invalid operation";
+    case RTC_ERROR_OUT_OF_MEMORY: return "out of memory";
+    case RTC_ERROR_UNSUPPORTED_CPU: return "unsupported CPU";
+    case RTC_ERROR_CANCELLED: return "cancelled";
+    default: return "error " + std::to_string(int(e));
+  }
+}
+
+Scene::Scene() {
+  // No "threads=" config: it would install a process-wide TBB limit inside Blender.
+  device_ = rtcNewDevice(nullptr);
+  if (!device_) throw std::runtime_error("Embree: could not create a device (" + embree_error_string(rtcGetDeviceError(nullptr)) + ")");
+}
+
+Scene::~Scene() {
+  if (top_) rtcReleaseScene(top_);
+  for (auto& m : meshes_) if (m->proto) rtcReleaseScene(m->proto);
+  if (device_) rtcReleaseDevice(device_);
+}
+
+int Scene::add_mesh(Mesh&& m) {
+  if (committed_) throw std::runtime_error("scene already committed");
+  m.num_verts = m.P.size() / 3;
+  m.num_tris = m.tri.size() / 3;
+  // Sanitise: non-finite vertices are zeroed and every triangle using one (or an index out of
+  // range) is made degenerate, which Embree skips; the counts are reported to the user.
+  std::vector<uint8_t> bad(m.num_verts, 0);
+  for (size_t i = 0; i < m.num_verts; ++i) {
+    float* p = &m.P[3 * i];
+    if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2])) {
+      bad[i] = 1;
+      p[0] = p[1] = p[2] = 0;
+      ++m.bad_verts;
+    }
+  }
+  for (size_t t = 0; t < m.num_tris; ++t) {
+    uint32_t* v = &m.tri[3 * t];
+    bool ok = v[0] < m.num_verts && v[1] < m.num_verts && v[2] < m.num_verts;
+    if (ok) ok = !bad[v[0]] && !bad[v[1]] && !bad[v[2]];
+    if (!ok) {
+      v[0] = v[1] = v[2] = 0;
+      ++m.bad_tris;
+    }
+  }
+  if (!m.N.empty() && m.N.size() != m.P.size()) m.N.clear();
+  if (!m.Nc.empty() && m.Nc.size() != 9 * m.num_tris) m.Nc.clear();
+  if (!m.uv.empty() && m.uv.size() != 6 * m.num_tris) m.uv.clear();
+  if (!m.slot.empty() && m.slot.size() != m.num_tris) m.slot.clear();
+  m.P.push_back(0);  // Embree reads vertices with 16-byte loads
+  meshes_.push_back(std::make_unique<Mesh>(std::move(m)));
+  return int(meshes_.size()) - 1;
+}
+
+int Scene::add_instance(int mesh, const float* m4, std::vector<int32_t> materials, int object_index) {
+  if (committed_) throw std::runtime_error("scene already committed");
+  if (mesh < 0 || mesh >= int(meshes_.size())) throw std::runtime_error("add_instance: invalid mesh id");
+  Instance in;
+  in.mesh = mesh;
+  for (int i = 0; i < 12; ++i) in.xf.m[i] = m4[i];
+  for (float v : in.xf.m)
+    if (!std::isfinite(v)) throw std::runtime_error("add_instance: non-finite transform");
+  in.nxf = in.xf.normal_matrix();
+  {
+    const float* a = in.xf.m;
+    float det = a[0] * (a[5] * a[10] - a[6] * a[9]) - a[1] * (a[4] * a[10] - a[6] * a[8]) + a[2] * (a[4] * a[9] - a[5] * a[8]);
+    in.winding = det < 0 ? -1.0f : 1.0f;  // mirrored objects keep their outside as the front
+  }
+  in.materials = std::move(materials);
+  in.object_index = object_index;
+  meshes_[mesh]->users++;
+  instances_.push_back(std::move(in));
+  return int(instances_.size()) - 1;
+}
+
+int Scene::add_material(Material&& m) {
+  materials_.push_back(std::move(m));
+  return int(materials_.size()) - 1;
+}
+
+void Scene::add_light(const Light& l) { user_lights_.push_back(l); }
+
+size_t Scene::num_triangles() const {
+  size_t n = 0;
+  for (const auto& in : instances_) n += meshes_[in.mesh]->num_tris;
+  return n;
+}
+size_t Scene::bad_vertices() const {
+  size_t n = 0;
+  for (const auto& m : meshes_) n += m->bad_verts;
+  return n;
+}
+size_t Scene::bad_triangles() const {
+  size_t n = 0;
+  for (const auto& m : meshes_) n += m->bad_tris;
+  return n;
+}
+
+static RTCGeometry make_triangles(RTCDevice dev, const float* P, size_t nv, const uint32_t* tri, size_t nt) {
+  RTCGeometry g = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_TRIANGLE);
+  rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, P, 0, 3 * sizeof(float), nv);
+  rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, tri, 0, 3 * sizeof(uint32_t), nt);
+  rtcCommitGeometry(g);
+  return g;
+}
+
+void Scene::commit() {
+  if (committed_) return;
+  auto t0 = std::chrono::steady_clock::now();
+  if (materials_.empty()) {
+    Material def;
+    def.front.closures.push_back(Closure{});
+    def.back = def.front;
+    materials_.push_back(def);
+  }
+  top_ = rtcNewScene(device_);
+  rtcSetSceneBuildQuality(top_, RTC_BUILD_QUALITY_MEDIUM);
+  for (size_t ii = 0; ii < instances_.size(); ++ii) {
+    Instance& in = instances_[ii];
+    Mesh& m = *meshes_[in.mesh];
+    if (m.num_tris == 0) continue;
+    unsigned gid;
+    if (m.users == 1) {
+      in.flattened = true;
+      in.Pw.resize(m.P.size());
+      for (size_t i = 0; i < m.num_verts; ++i) {
+        Vec3 q = in.xf.point(Vec3(m.P[3 * i], m.P[3 * i + 1], m.P[3 * i + 2]));
+        in.Pw[3 * i] = q.x; in.Pw[3 * i + 1] = q.y; in.Pw[3 * i + 2] = q.z;
+        bmin_ = vmin(bmin_, q); bmax_ = vmax(bmax_, q);
+      }
+      in.Pw.back() = 0;
+      RTCGeometry g = make_triangles(device_, in.Pw.data(), m.num_verts, m.tri.data(), m.num_tris);
+      gid = rtcAttachGeometry(top_, g);
+      rtcReleaseGeometry(g);
+    } else {
+      if (!m.proto) {
+        m.proto = rtcNewScene(device_);
+        RTCGeometry g = make_triangles(device_, m.P.data(), m.num_verts, m.tri.data(), m.num_tris);
+        rtcAttachGeometry(m.proto, g);
+        rtcReleaseGeometry(g);
+        rtcCommitScene(m.proto);
+      }
+      RTCGeometry g = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_INSTANCE);
+      rtcSetGeometryInstancedScene(g, m.proto);
+      float xf34[12];
+      for (int k = 0; k < 12; ++k) xf34[k] = in.xf.m[k];
+      rtcSetGeometryTransform(g, 0, RTC_FORMAT_FLOAT3X4_ROW_MAJOR, xf34);
+      rtcCommitGeometry(g);
+      gid = rtcAttachGeometry(top_, g);
+      rtcReleaseGeometry(g);
+      RTCBounds b;
+      rtcGetSceneBounds(m.proto, &b);
+      for (int c = 0; c < 8; ++c) {
+        Vec3 q = in.xf.point(Vec3(c & 1 ? b.upper_x : b.lower_x, c & 2 ? b.upper_y : b.lower_y, c & 4 ? b.upper_z : b.lower_z));
+        if (is_finite(q)) { bmin_ = vmin(bmin_, q); bmax_ = vmax(bmax_, q); }
+      }
+    }
+    if (geom_to_inst_.size() <= gid) geom_to_inst_.resize(gid + 1, -1);
+    geom_to_inst_[gid] = int(ii);
+  }
+  rtcCommitScene(top_);
+  RTCError err = rtcGetDeviceError(device_);
+  if (err != RTC_ERROR_NONE) throw std::runtime_error("Embree BVH build failed: " + embree_error_string(err));
+  if (!(bmin_.x <= bmax_.x)) { bmin_ = Vec3(-1); bmax_ = Vec3(1); }
+
+  // Lights: user lights, world, then one light per emissive triangle.
+  float radius = 0.5f * length(bmax_ - bmin_) + 1e-3f;
+  lights_ = user_lights_;
+  for (Light& l : lights_) {
+    float lum = std::max(0.0f, luminance(l.L));
+    switch (l.type) {
+      case LightType::Point:
+      case LightType::Spot:
+        l.power = l.radius > 0 ? lum * kPi * 4 * kPi * l.radius * l.radius : lum * 4 * kPi;
+        break;
+      case LightType::Sun:
+        l.power = (l.delta() ? lum : lum * kPi * (1 - l.cos_spread * l.cos_spread)) * kPi * radius * radius;
+        break;
+      case LightType::Rect:
+      case LightType::Ellipse:
+        l.power = lum * kPi * l.area;
+        break;
+      default:
+        l.power = lum;
+    }
+  }
+  if (!is_black(world_)) {
+    Light w;
+    w.type = LightType::World;
+    w.L = world_;
+    w.power = std::max(0.0f, luminance(world_)) * kPi * 4 * kPi * radius * radius;
+    world_light_ = int(lights_.size());
+    lights_.push_back(w);
+  }
+  for (auto& in : instances_) {
+    const Mesh& m = *meshes_[in.mesh];
+    bool any = false;
+    for (int32_t mid : in.materials) {
+      const Material& mat = material(mid);
+      if (mat.emissive() && mat.emission_sampling != kEmitNone) any = true;
+    }
+    if (!any) continue;
+    in.tri_light.assign(m.num_tris, -1);
+    for (size_t t = 0; t < m.num_tris; ++t) {
+      int slot = m.slot.empty() ? 0 : m.slot[t];
+      int mid = (slot >= 0 && slot < int(in.materials.size())) ? in.materials[slot] : 0;
+      const Material& mat = material(mid);
+      if (!mat.emissive() || mat.emission_sampling == kEmitNone) continue;
+      const uint32_t* v = &m.tri[3 * t];
+      auto P = [&](uint32_t i) { return in.xf.point(Vec3(m.P[3 * i], m.P[3 * i + 1], m.P[3 * i + 2])); };
+      Vec3 p0 = P(v[0]), p1 = P(v[1]), p2 = P(v[2]);
+      Vec3 c = cross(p1 - p0, p2 - p0) * in.winding;
+      float a2 = length(c);
+      if (!(a2 > 0) || !std::isfinite(a2)) continue;
+      Light l;
+      l.type = LightType::Triangle;
+      l.pos = p0;
+      l.axis_u = p1 - p0;
+      l.axis_v = p2 - p0;
+      l.n = c / a2;
+      l.area = 0.5f * a2;
+      l.L = mat.front.emission;
+      l.L_back = mat.back.emission;
+      l.sides = mat.emission_sampling;
+      float lum = 0;
+      if (l.sides & kEmitFront) lum += std::max(0.0f, luminance(l.L));
+      if (l.sides & kEmitBack) lum += std::max(0.0f, luminance(l.L_back));
+      l.power = lum * kPi * l.area;
+      if (!(l.power > 0)) continue;
+      in.tri_light[t] = int(lights_.size());
+      lights_.push_back(l);
+    }
+  }
+  analytic_.clear();
+  infinite_.clear();
+  for (size_t i = 0; i < lights_.size(); ++i) {
+    const Light& l = lights_[i];
+    if (((l.type == LightType::Point || l.type == LightType::Spot) && l.radius > 0) || l.type == LightType::Rect ||
+        l.type == LightType::Ellipse)
+      analytic_.push_back(int(i));
+    if (l.infinite()) infinite_.push_back(int(i));
+  }
+  sampler_.build(lights_);
+  committed_ = true;
+  build_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+bool Scene::intersect(const Vec3& o, const Vec3& d, float tmin, float tmax, Hit* h) const {
+  RTCRayHit rh;
+  rh.ray.org_x = o.x; rh.ray.org_y = o.y; rh.ray.org_z = o.z;
+  rh.ray.dir_x = d.x; rh.ray.dir_y = d.y; rh.ray.dir_z = d.z;
+  rh.ray.tnear = tmin;
+  rh.ray.tfar = tmax;
+  rh.ray.mask = 0xFFFFFFFFu;
+  rh.ray.flags = 0;
+  rh.ray.time = 0;
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  rtcIntersect1(top_, &rh, nullptr);
+  if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
+  unsigned top = rh.hit.instID[0] != RTC_INVALID_GEOMETRY_ID ? rh.hit.instID[0] : rh.hit.geomID;
+  h->t = rh.ray.tfar;
+  h->inst = top < geom_to_inst_.size() ? geom_to_inst_[top] : -1;
+  h->prim = rh.hit.primID;
+  h->u = rh.hit.u;
+  h->v = rh.hit.v;
+  return h->inst >= 0;
+}
+
+bool Scene::occluded(const Vec3& o, const Vec3& d, float tmin, float tmax) const {
+  RTCRay r;
+  r.org_x = o.x; r.org_y = o.y; r.org_z = o.z;
+  r.dir_x = d.x; r.dir_y = d.y; r.dir_z = d.z;
+  r.tnear = tmin;
+  r.tfar = tmax;
+  r.mask = 0xFFFFFFFFu;
+  r.flags = 0;
+  r.time = 0;
+  rtcOccluded1(top_, &r, nullptr);
+  return r.tfar < 0;
+}
+
+SurfacePoint Scene::surface(const Hit& h, const Vec3& ray_d) const {
+  (void)ray_d;
+  const Instance& in = instances_[h.inst];
+  const Mesh& m = *meshes_[in.mesh];
+  const uint32_t* v = &m.tri[3 * h.prim];
+  auto P = [&](uint32_t i) {
+    if (in.flattened) return Vec3(in.Pw[3 * i], in.Pw[3 * i + 1], in.Pw[3 * i + 2]);
+    return in.xf.point(Vec3(m.P[3 * i], m.P[3 * i + 1], m.P[3 * i + 2]));
+  };
+  Vec3 p0 = P(v[0]), p1 = P(v[1]), p2 = P(v[2]);
+  float b1 = h.u, b2 = h.v, b0 = 1 - b1 - b2;
+  SurfacePoint sp;
+  sp.p = p0 * b0 + p1 * b1 + p2 * b2;
+  Vec3 c = cross(p1 - p0, p2 - p0);
+  sp.area = 0.5f * length(c);
+  sp.ng = normalize(c) * in.winding;
+  Vec3 ns = sp.ng;
+  if (!m.Nc.empty()) {
+    const float* n = &m.Nc[9 * h.prim];
+    ns = Vec3(n[0], n[1], n[2]) * b0 + Vec3(n[3], n[4], n[5]) * b1 + Vec3(n[6], n[7], n[8]) * b2;
+    ns = normalize(in.nxf.vector(ns));
+  } else if (!m.N.empty()) {
+    auto N = [&](uint32_t i) { return Vec3(m.N[3 * i], m.N[3 * i + 1], m.N[3 * i + 2]); };
+    ns = normalize(in.nxf.vector(N(v[0]) * b0 + N(v[1]) * b1 + N(v[2]) * b2));
+  }
+  if (!is_finite(ns) || dot(ns, ns) < 0.5f) ns = sp.ng;
+  if (dot(ns, sp.ng) < 0) ns = -ns;
+  sp.ns = ns;
+  int slot = m.slot.empty() ? 0 : m.slot[h.prim];
+  sp.material = (slot >= 0 && slot < int(in.materials.size())) ? in.materials[slot] : 0;
+  sp.object_index = in.object_index;
+  sp.light = in.tri_light.empty() ? -1 : in.tri_light[h.prim];
+  return sp;
+}
+
+}  // namespace vxpg

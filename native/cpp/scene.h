@@ -1,0 +1,108 @@
+// The native scene: meshes (prototypes), instances, materials, lights, camera, world, and the
+// Embree BVH over them. Meshes used by a single instance are flattened into world space;
+// shared meshes become Embree instances of one prototype BVH.
+#pragma once
+#include <embree4/rtcore.h>
+#include <memory>
+#include <string>
+#include <vector>
+#include "camera.h"
+#include "lights.h"
+#include "material.h"
+
+namespace vxpg {
+
+struct Mesh {
+  std::vector<float> P;        // 3 floats per vertex (+ padding for Embree's 16-byte reads)
+  std::vector<uint32_t> tri;   // 3 per triangle
+  std::vector<float> N;        // per-vertex normals (3 per vertex) or empty
+  std::vector<float> Nc;       // per-corner normals (9 per triangle) or empty
+  std::vector<float> uv;       // per-corner UVs (6 per triangle) or empty
+  std::vector<int32_t> slot;   // material slot per triangle or empty (= slot 0)
+  size_t num_verts = 0, num_tris = 0;
+  size_t bad_verts = 0, bad_tris = 0;  // non-finite vertices, triangles made degenerate
+  int users = 0;
+  RTCScene proto = nullptr;
+};
+
+struct Instance {
+  int mesh = -1;
+  Xform xf, nxf;               // object to world, normal matrix
+  float winding = 1;           // -1 for mirroring transforms (negative determinant)
+  std::vector<int32_t> materials;  // slot -> material id
+  int object_index = 0;        // Blender pass_index
+  std::vector<float> Pw;       // world-space positions when flattened
+  bool flattened = false;
+  std::vector<int32_t> tri_light;  // per triangle: index into lights or -1 (emissive meshes)
+};
+
+struct Hit {
+  float t = kInf;
+  int inst = -1;
+  uint32_t prim = 0;
+  float u = 0, v = 0;
+};
+
+struct SurfacePoint {
+  Vec3 p, ng, ns;  // ng: geometric normal (triangle winding side), ns: shading normal (same side)
+  int material = 0;
+  int object_index = 0;
+  int light = -1;  // light index if this triangle is a sampled emitter
+  float area = 0;
+};
+
+class Scene {
+ public:
+  Scene();
+  ~Scene();
+  Scene(const Scene&) = delete;
+  Scene& operator=(const Scene&) = delete;
+
+  int add_mesh(Mesh&& m);
+  int add_instance(int mesh, const float* m4x4_rowmajor, std::vector<int32_t> materials, int object_index);
+  int add_material(Material&& m);
+  void add_light(const Light& l);
+  void set_world(const Color& L) { world_ = L; }
+  void set_camera(const Camera& c) { camera_ = c; }
+  void commit();  // builds BVHs, emissive-triangle lights and the light sampler
+
+  bool intersect(const Vec3& o, const Vec3& d, float tmin, float tmax, Hit* h) const;
+  bool occluded(const Vec3& o, const Vec3& d, float tmin, float tmax) const;
+  SurfacePoint surface(const Hit& h, const Vec3& ray_d) const;
+
+  const Camera& camera() const { return camera_; }
+  const std::vector<Light>& lights() const { return lights_; }
+  const std::vector<int>& analytic_lights() const { return analytic_; }
+  const LightSampler& light_sampler() const { return sampler_; }
+  const Material& material(int id) const { return materials_[(id >= 0 && id < int(materials_.size())) ? id : 0]; }
+  int world_light() const { return world_light_; }
+  const std::vector<int>& infinite_lights() const { return infinite_; }
+  Vec3 bounds_min() const { return bmin_; }
+  Vec3 bounds_max() const { return bmax_; }
+  bool committed() const { return committed_; }
+  size_t num_triangles() const;
+  size_t bad_vertices() const;
+  size_t bad_triangles() const;
+  const std::vector<Instance>& instances() const { return instances_; }
+  double build_seconds = 0;
+
+ private:
+  RTCDevice device_ = nullptr;
+  RTCScene top_ = nullptr;
+  std::vector<std::unique_ptr<Mesh>> meshes_;
+  std::vector<Instance> instances_;
+  std::vector<int> geom_to_inst_;
+  std::vector<Material> materials_;
+  std::vector<Light> user_lights_, lights_;
+  std::vector<int> analytic_, infinite_;
+  LightSampler sampler_;
+  Color world_{0};
+  int world_light_ = -1;
+  Camera camera_;
+  Vec3 bmin_{kInf}, bmax_{-kInf};
+  bool committed_ = false;
+};
+
+std::string embree_error_string(RTCError e);
+
+}  // namespace vxpg

@@ -1,0 +1,19 @@
+"""VXPG native core (Embree 4 path tracer).
+
+The import runs an Embree ABI self-check: inside Blender, Blender's own Embree serves our
+symbols, so a layout mismatch must refuse to load instead of corrupting memory.
+"""
+from . import _core
+from ._core import Renderer, Scene, bsdf_eval, bsdf_sample, process_cpu_seconds
+
+_check = _core.abi_selfcheck()
+if not _check["ok"]:
+    raise ImportError(f"VXPG: Embree ABI mismatch, refusing to load: {_check}")
+
+
+def runtime_info():
+    """Embree runtime/header versions, the library file serving rtc* symbols, packet width."""
+    return dict(_check)
+
+
+__all__ = ["Scene", "Renderer", "bsdf_sample", "bsdf_eval", "process_cpu_seconds", "runtime_info"]
