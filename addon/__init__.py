@@ -1,0 +1,14 @@
+"""VXPG render engine add-on: registration in dependency order."""
+from . import engine, properties, ui
+
+_modules = (properties, engine, ui)
+
+
+def register():
+    for m in _modules:
+        m.register()
+
+
+def unregister():
+    for m in reversed(_modules):
+        m.unregister()

@@ -1,0 +1,85 @@
+"""Evaluated mesh -> numpy arrays, with the fast accessors measured in blender-engine-notes §4e
+(no per-triangle Python work)."""
+import numpy as np
+
+GEOMETRY_TYPES = {'MESH', 'CURVE', 'SURFACE', 'FONT', 'META'}
+UNSUPPORTED_TYPES = {'VOLUME', 'CURVES', 'POINTCLOUD', 'GPENCIL', 'GREASEPENCIL'}
+
+
+def mesh_key(obj):
+    """Instances of the same evaluated data share one prototype."""
+    data = obj.data
+    if obj.type == 'MESH' and data is not None:
+        return ('mesh', data.as_pointer())
+    return ('obj', obj.as_pointer())
+
+
+def _attr(mesh, name, prop, dtype, count, width=1):
+    a = mesh.attributes.get(name)
+    if a is None:
+        return None
+    buf = np.empty(count * width, dtype=dtype)
+    a.data.foreach_get(prop, buf)
+    return buf
+
+
+def mesh_arrays(mesh):
+    """Return dict of arrays for a bpy Mesh (evaluated)."""
+    nv = len(mesh.vertices)
+    if hasattr(mesh, "calc_loop_triangles"):
+        mesh.calc_loop_triangles()
+    ntri = len(mesh.loop_triangles)
+    if nv == 0 or ntri == 0:
+        return None
+    P = _attr(mesh, "position", "vector", np.float32, nv, 3)
+    if P is None:
+        P = np.empty(nv * 3, np.float32)
+        mesh.vertices.foreach_get("co", P)
+    tri_loops = np.empty(ntri * 3, np.int32)
+    mesh.loop_triangles.foreach_get("loops", tri_loops)
+    corner_vert = _attr(mesh, ".corner_vert", "value", np.int32, len(mesh.loops))
+    if corner_vert is None:  # internal attribute name may change: documented fallback
+        corner_vert = np.empty(len(mesh.loops), np.int32)
+        mesh.loops.foreach_get("vertex_index", corner_vert)
+    tris = corner_vert[tri_loops].astype(np.uint32).reshape(-1, 3)
+    tri_poly = np.empty(ntri, np.int32)
+    if hasattr(mesh, "loop_triangle_polygons"):
+        mesh.loop_triangle_polygons.foreach_get("value", tri_poly)
+    else:
+        mesh.loop_triangles.foreach_get("polygon_index", tri_poly)
+    mi = _attr(mesh, "material_index", "value", np.int32, len(mesh.polygons))
+    slots = mi[tri_poly].astype(np.int32) if mi is not None else None
+    normals = corner_normals = None
+    domain = getattr(mesh, "normals_domain", 'CORNER')
+    if domain == 'POINT':
+        normals = np.empty(nv * 3, np.float32)
+        mesh.vertex_normals.foreach_get("vector", normals)
+        normals = normals.reshape(-1, 3)
+    elif domain == 'CORNER':
+        cn = np.empty(len(mesh.loops) * 3, np.float32)
+        mesh.corner_normals.foreach_get("vector", cn)
+        corner_normals = cn.reshape(-1, 3)[tri_loops]
+    # 'FACE': flat shading, the geometric normal is the shading normal.
+    uvs = None
+    if mesh.uv_layers.active is not None:
+        uv = np.empty(len(mesh.loops) * 2, np.float32)
+        mesh.uv_layers.active.uv.foreach_get("vector", uv)
+        uvs = np.ascontiguousarray(uv.reshape(-1, 2)[tri_loops])
+    return {"positions": P.reshape(-1, 3), "triangles": tris, "normals": normals,
+            "corner_normals": corner_normals, "uvs": uvs, "material_slots": slots}
+
+
+def export_mesh(scn, obj, report):
+    """Add obj's evaluated geometry as a native mesh; returns its id or -1 when empty."""
+    if obj.type == 'MESH':
+        me, owned = obj.data, False
+    else:
+        me, owned = obj.to_mesh(), True
+    try:
+        arrs = mesh_arrays(me) if me is not None else None
+        if arrs is None:
+            return -1
+        return scn.add_mesh(**arrs)
+    finally:
+        if owned:
+            obj.to_mesh_clear()

@@ -1,0 +1,134 @@
+"""Final (F12 / batch) render session: export, progressive sample passes, passes to Blender."""
+import os
+import time
+
+from . import passes
+from .export import export_depsgraph
+from .native import core
+
+# Last render's numbers, read by the CLI and the tests (one entry per view layer rendered).
+LAST_STATS = []
+
+FILTERS = {'BOX': 0, 'BLACKMAN_HARRIS': 1}
+_FILM_BYTES_PER_PIXEL = 4 * (4 + 1 + 3 * 3 + 1 + 3 + 1) + 4 * 24  # native film + pass copies
+
+
+def resolution(scene):
+    r = scene.render
+    return (int(r.resolution_x * r.resolution_percentage / 100),
+            int(r.resolution_y * r.resolution_percentage / 100))
+
+
+def _available_memory():
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return None
+
+
+def check_resolution(width, height, props):
+    if width <= 0 or height <= 0:
+        raise RuntimeError(f"Invalid resolution {width}x{height}: both sides must be at least 1 pixel")
+    need = width * height * _FILM_BYTES_PER_PIXEL
+    limit = props.max_film_memory * 2 ** 30
+    avail = _available_memory()
+    if avail is not None:
+        limit = min(limit, 0.8 * avail)
+    if need > limit:
+        raise RuntimeError(f"Resolution {width}x{height} needs about {need / 2**30:.1f} GiB of film memory, more "
+                           f"than the {limit / 2**30:.1f} GiB allowed (Max Film Memory / available RAM); "
+                           "lower the resolution or render with a border")
+
+
+def settings_dict(scene, props):
+    seed = props.seed + (scene.frame_current if props.use_animated_seed else 0)
+    return {"max_bounces": props.max_bounces, "diffuse_bounces": props.diffuse_bounces,
+            "glossy_bounces": props.glossy_bounces, "transmission_bounces": props.transmission_bounces,
+            "film_transparent": bool(scene.render.film_transparent), "seed": int(seed) & 0x7FFFFFFF,
+            "filter_type": FILTERS[props.filter_type], "filter_width": float(props.filter_width)}
+
+
+class FinalRender:
+    """One render() call of the engine for one view layer."""
+
+    UPDATE_INTERVAL = 1.0  # seconds between intermediate result uploads
+
+    def __init__(self, engine, depsgraph):
+        self.engine = engine
+        self.depsgraph = depsgraph
+        self.scene = depsgraph.scene
+        self.props = self.scene.vxpg
+        self.view_layer = depsgraph.view_layer_eval
+
+    def run(self):
+        engine, props = self.engine, self.props
+        t0 = time.perf_counter()
+        cpu0 = time.process_time()
+        width, height = resolution(self.scene)
+        check_resolution(width, height, props)
+        engine.update_stats("", "Exporting scene")
+        exported = export_depsgraph(self.depsgraph, width, height)
+        for w in exported.report.warnings:
+            engine.report({'WARNING'}, w)
+            print(w)
+        renderer = core().Renderer(exported.scene, settings_dict(self.scene, props))
+        result = engine.begin_result(0, 0, width, height, layer=self.view_layer.name)
+        layer = result.layers[0]
+        samples, time_limit = props.samples, props.time_limit
+        first_sample = None
+        cancelled = False
+        last_upload = time.perf_counter()
+
+        def progress(done, total, frac):
+            elapsed = time.perf_counter() - t0
+            rate = done * width * height / max(elapsed, 1e-9) / 1e6
+            engine.update_stats("", f"Sample {done}/{total} | {elapsed:.1f} s | {rate:.2f} Msamples/s")
+            engine.update_progress(min(1.0, (done + frac) / max(total, 1)))
+            return not engine.test_break()
+
+        chunk = 1
+        while renderer.samples_done < samples:
+            remaining = 0.0
+            if time_limit > 0:
+                remaining = time_limit - (time.perf_counter() - t0)
+                if remaining <= 0 and renderer.samples_done > 0:
+                    break
+                remaining = max(remaining, 1e-3)
+            target = min(samples, renderer.samples_done + chunk)
+            c0 = time.perf_counter()
+            st = renderer.render(target, remaining, props.threads, progress)
+            if st["callback_error"]:
+                raise RuntimeError(f"progress callback failed: {st['callback_error']}")
+            if first_sample is None and renderer.samples_done > 0:
+                first_sample = time.perf_counter() - t0
+            if st["cancelled"]:
+                cancelled = True
+                break
+            if renderer.samples_done < target:
+                break  # the time limit stopped the native loop inside this chunk
+            # Grow chunks until one takes about a second, so uploads stay cheap and regular.
+            if time.perf_counter() - c0 < self.UPDATE_INTERVAL / 2:
+                chunk *= 2
+            if time.perf_counter() - last_upload > self.UPDATE_INTERVAL and renderer.samples_done < samples:
+                passes.write_passes(layer, renderer.passes())
+                engine.update_result(result)
+                last_upload = time.perf_counter()
+        native_passes = renderer.passes()
+        passes.write_passes(layer, native_passes)
+        engine.end_result(result)  # a cancelled render keeps its partial image
+        wall = time.perf_counter() - t0
+        spp = renderer.samples_done
+        stats = {"view_layer": self.view_layer.name, "spp": spp, "wall_seconds": wall,
+                 "cpu_seconds": time.process_time() - cpu0, "resolution": [width, height],
+                 "first_sample_seconds": first_sample, "cancelled": cancelled,
+                 "warnings": list(exported.report.warnings), **{k: v for k, v in exported.stats.items()
+                                                                 if k != "camera"}}
+        LAST_STATS.append(stats)
+        engine.update_stats("", f"Done: {spp} samples in {wall:.2f} s" + (" (cancelled)" if cancelled else ""))
+        if os.environ.get("VXPG_VERBOSE"):
+            print("VXPG:", stats)
+        return stats

@@ -1,0 +1,52 @@
+"""The one table of render passes: used by update_render_passes and by the pixel writer."""
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Pass:
+    name: str       # Blender pass name (also the key of the native pass dict)
+    channels: int
+    chan_id: str
+    type: str       # 'COLOR' | 'VECTOR' | 'VALUE'
+    enabled_by: str  # "" = always; "vl.<prop>" view layer flag; "vxpg.<prop>" our view-layer flag
+
+
+PASSES = (
+    Pass("Combined", 4, "RGBA", 'COLOR', ""),
+    Pass("Depth", 1, "Z", 'VALUE', "vl.use_pass_z"),
+    Pass("Normal", 3, "XYZ", 'VECTOR', "vl.use_pass_normal"),
+    Pass("Position", 3, "XYZ", 'VECTOR', "vl.use_pass_position"),
+    Pass("Object Index", 1, "X", 'VALUE', "vl.use_pass_object_index"),
+    Pass("Denoising Albedo", 3, "RGB", 'COLOR', "vxpg.use_pass_denoising_data"),
+    Pass("Denoising Normal", 3, "XYZ", 'VECTOR', "vxpg.use_pass_denoising_data"),
+    Pass("Sample Count", 1, "X", 'VALUE', "vxpg.use_pass_sample_count"),
+)
+
+
+def enabled(p, view_layer):
+    if not p.enabled_by:
+        return True
+    owner, prop = p.enabled_by.split(".")
+    target = view_layer if owner == "vl" else getattr(view_layer, "vxpg", None)
+    return bool(getattr(target, prop, False))
+
+
+def enabled_passes(view_layer):
+    return [p for p in PASSES if enabled(p, view_layer)]
+
+
+def register_passes(engine, scene, view_layer):
+    for p in enabled_passes(view_layer):
+        engine.register_pass(scene, view_layer, p.name, p.channels, p.chan_id, p.type)
+
+
+def write_passes(render_layer, native_passes):
+    """Fill every pass of a RenderResult layer from the native arrays (rows bottom-up)."""
+    by_name = {p.name: p for p in PASSES}
+    for rp in render_layer.passes:
+        arr = native_passes.get(rp.name)
+        if arr is None or rp.name not in by_name:
+            continue
+        if arr.shape[-1] != rp.channels:
+            continue
+        rp.rect.foreach_set(arr.reshape(-1))

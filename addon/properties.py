@@ -1,0 +1,56 @@
+"""Render settings (scene.vxpg) and per-view-layer pass toggles (view_layer.vxpg)."""
+import bpy
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty
+
+
+def _update_passes(self, context):
+    for vl in context.scene.view_layers:
+        vl.update_render_passes()
+
+
+class VXPGRenderSettings(bpy.types.PropertyGroup):
+    samples: IntProperty(name="Samples", description="Samples per pixel to render", default=64, min=1, max=1 << 24)
+    time_limit: FloatProperty(name="Time Limit", description="Stop after this many seconds (0 = no limit)",
+                              default=0.0, min=0.0, subtype='TIME_ABSOLUTE', unit='TIME_ABSOLUTE')
+    seed: IntProperty(name="Seed", description="Seed of the random number streams", default=0, min=0)
+    use_animated_seed: BoolProperty(name="Animated Seed", description="Add the frame number to the seed",
+                                    default=False)
+    max_bounces: IntProperty(name="Total", description="Maximum number of bounces", default=12, min=0, max=1024)
+    diffuse_bounces: IntProperty(name="Diffuse", description="Maximum number of diffuse bounces", default=4,
+                                 min=0, max=1024)
+    glossy_bounces: IntProperty(name="Glossy", description="Maximum number of glossy bounces", default=4,
+                                min=0, max=1024)
+    transmission_bounces: IntProperty(name="Transmission", description="Maximum number of transmission bounces",
+                                      default=12, min=0, max=1024)
+    filter_type: EnumProperty(name="Filter Type", description="Pixel filter", default='BLACKMAN_HARRIS',
+                              items=[('BOX', "Box", "Box filter"),
+                                     ('BLACKMAN_HARRIS', "Blackman-Harris", "Blackman-Harris filter")])
+    filter_width: FloatProperty(name="Width", description="Pixel filter width", default=1.5, min=0.01, max=10.0,
+                                subtype='PIXEL')
+    threads: IntProperty(name="Threads", description="Render threads (0 = all cores)", default=0, min=0, max=1024)
+    max_film_memory: FloatProperty(name="Max Film Memory", description="Refuse renders whose film would need "
+                                   "more than this many GiB", default=16.0, min=0.1)
+
+
+class VXPGViewLayerSettings(bpy.types.PropertyGroup):
+    use_pass_denoising_data: BoolProperty(name="Denoising Data", default=True, update=_update_passes,
+                                          description="Denoising Albedo and Denoising Normal passes")
+    use_pass_sample_count: BoolProperty(name="Sample Count", default=False, update=_update_passes,
+                                        description="Per-pixel number of samples")
+
+
+_classes = (VXPGRenderSettings, VXPGViewLayerSettings)
+
+
+def register():
+    for c in _classes:
+        bpy.utils.register_class(c)
+    bpy.types.Scene.vxpg = PointerProperty(type=VXPGRenderSettings)
+    bpy.types.ViewLayer.vxpg = PointerProperty(type=VXPGViewLayerSettings)
+
+
+def unregister():
+    del bpy.types.ViewLayer.vxpg
+    del bpy.types.Scene.vxpg
+    for c in reversed(_classes):
+        bpy.utils.unregister_class(c)

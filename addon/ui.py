@@ -1,0 +1,128 @@
+"""Render-properties panels, following Cycles' layout. Built-in panels that work for any engine
+(output, format, colour management, ...) are reused by adding VXPG to their COMPAT_ENGINES."""
+import bpy
+
+ENGINE = "VXPG"
+
+# Built-in panels that make no sense for VXPG (Cycles keeps a similar exclude list).
+_EXCLUDE = {
+    "DATA_PT_light", "DATA_PT_spot", "DATA_PT_area", "DATA_PT_sunlight", "DATA_PT_lightprobe",
+    "MATERIAL_PT_preview", "VIEWLAYER_PT_layer_passes", "RENDER_PT_simplify", "RENDER_PT_eevee_performance",
+    "RENDER_PT_freestyle", "EEVEE_MATERIAL_PT_context_material", "EEVEE_MATERIAL_PT_surface",
+    "EEVEE_MATERIAL_PT_settings", "EEVEE_WORLD_PT_surface",
+}
+_patched = []
+
+
+class VXPGPanel:
+    bl_space_type = 'PROPERTIES'
+    bl_region_type = 'WINDOW'
+    bl_context = "render"
+    COMPAT_ENGINES = {ENGINE}
+
+    @classmethod
+    def poll(cls, context):
+        return context.engine in cls.COMPAT_ENGINES
+
+
+class RENDER_PT_vxpg_sampling(VXPGPanel, bpy.types.Panel):
+    bl_label = "Sampling"
+
+    def draw(self, context):
+        p = context.scene.vxpg
+        layout = self.layout
+        layout.use_property_split = True
+        col = layout.column(align=True)
+        col.prop(p, "samples")
+        col.prop(p, "time_limit")
+        col = layout.column(align=True)
+        col.prop(p, "seed")
+        col.prop(p, "use_animated_seed")
+
+
+class RENDER_PT_vxpg_light_paths(VXPGPanel, bpy.types.Panel):
+    bl_label = "Light Paths"
+
+    def draw(self, context):
+        p = context.scene.vxpg
+        layout = self.layout
+        layout.use_property_split = True
+        col = layout.column(align=True, heading="Max Bounces")
+        col.prop(p, "max_bounces")
+        col.prop(p, "diffuse_bounces")
+        col.prop(p, "glossy_bounces")
+        col.prop(p, "transmission_bounces")
+
+
+class RENDER_PT_vxpg_film(VXPGPanel, bpy.types.Panel):
+    bl_label = "Film"
+    bl_options = {'DEFAULT_CLOSED'}
+
+    def draw(self, context):
+        p = context.scene.vxpg
+        layout = self.layout
+        layout.use_property_split = True
+        col = layout.column(align=True)
+        col.prop(p, "filter_type")
+        col.prop(p, "filter_width")
+        layout.prop(context.scene.render, "film_transparent", text="Transparent")
+
+
+class RENDER_PT_vxpg_performance(VXPGPanel, bpy.types.Panel):
+    bl_label = "Performance"
+    bl_options = {'DEFAULT_CLOSED'}
+
+    def draw(self, context):
+        p = context.scene.vxpg
+        layout = self.layout
+        layout.use_property_split = True
+        layout.prop(p, "threads")
+        layout.prop(p, "max_film_memory")
+        layout.prop(context.scene.render, "use_persistent_data", text="Persistent Data")
+
+
+class VIEWLAYER_PT_vxpg_passes(VXPGPanel, bpy.types.Panel):
+    bl_label = "Passes"
+    bl_context = "view_layer"
+
+    def draw(self, context):
+        vl = context.view_layer
+        layout = self.layout
+        layout.use_property_split = True
+        col = layout.column(heading="Data", align=True)
+        col.prop(vl, "use_pass_combined")
+        col.prop(vl, "use_pass_z")
+        col.prop(vl, "use_pass_normal")
+        col.prop(vl, "use_pass_position")
+        col.prop(vl, "use_pass_object_index")
+        col = layout.column(heading="VXPG", align=True)
+        col.prop(vl.vxpg, "use_pass_denoising_data")
+        col.prop(vl.vxpg, "use_pass_sample_count")
+
+
+_classes = (RENDER_PT_vxpg_sampling, RENDER_PT_vxpg_light_paths, RENDER_PT_vxpg_film, RENDER_PT_vxpg_performance,
+            VIEWLAYER_PT_vxpg_passes)
+
+
+def _builtin_panels():
+    for p in bpy.types.Panel.__subclasses__():
+        engines = getattr(p, "COMPAT_ENGINES", None)
+        if engines is not None and 'BLENDER_RENDER' in engines and p.__name__ not in _EXCLUDE:
+            yield p
+
+
+def register():
+    for c in _classes:
+        bpy.utils.register_class(c)
+    for p in _builtin_panels():
+        if ENGINE not in p.COMPAT_ENGINES:
+            p.COMPAT_ENGINES.add(ENGINE)
+            _patched.append(p)
+
+
+def unregister():
+    for p in _patched:
+        p.COMPAT_ENGINES.discard(ENGINE)
+    _patched.clear()
+    for c in reversed(_classes):
+        bpy.utils.unregister_class(c)

@@ -1,0 +1,297 @@
+"""Generate the sample scenes in sample_blends/ (run: make sample-blends).
+
+Each scene is built from nothing with bpy and saved as a .blend with VXPG as the engine:
+cornell_box, door_ajar, glossy_spheres, instances, studio.
+"""
+import math
+import os
+import sys
+
+import bpy
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+OUT = os.path.join(ROOT, "sample_blends")
+
+
+def reset():
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y = 256, 256
+    scene.render.resolution_percentage = 100
+    scene.view_settings.view_transform = 'Standard'  # linear data in the EXR either way; PNG without AgX
+    world = bpy.data.worlds.new("World")
+    scene.world = world
+    set_world(0.0)
+    return scene
+
+
+def set_world(strength, color=(1, 1, 1)):
+    w = bpy.context.scene.world
+    w.use_nodes = True
+    bg = w.node_tree.nodes.get("Background") or w.node_tree.nodes.new("ShaderNodeBackground")
+    out = next((n for n in w.node_tree.nodes if n.bl_idname == 'ShaderNodeOutputWorld'), None) \
+        or w.node_tree.nodes.new("ShaderNodeOutputWorld")
+    if not out.inputs["Surface"].is_linked:
+        w.node_tree.links.new(bg.outputs["Background"], out.inputs["Surface"])
+    bg.inputs["Color"].default_value = (*color, 1)
+    bg.inputs["Strength"].default_value = strength
+    w.color = color
+
+
+def material(name, kind="diffuse", color=(0.8, 0.8, 0.8), **kw):
+    m = bpy.data.materials.new(name)
+    m.use_nodes = True
+    nt = m.node_tree
+    nt.nodes.clear()
+    out = nt.nodes.new("ShaderNodeOutputMaterial")
+    if kind == "diffuse":
+        n = nt.nodes.new("ShaderNodeBsdfDiffuse")
+        n.inputs["Color"].default_value = (*color, 1)
+        n.inputs["Roughness"].default_value = 0.0
+        nt.links.new(n.outputs[0], out.inputs["Surface"])
+    elif kind == "principled":
+        n = nt.nodes.new("ShaderNodeBsdfPrincipled")
+        n.inputs["Base Color"].default_value = (*color, 1)
+        for k, v in kw.items():
+            n.inputs[k].default_value = v
+        nt.links.new(n.outputs[0], out.inputs["Surface"])
+    elif kind == "glass":
+        n = nt.nodes.new("ShaderNodeBsdfGlass")
+        n.inputs["Color"].default_value = (*color, 1)
+        n.inputs["IOR"].default_value = kw.get("ior", 1.45)
+        n.inputs["Roughness"].default_value = kw.get("roughness", 0.0)
+        nt.links.new(n.outputs[0], out.inputs["Surface"])
+    elif kind == "emission_front":  # one-sided emitter: Mix(Backfacing) of Emission and black
+        em = nt.nodes.new("ShaderNodeEmission")
+        em.inputs["Color"].default_value = (*color, 1)
+        em.inputs["Strength"].default_value = kw.get("strength", 1.0)
+        black = nt.nodes.new("ShaderNodeBsdfDiffuse")
+        black.inputs["Color"].default_value = (0, 0, 0, 1)
+        geo = nt.nodes.new("ShaderNodeNewGeometry")
+        mix = nt.nodes.new("ShaderNodeMixShader")
+        nt.links.new(geo.outputs["Backfacing"], mix.inputs[0])
+        nt.links.new(em.outputs[0], mix.inputs[1])
+        nt.links.new(black.outputs[0], mix.inputs[2])
+        nt.links.new(mix.outputs[0], out.inputs["Surface"])
+    m.diffuse_color = (*color, 1)
+    return m
+
+
+def mesh_object(name, verts, faces, mat=None, smooth=False):
+    me = bpy.data.meshes.new(name)
+    me.from_pydata(verts, [], faces)
+    me.update()
+    if smooth:
+        me.shade_smooth()
+    ob = bpy.data.objects.new(name, me)
+    bpy.context.scene.collection.objects.link(ob)
+    if mat:
+        me.materials.append(mat)
+    return ob
+
+
+def box(name, lo, hi, mat, rot_z=0.0, pivot=None):
+    (x0, y0, z0), (x1, y1, z1) = lo, hi
+    v = [(x0, y0, z0), (x1, y0, z0), (x1, y1, z0), (x0, y1, z0), (x0, y0, z1), (x1, y0, z1), (x1, y1, z1), (x0, y1, z1)]
+    f = [(0, 3, 2, 1), (4, 5, 6, 7), (0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6), (3, 0, 4, 7)]
+    if rot_z and pivot:
+        c, s = math.cos(rot_z), math.sin(rot_z)
+        px, py = pivot
+        v = [(px + (x - px) * c - (y - py) * s, py + (x - px) * s + (y - py) * c, z) for x, y, z in v]
+    return mesh_object(name, v, f, mat)
+
+
+def quad(name, p0, p1, p2, p3, mat):
+    return mesh_object(name, [p0, p1, p2, p3], [(0, 1, 2, 3)], mat)
+
+
+def camera(loc, look_at, lens=35.0, sensor=36.0):
+    cam = bpy.data.cameras.new("Camera")
+    cam.lens = lens
+    cam.sensor_width = sensor
+    ob = bpy.data.objects.new("Camera", cam)
+    bpy.context.scene.collection.objects.link(ob)
+    ob.location = loc
+    from mathutils import Vector
+    d = Vector(look_at) - Vector(loc)
+    ob.rotation_euler = d.to_track_quat('-Z', 'Y').to_euler()
+    bpy.context.scene.camera = ob
+    return ob
+
+
+def light(name, kind, loc, rot=(0, 0, 0), energy=10.0, **kw):
+    ld = bpy.data.lights.new(name, kind)
+    ld.energy = energy
+    for k, v in kw.items():
+        setattr(ld, k, v)
+    ob = bpy.data.objects.new(name, ld)
+    bpy.context.scene.collection.objects.link(ob)
+    ob.location = loc
+    ob.rotation_euler = rot
+    return ob
+
+
+def save(scene, name, samples=64, max_bounces=8):
+    scene.render.engine = 'VXPG' if 'VXPG' in dir(bpy.types) or _vxpg_registered() else scene.render.engine
+    if hasattr(scene, "vxpg"):
+        scene.vxpg.samples = samples
+        scene.vxpg.max_bounces = max_bounces
+        scene.vxpg.diffuse_bounces = max_bounces
+        scene.vxpg.glossy_bounces = max_bounces
+    path = os.path.join(OUT, name + ".blend")
+    bpy.ops.wm.save_as_mainfile(filepath=path, compress=True)
+    print("wrote", path)
+
+
+def _vxpg_registered():
+    return hasattr(bpy.types.Scene, "vxpg")
+
+
+def cornell_box():
+    """Diffuse-only Cornell box (1 x 1 x 1 m scaled by 2), square area light in the ceiling."""
+    scene = reset()
+    white = material("White", color=(0.73, 0.73, 0.73))
+    red = material("Red", color=(0.63, 0.065, 0.05))
+    green = material("Green", color=(0.14, 0.45, 0.091))
+    quad("Floor", (-1, -1, 0), (1, -1, 0), (1, 1, 0), (-1, 1, 0), white)
+    quad("Ceiling", (-1, -1, 2), (-1, 1, 2), (1, 1, 2), (1, -1, 2), white)
+    quad("Back", (-1, 1, 0), (1, 1, 0), (1, 1, 2), (-1, 1, 2), white)
+    quad("Left", (-1, -1, 0), (-1, 1, 0), (-1, 1, 2), (-1, -1, 2), red)
+    quad("Right", (1, -1, 0), (1, -1, 2), (1, 1, 2), (1, 1, 0), green)
+    box("TallBox", (-0.55, 0.0, 0), (0.05, 0.6, 1.2), white, rot_z=math.radians(18), pivot=(-0.25, 0.3))
+    box("ShortBox", (0.1, -0.5, 0), (0.7, 0.1, 0.6), white, rot_z=math.radians(-17), pivot=(0.4, -0.2))
+    light("Light", 'AREA', (0, 0, 1.98), energy=30.0, size=0.5)
+    camera((0, -3.9, 1.0), (0, 0, 1.0), lens=38)
+    save(scene, "cornell_box", max_bounces=8)
+
+
+def door_ajar():
+    """Two rooms joined by a door ajar by 10 degrees. The only light is in the far room and faces
+    away from the door, so everything the camera sees is lit indirectly through the gap."""
+    scene = reset()
+    wall = material("Wall", color=(0.7, 0.7, 0.7))
+    floor = material("Floor", color=(0.45, 0.35, 0.25))
+    door_m = material("Door", color=(0.6, 0.55, 0.5))
+    t = 0.1
+    # Room A: x 0..4, y 0..4, z 0..2.5 ; room B: x 4.1..7, same y/z ; shared wall x 4..4.1
+    box("FloorA", (-t, -t, -t), (7 + t, 4 + t, 0), floor)
+    box("Ceiling", (-t, -t, 2.5), (7 + t, 4 + t, 2.5 + t), wall)
+    box("WallW", (-t, -t, 0), (0, 4 + t, 2.5), wall)
+    box("WallE", (7, -t, 0), (7 + t, 4 + t, 2.5), wall)
+    box("WallS", (0, -t, 0), (7, 0, 2.5), wall)
+    box("WallN", (0, 4, 0), (7, 4 + t, 2.5), wall)
+    # shared wall with a 0.9 x 2.0 m door opening at y 2.0..2.9
+    box("Mid1", (4, 0, 0), (4.1, 2.0, 2.5), wall)
+    box("Mid2", (4, 2.9, 0), (4.1, 4, 2.5), wall)
+    box("Mid3", (4, 2.0, 2.0), (4.1, 2.9, 2.5), wall)
+    # door leaf hinged at (4.0, 2.0), swung 10 degrees into room A
+    box("Door", (3.95, 2.0, 0.0), (4.0, 2.9, 1.99), door_m, rot_z=math.radians(10), pivot=(4.0, 2.0))
+    # light in room B near the wall, facing +x (away from the door)
+    light("Lamp", 'AREA', (4.6, 2.4, 1.2), rot=(0, math.radians(90), 0), energy=30000.0, size=0.6)
+    camera((0.4, 0.5, 1.5), (4.0, 2.6, 0.9), lens=22)
+    scene.render.resolution_x, scene.render.resolution_y = 480, 270
+    save(scene, "door_ajar", samples=64, max_bounces=8)
+
+
+def glossy_spheres():
+    scene = reset()
+    set_world(0.05)
+    floor = material("Floor", color=(0.5, 0.5, 0.5))
+    metal = material("Metal", "principled", color=(0.9, 0.7, 0.3), Metallic=1.0, Roughness=0.2)
+    plastic = material("Plastic", "principled", color=(0.7, 0.05, 0.05), Roughness=0.3)
+    glass = material("Glass", "glass", color=(1, 1, 1), ior=1.45)
+    quad("Floor", (-6, -6, 0), (6, -6, 0), (6, 6, 0), (-6, 6, 0), floor)
+    for name, x, m in (("MetalSphere", -1.2, metal), ("PlasticSphere", 0.0, plastic), ("GlassSphere", 1.2, glass)):
+        bpy.ops.mesh.primitive_uv_sphere_add(segments=48, ring_count=24, radius=0.5, location=(x, 0, 0.5))
+        ob = bpy.context.active_object
+        ob.name = name
+        ob.data.materials.append(m)
+        ob.data.shade_smooth()
+    light("Light", 'AREA', (0, -0.5, 3.0), energy=80.0, size=2.0)
+    camera((0, -4.5, 1.6), (0, 0, 0.45), lens=40)
+    save(scene, "glossy_spheres", max_bounces=8)
+
+
+def instances():
+    """10,201 geometry-nodes instances of one ico sphere on a grid (Instance on Points)."""
+    scene = reset()
+    set_world(0.3, (0.6, 0.7, 1.0))
+    ground = material("Ground", color=(0.4, 0.4, 0.4))
+    ball = material("Ball", "principled", color=(0.8, 0.3, 0.1), Roughness=0.4)
+    quad("Ground", (-8, -8, 0), (8, -8, 0), (8, 8, 0), (-8, 8, 0), ground)
+    bpy.ops.mesh.primitive_ico_sphere_add(subdivisions=2, radius=0.03, location=(0, 0, -10))
+    ico = bpy.context.active_object
+    ico.name = "Ball"
+    ico.data.materials.append(ball)
+    ico.hide_render = True
+    host = mesh_object("Scatter", [(0, 0, 0)], [], None)
+    mod = host.modifiers.new("Instances", 'NODES')
+    tree = bpy.data.node_groups.new("Scatter", 'GeometryNodeTree')
+    tree.interface.new_socket("Geometry", in_out='OUTPUT', socket_type='NodeSocketGeometry')
+    out = tree.nodes.new("NodeGroupOutput")
+    grid = tree.nodes.new("GeometryNodeMeshGrid")
+    grid.inputs["Size X"].default_value = 8.0
+    grid.inputs["Size Y"].default_value = 8.0
+    grid.inputs["Vertices X"].default_value = 101
+    grid.inputs["Vertices Y"].default_value = 101
+    pts = tree.nodes.new("GeometryNodeMeshToPoints")
+    info = tree.nodes.new("GeometryNodeObjectInfo")
+    info.inputs["Object"].default_value = ico
+    iop = tree.nodes.new("GeometryNodeInstanceOnPoints")
+    tr = tree.nodes.new("GeometryNodeTransform")
+    tr.inputs["Translation"].default_value = (0, 0, 0.03)
+    tree.links.new(grid.outputs["Mesh"], pts.inputs["Mesh"])
+    tree.links.new(pts.outputs["Points"], iop.inputs["Points"])
+    tree.links.new(info.outputs["Geometry"], iop.inputs["Instance"])
+    tree.links.new(iop.outputs["Instances"], tr.inputs["Geometry"])
+    tree.links.new(tr.outputs["Geometry"], out.inputs[0])
+    mod.node_group = tree
+    light("Sun", 'SUN', (0, 0, 5), rot=(math.radians(40), 0, math.radians(30)), energy=3.0, angle=math.radians(2))
+    camera((0, -3.0, 1.2), (0, 0.5, 0), lens=35)
+    save(scene, "instances", max_bounces=6)
+
+
+def studio():
+    scene = reset()
+    set_world(0.12, (0.8, 0.85, 1.0))
+    backdrop = material("Backdrop", "principled", color=(0.8, 0.8, 0.8), Roughness=0.6)
+    plastic = material("BluePlastic", "principled", color=(0.1, 0.25, 0.8), Roughness=0.35)
+    gold = material("Gold", "principled", color=(1.0, 0.77, 0.34), Metallic=1.0, Roughness=0.25)
+    clear = material("Clear", "principled", color=(1, 1, 1), Roughness=0.05, **{"Transmission Weight": 1.0})
+    quad("Floor", (-5, -5, 0), (5, -5, 0), (5, 5, 0), (-5, 5, 0), backdrop)
+    quad("BackWall", (-5, 3, 0), (5, 3, 0), (5, 3, 4), (-5, 3, 4), backdrop)
+    bpy.ops.mesh.primitive_monkey_add(size=1.0, location=(0, 0.2, 0.8))
+    monkey = bpy.context.active_object
+    monkey.rotation_euler = (math.radians(-20), 0, 0)
+    sub = monkey.modifiers.new("Subsurf", 'SUBSURF')
+    sub.levels = sub.render_levels = 2
+    monkey.data.materials.append(plastic)
+    monkey.data.shade_smooth()
+    bpy.ops.mesh.primitive_cube_add(size=0.6, location=(-1.3, 0.4, 0.3))
+    bpy.context.active_object.data.materials.append(gold)
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=48, ring_count=24, radius=0.35, location=(1.3, 0.0, 0.35))
+    bpy.context.active_object.data.materials.append(clear)
+    bpy.context.active_object.data.shade_smooth()
+    light("Key", 'AREA', (-2.0, -2.0, 3.0), rot=(math.radians(50), 0, math.radians(-45)), energy=120.0,
+          shape='RECTANGLE', size=1.5, size_y=1.0)
+    light("Sun", 'SUN', (0, 0, 5), rot=(math.radians(30), math.radians(20), 0), energy=0.8, angle=math.radians(5))
+    camera((0, -5.0, 1.6), (0, 0.3, 0.7), lens=45)
+    scene.render.resolution_x, scene.render.resolution_y = 384, 256
+    save(scene, "studio", max_bounces=8)
+
+
+SCENES = {"cornell_box": cornell_box, "door_ajar": door_ajar, "glossy_spheres": glossy_spheres,
+          "instances": instances, "studio": studio}
+
+
+def main(argv):
+    os.makedirs(OUT, exist_ok=True)
+    sys.path.insert(0, ROOT)
+    import addon
+    addon.register()
+    for name in (argv or list(SCENES)):
+        SCENES[name]()
+
+
+if __name__ == "__main__":
+    main([a for a in sys.argv[1:] if a != "--"])
