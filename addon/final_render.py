@@ -1,10 +1,19 @@
 """Final (F12 / batch) render session: export, progressive sample passes, passes to Blender."""
 import os
+import threading
 import time
 
 from . import passes
 from .export import export_depsgraph
 from .native import core
+
+_cancel = threading.Event()
+
+
+def request_cancel():
+    """Ask the running final render to stop (like Esc); safe from any thread."""
+    _cancel.set()
+
 
 # Last render's numbers, read by the CLI and the tests (one entry per view layer rendered).
 LAST_STATS = []
@@ -66,6 +75,7 @@ class FinalRender:
 
     def run(self):
         engine, props = self.engine, self.props
+        _cancel.clear()
         t0 = time.perf_counter()
         cpu0 = time.process_time()
         width, height = resolution(self.scene)
@@ -88,7 +98,7 @@ class FinalRender:
             rate = done * width * height / max(elapsed, 1e-9) / 1e6
             engine.update_stats("", f"Sample {done}/{total} | {elapsed:.1f} s | {rate:.2f} Msamples/s")
             engine.update_progress(min(1.0, (done + frac) / max(total, 1)))
-            return not engine.test_break()
+            return not (engine.test_break() or _cancel.is_set())
 
         chunk = 1
         while renderer.samples_done < samples:

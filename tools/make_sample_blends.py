@@ -187,7 +187,7 @@ def door_ajar():
     # door leaf hinged at (4.0, 2.0), swung 10 degrees into room A
     box("Door", (3.95, 2.0, 0.0), (4.0, 2.9, 1.99), door_m, rot_z=math.radians(10), pivot=(4.0, 2.0))
     # light in room B near the wall, facing +x (away from the door)
-    light("Lamp", 'AREA', (4.6, 2.4, 1.2), rot=(0, math.radians(90), 0), energy=30000.0, size=0.6)
+    light("Lamp", 'AREA', (4.6, 2.4, 1.2), rot=(0, math.radians(90), 0), energy=300.0, size=0.6)
     camera((0.4, 0.5, 1.5), (4.0, 2.6, 0.9), lens=22)
     scene.render.resolution_x, scene.render.resolution_y = 480, 270
     save(scene, "door_ajar", samples=64, max_bounces=8)

@@ -39,7 +39,7 @@ def export_light(scn, obj, matrix_world, report):
     strength = _strength(light)
     if not all(math.isfinite(v) for v in strength) or max(strength) <= 0:
         return False
-    d = {"pos": tuple(pos), "n": tuple(down)}
+    d = {"pos": tuple(pos), "n": tuple(down), "visible_camera": bool(getattr(obj, "visible_camera", True))}
     t = light.type
     if t in ('POINT', 'SPOT'):
         r = max(0.0, light.shadow_soft_size)

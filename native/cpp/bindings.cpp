@@ -99,6 +99,7 @@ Light parse_light(const nb::dict& d) {
   l.cos_spread = get_f(d, "cos_spread", 1);
   l.spot_cos = get_f(d, "spot_cos", -1);
   l.spot_smooth = get_f(d, "spot_smooth", 0);
+  l.visible_camera = !d.contains("visible_camera") || nb::cast<bool>(d["visible_camera"]);
   if (l.type == LightType::Rect) l.area = 4 * length(cross(l.axis_u, l.axis_v));
   if (l.type == LightType::Ellipse) l.area = kPi * length(cross(l.axis_u, l.axis_v));
   if (!is_finite(l.L) || !is_finite(l.pos) || !is_finite(l.n)) throw std::invalid_argument("light with non-finite parameters");

@@ -26,6 +26,7 @@ PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 
     float t_geo = hit ? h.t : kInf;
     // Lights are not in the BVH and do not occlude: add every analytic light crossed first.
     for (int li : scene.analytic_lights()) {
+      if (bounce == 0 && !lights[li].visible_camera) continue;
       float t = intersect_light(lights[li], o, d);
       if (t < t_geo && t >= tmin) {
         Color Le = light_emitted(lights[li], o, d, t);

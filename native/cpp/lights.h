@@ -22,6 +22,7 @@ struct Light {
   Color L_back{0};  // triangle: radiance of the back side
   int sides = 1;    // triangle: emission sampling sides mask (1 front, 2 back)
   float power = 0;  // importance for light selection
+  bool visible_camera = true;  // Blender's object ray visibility for camera rays
   bool delta() const {
     return ((type == LightType::Point || type == LightType::Spot) && radius <= 0) ||
            (type == LightType::Sun && cos_spread >= 1.0f);

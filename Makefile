@@ -1,0 +1,98 @@
+# VXPG — two commands do all set-up on a fresh Debian 12 machine:
+#   make demo   # builds everything, renders sample_blends/door_ajar.blend to build/demo/door_ajar.{exr,png}
+#   make test   # builds everything, runs the tests under Blender 5.3 (Python 3.13) and 4.5 LTS (Python 3.11)
+SHELL := /bin/bash
+ROOT := $(CURDIR)
+PY313 ?= $(shell PYENV_VERSION=3.13.0 pyenv which python 2>/dev/null || command -v python3.13)
+PY311 ?= $(shell PYENV_VERSION=3.11.7 pyenv which python 2>/dev/null || command -v python3.11)
+V313 := build/venv313
+V311 := build/venv311
+REQS := numpy pytest OpenEXR==3.5.3 scikit-build-core==1.2.0 nanobind==3.1.0 auditwheel==6.8.2 patchelf==0.19.3.0 \
+        ninja scipy pillow matplotlib
+BPY313 := bpy==5.3.0
+BPY311 := bpy==4.5.15
+VERSION := 0.1.0
+WHEEL313 := wheels/vxpg_core-$(VERSION)-cp313-cp313-manylinux_2_34_x86_64.whl
+WHEEL311 := wheels/vxpg_core-$(VERSION)-cp311-cp311-manylinux_2_34_x86_64.whl
+NATIVE_SRC := $(wildcard native/cpp/*.cpp native/cpp/*.h) native/CMakeLists.txt native/pyproject.toml \
+              native/src/vxpg_core/__init__.py
+EMBREE := build/deps/embree4/lib/libembree4.so.4
+export BLENDER_USER_RESOURCES := $(ROOT)/build/blender_user
+BLEND ?= sample_blends/door_ajar.blend
+OUT ?= build/render/out.exr
+ARGS ?=
+PYTEST_ARGS ?=
+
+.PHONY: all demo test test313 test311 render extension bench sample-blends clean toolchain
+
+all: build/.installed313
+
+toolchain:
+	@command -v g++ >/dev/null && command -v cmake >/dev/null || { echo "error: g++ and cmake are required (apt-get install g++ cmake)"; exit 1; }
+	@test -n "$(PY313)" || { echo "error: Python 3.13 not found (pyenv install 3.13.0 or set PY313=...)"; exit 1; }
+
+$(V313)/.ok: | toolchain
+	$(PY313) -m venv $(V313)
+	$(V313)/bin/pip install -q --upgrade pip
+	$(V313)/bin/pip install -q $(BPY313) $(REQS) flip-evaluator
+	touch $@
+
+$(V311)/.ok: | toolchain
+	@test -n "$(PY311)" || { echo "error: Python 3.11 not found (pyenv install 3.11.7 or set PY311=...)"; exit 1; }
+	$(PY311) -m venv $(V311)
+	$(V311)/bin/pip install -q --upgrade pip
+	$(V311)/bin/pip install -q $(BPY311) $(REQS)
+	touch $@
+
+$(EMBREE): tools/fetch_embree.sh | $(V313)/.ok
+	PY=$(V313)/bin/python PATCHELF=$(V313)/bin/patchelf tools/fetch_embree.sh
+
+# Build + bundle Embree/TBB into a self-contained manylinux wheel (auditwheel repair).
+define build_wheel
+	rm -rf build/dist$(1) && mkdir -p wheels
+	$(2)/bin/pip wheel ./native --no-build-isolation --no-deps -q -w build/dist$(1)
+	PATH=$(ROOT)/$(2)/bin:$$PATH LD_LIBRARY_PATH=$(ROOT)/build/deps/embree4/lib \
+	  $(2)/bin/auditwheel repair -w wheels build/dist$(1)/*.whl
+	test -f $(3)
+endef
+
+$(WHEEL313): $(NATIVE_SRC) $(EMBREE) | $(V313)/.ok
+	$(call build_wheel,313,$(V313),$@)
+$(WHEEL311): $(NATIVE_SRC) $(EMBREE) | $(V311)/.ok
+	$(call build_wheel,311,$(V311),$@)
+
+build/.installed313: $(WHEEL313)
+	$(V313)/bin/pip install -q --force-reinstall --no-deps $(WHEEL313)
+	touch $@
+build/.installed311: $(WHEEL311)
+	$(V311)/bin/pip install -q --force-reinstall --no-deps $(WHEEL311)
+	touch $@
+
+demo: build/.installed313
+	$(V313)/bin/python tools/vxpg_render.py sample_blends/door_ajar.blend --out build/demo/door_ajar.exr
+
+render: build/.installed313
+	$(V313)/bin/python tools/vxpg_render.py $(BLEND) --out $(OUT) $(ARGS)
+
+# The extension zip needs both wheels; tests build it too (tests/test_extension.py).
+extension: $(WHEEL313) $(WHEEL311) | $(V313)/.ok
+	mkdir -p dist
+	$(V313)/bin/python $$($(V313)/bin/python -c "import bpy,os;print(os.path.join(os.path.dirname(bpy.__file__),'5.3','scripts','addons_core','bl_pkg','cli','blender_ext.py'))") \
+	  build --source-dir . --output-dir dist
+
+test: test313 test311
+
+test313: build/.installed313 $(WHEEL311)
+	$(V313)/bin/python -m pytest tests -q -ra $(PYTEST_ARGS)
+
+test311: build/.installed311
+	$(V311)/bin/python -m pytest tests -q -ra $(PYTEST_ARGS)
+
+bench: build/.installed313
+	$(V313)/bin/python bench/bench_throughput.py
+
+sample-blends: build/.installed313
+	$(V313)/bin/python tools/make_sample_blends.py
+
+clean:
+	rm -rf build/dist* build/native wheels dist build/.installed*

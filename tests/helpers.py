@@ -1,0 +1,85 @@
+"""Shared test helpers: scene building, rendering through Blender, EXR reading, statistics."""
+import math
+import os
+import sys
+import tempfile
+
+import bpy
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+SAMPLE_BLENDS = os.path.join(ROOT, "sample_blends")
+sys.path.insert(0, os.path.join(ROOT, "tools"))
+
+import make_sample_blends as msb  # noqa: E402  (scene-building helpers shared with the generator)
+import vxpg_render  # noqa: E402
+
+
+def open_sample(name):
+    bpy.ops.wm.open_mainfile(filepath=os.path.join(SAMPLE_BLENDS, name + ".blend"))
+    return bpy.context.scene
+
+
+def read_exr(path):
+    """Multilayer EXR -> {channel name: (H, W) float32 array}, rows bottom-up like RenderPass.rect."""
+    import OpenEXR
+    with OpenEXR.File(path, separate_channels=True) as f:
+        return {n: np.asarray(c.pixels)[::-1].copy() for p in f.parts for n, c in p.channels.items()}
+
+
+def render_to_exr(scene, path=None):
+    """Render the scene through bpy.ops.render.render(write_still) to a multilayer EXR and read it."""
+    if path is None:
+        path = os.path.join(tempfile.mkdtemp(prefix="vxpg_test_"), "out.exr")
+    vxpg_render.set_exr(scene)
+    scene.render.use_file_extension = False
+    scene.render.filepath = path
+    bpy.ops.render.render(write_still=True)
+    return read_exr(path)
+
+
+def layer_pass(channels, name, layer="ViewLayer", chans="RGB"):
+    return np.stack([channels[f"{layer}.{name}.{c}"] for c in chans], axis=-1)
+
+
+def render_combined(scene, engine='VXPG', samples=16, seed=0, **cycles_extra):
+    """Combined RGB (H, W, 3) of a render with VXPG or Cycles at the scene's VXPG settings."""
+    scene.vxpg.samples = samples
+    scene.vxpg.seed = seed
+    if engine == 'CYCLES':
+        vxpg_render.configure_cycles(scene)
+        for k, v in cycles_extra.items():
+            setattr(scene.cycles, k, v)
+    else:
+        scene.render.engine = 'VXPG'
+    ch = render_to_exr(scene)
+    return layer_pass(ch, "Combined")
+
+
+def block_means(img, b=8):
+    h, w = img.shape[:2]
+    h2, w2 = h // b * b, w // b * b
+    x = img[:h2, :w2]
+    return x.reshape(h2 // b, b, w2 // b, b, *x.shape[2:]).mean(axis=(1, 3))
+
+
+def chi2_sf(stat, dof):
+    from scipy.stats import chi2
+    return float(chi2.sf(stat, dof))
+
+
+def two_sample_block_test(a_runs, b_runs, b=8, alpha=0.01):
+    """Welch-style test per block over independent replicate renders (lists of (H,W,3) images).
+    Returns (worst |t|, critical t with Bonferroni correction, number of blocks)."""
+    from scipy.stats import t as tdist
+    A = np.stack([block_means(x, b) for x in a_runs])
+    B = np.stack([block_means(x, b) for x in b_runs])
+    na, nb = len(a_runs), len(b_runs)
+    va, vb = A.var(axis=0, ddof=1) / na, B.var(axis=0, ddof=1) / nb
+    se = np.sqrt(va + vb) + 1e-12
+    tstat = np.abs(A.mean(0) - B.mean(0)) / se
+    dof = (va + vb) ** 2 / (va ** 2 / (na - 1) + vb ** 2 / (nb - 1) + 1e-30)
+    dof = np.maximum(dof, 1.0)
+    m = tstat.size
+    crit = tdist.ppf(1 - alpha / (2 * m), dof)
+    return tstat, crit, m
