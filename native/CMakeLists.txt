@@ -13,6 +13,7 @@ execute_process(COMMAND "${Python_EXECUTABLE}" -m nanobind --cmake_dir
 find_package(nanobind CONFIG REQUIRED)
 find_package(Threads REQUIRED)
 
+# NOMINSIZE: nanobind would otherwise build the whole module with -Os (no inlining).
 # Embree 4: headers and link library prepared by tools/fetch_embree.sh (never committed).
 set(EMBREE4_ROOT "${CMAKE_CURRENT_SOURCE_DIR}/../build/deps/embree4" CACHE PATH "prepared Embree 4 (include/, lib/)")
 set(EMBREE4_INCLUDE_DIR "${EMBREE4_ROOT}/include" CACHE PATH "directory containing embree4/rtcore.h")
@@ -24,7 +25,12 @@ add_library(embree4 SHARED IMPORTED)
 set_target_properties(embree4 PROPERTIES IMPORTED_LOCATION "${EMBREE4_LIBRARY}"
                       INTERFACE_INCLUDE_DIRECTORIES "${EMBREE4_INCLUDE_DIR}")
 
-nanobind_add_module(_core NB_STATIC
+option(VXPG_NOSTRIP "keep symbols (profiling with perf/callgrind)" OFF)
+set(VXPG_STRIP_OPT "")
+if(VXPG_NOSTRIP)
+  set(VXPG_STRIP_OPT NOSTRIP)
+endif()
+nanobind_add_module(_core NB_STATIC NOMINSIZE ${VXPG_STRIP_OPT}
   cpp/bindings.cpp cpp/bsdf.cpp cpp/lights.cpp cpp/scene.cpp cpp/integrator.cpp cpp/renderer.cpp cpp/selfcheck.cpp)
 target_link_libraries(_core PRIVATE embree4 Threads::Threads ${CMAKE_DL_LIBS})
 target_compile_options(_core PRIVATE -Wall -Wextra -Wno-unused-parameter)

@@ -23,11 +23,10 @@ def _attr(mesh, name, prop, dtype, count, width=1):
     return buf
 
 
-def mesh_arrays(mesh):
-    """Return dict of arrays for a bpy Mesh (evaluated)."""
+def mesh_arrays(mesh, need_uvs=False):
+    """Return dict of arrays for a bpy Mesh (evaluated). UVs cost ~0.06 s per 1M triangles and no
+    material reads them yet, so they are exported only on request."""
     nv = len(mesh.vertices)
-    if hasattr(mesh, "calc_loop_triangles"):
-        mesh.calc_loop_triangles()
     ntri = len(mesh.loop_triangles)
     if nv == 0 or ntri == 0:
         return None
@@ -61,7 +60,7 @@ def mesh_arrays(mesh):
         corner_normals = cn.reshape(-1, 3)[tri_loops]
     # 'FACE': flat shading, the geometric normal is the shading normal.
     uvs = None
-    if mesh.uv_layers.active is not None:
+    if need_uvs and mesh.uv_layers.active is not None:
         uv = np.empty(len(mesh.loops) * 2, np.float32)
         mesh.uv_layers.active.uv.foreach_get("vector", uv)
         uvs = np.ascontiguousarray(uv.reshape(-1, 2)[tri_loops])

@@ -125,7 +125,9 @@ void Scene::commit() {
     materials_.push_back(def);
   }
   top_ = rtcNewScene(device_);
-  rtcSetSceneBuildQuality(top_, RTC_BUILD_QUALITY_MEDIUM);
+  // High-quality BVHs trace faster but build ~3x slower: keep big scenes fast to start.
+  rtcSetSceneBuildQuality(top_, num_triangles() < 200000 ? RTC_BUILD_QUALITY_HIGH
+                          : num_triangles() < 500000 ? RTC_BUILD_QUALITY_MEDIUM : RTC_BUILD_QUALITY_LOW);
   for (size_t ii = 0; ii < instances_.size(); ++ii) {
     Instance& in = instances_[ii];
     Mesh& m = *meshes_[in.mesh];

@@ -1,0 +1,55 @@
+"""Shared benchmark plumbing: run the CLI in a subprocess (one process per render, so process CPU
+time is the render's own), machine description, markdown tables."""
+import json
+import os
+import platform
+import subprocess
+import sys
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+PY = sys.executable
+CLI = os.path.join(ROOT, "tools", "vxpg_render.py")
+RESULTS = os.path.join(ROOT, "bench", "results")
+
+
+def run_cli(blend, out, engine="VXPG", samples=None, resolution=None, seed=None, time_limit=None, sets=(),
+            png=False):
+    cmd = [PY, CLI, blend, "--out", out, "--engine", engine]
+    if samples is not None:
+        cmd += ["--samples", str(samples)]
+    if resolution:
+        cmd += ["--resolution", str(resolution[0]), str(resolution[1])]
+    if seed is not None:
+        cmd += ["--seed", str(seed)]
+    if time_limit is not None:
+        cmd += ["--time-limit", str(time_limit)]
+    for s in sets:
+        cmd += ["--set", s]
+    if not png:
+        cmd.append("--no-png")
+    p = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
+    lines = [ln for ln in p.stdout.strip().splitlines() if ln.startswith("{")]
+    if p.returncode != 0 or not lines:
+        raise RuntimeError(f"render failed ({p.returncode}): {' '.join(cmd)}\n{p.stdout[-2000:]}\n{p.stderr[-2000:]}")
+    return json.loads(lines[-1])
+
+
+def machine():
+    cpu = "unknown"
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next(ln.split(":", 1)[1].strip() for ln in f if ln.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    return {"cpu": cpu, "cores": os.cpu_count(), "load": os.getloadavg(), "python": platform.python_version()}
+
+
+def bounce_sets(n):
+    return [f"max_bounces={n}", f"diffuse_bounces={n}", f"glossy_bounces={n}", f"transmission_bounces={n}"]
+
+
+def md_table(header, rows):
+    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for r in rows:
+        out.append("| " + " | ".join(str(x) for x in r) + " |")
+    return "\n".join(out)
