@@ -14,7 +14,7 @@ BPY311 := bpy==4.5.15
 VERSION := 0.1.0
 WHEEL313 := wheels/vxpg_core-$(VERSION)-cp313-cp313-manylinux_2_34_x86_64.whl
 WHEEL311 := wheels/vxpg_core-$(VERSION)-cp311-cp311-manylinux_2_34_x86_64.whl
-NATIVE_SRC := $(wildcard native/cpp/*.cpp native/cpp/*.h) native/CMakeLists.txt native/pyproject.toml \
+NATIVE_SRC := $(wildcard native/cpp/*.cpp native/cpp/*.h native/cpp/guiding/*.cpp native/cpp/guiding/*.h) native/CMakeLists.txt native/pyproject.toml \
               native/src/vxpg_core/__init__.py
 EMBREE := build/deps/embree4/lib/libembree4.so.4
 export BLENDER_USER_RESOURCES := $(ROOT)/build/blender_user

@@ -58,7 +58,13 @@ def settings_dict(scene, props):
     return {"max_bounces": props.max_bounces, "diffuse_bounces": props.diffuse_bounces,
             "glossy_bounces": props.glossy_bounces, "transmission_bounces": props.transmission_bounces,
             "film_transparent": bool(scene.render.film_transparent), "seed": int(seed) & 0x7FFFFFFF,
-            "filter_type": FILTERS[props.filter_type], "filter_width": float(props.filter_width)}
+            "filter_type": FILTERS[props.filter_type], "filter_width": float(props.filter_width),
+            "guiding": bool(props.use_guiding), "guiding_resolution": props.guiding_resolution,
+            "guiding_fit_to_primary": bool(props.guiding_fit_to_primary),
+            "guiding_superpixel_size": props.guiding_superpixel_size, "guiding_supervoxels": props.guiding_supervoxels,
+            "guiding_fuzzy": bool(props.guiding_fuzzy), "guiding_mode": props.guiding_mode,
+            "guiding_second_bounce": bool(props.guiding_second_bounce), "guiding_mis": props.guiding_mis,
+            "guiding_global_only": bool(props.guiding_global_only)}
 
 
 class FinalRender:
@@ -85,7 +91,8 @@ class FinalRender:
         for w in exported.report.warnings:
             engine.report({'WARNING'}, w)
             print(w)
-        renderer = core().Renderer(exported.scene, settings_dict(self.scene, props))
+        engine.update_stats("", "Preparing guide" if props.use_guiding else "Preparing")
+        renderer = core().Renderer(exported.scene, settings_dict(self.scene, props), props.threads)
         result = engine.begin_result(0, 0, width, height, layer=self.view_layer.name)
         layer = result.layers[0]
         samples, time_limit = props.samples, props.time_limit

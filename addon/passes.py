@@ -20,6 +20,12 @@ PASSES = (
     Pass("Denoising Albedo", 3, "RGB", 'COLOR', "vxpg.use_pass_denoising_data"),
     Pass("Denoising Normal", 3, "XYZ", 'VECTOR', "vxpg.use_pass_denoising_data"),
     Pass("Sample Count", 1, "X", 'VALUE', "vxpg.use_pass_sample_count"),
+    # Guiding debug passes (what the guide learned).
+    Pass("VXPG Superpixel", 3, "RGB", 'COLOR', "vxpg.use_pass_guiding_debug"),
+    Pass("VXPG Supervoxel", 3, "RGB", 'COLOR', "vxpg.use_pass_guiding_debug"),
+    Pass("VXPG Voxel Importance", 1, "X", 'VALUE', "vxpg.use_pass_guiding_debug"),
+    Pass("VXPG Guide PDF", 1, "X", 'VALUE', "vxpg.use_pass_guiding_debug"),
+    Pass("VXPG Guided Acceptance", 1, "X", 'VALUE', "vxpg.use_pass_guiding_debug"),
 )
 
 

@@ -28,6 +28,29 @@ class VXPGRenderSettings(bpy.types.PropertyGroup):
     filter_width: FloatProperty(name="Width", description="Pixel filter width", default=1.5, min=0.01, max=10.0,
                                 subtype='PIXEL')
     threads: IntProperty(name="Threads", description="Render threads (0 = all cores)", default=0, min=0, max=1024)
+    # Voxel Path Guiding (Lu et al. 2024)
+    use_guiding: BoolProperty(name="Path Guiding", description="Voxel Path Guiding of the first bounce",
+                              default=True)
+    guiding_resolution: IntProperty(name="Voxel Resolution", description="Guiding voxels per axis", default=64,
+                                    min=32, max=256)
+    guiding_fit_to_primary: BoolProperty(name="Fit to Camera Hits", description="Fit the voxel grid to the "
+                                         "surfaces the camera sees (plus a margin) instead of the whole scene; "
+                                         "useful with huge ground planes", default=False)
+    guiding_superpixel_size: IntProperty(name="Superpixel Size", description="Superpixel tile size in pixels",
+                                         default=32, min=4, max=256, subtype='PIXEL')
+    guiding_supervoxels: IntProperty(name="Supervoxels", description="Number of supervoxel clusters", default=32,
+                                     min=1, max=256)
+    guiding_fuzzy: BoolProperty(name="Fuzzy Superpixels", description="Choose among the 4 nearest superpixels "
+                                "(removes superpixel-boundary artefacts)", default=True)
+    guiding_mode: EnumProperty(name="Mode", default='PROGRESSIVE', items=[
+        ('PROGRESSIVE', "Progressive", "Learn from earlier sample passes' own first-bounce samples (no extra rays)"),
+        ('REFERENCE', "Reference", "A separate injection sample and a full rebuild every pass, like the paper")])
+    guiding_second_bounce: BoolProperty(name="Second Bounce", description="Also guide the second bounce with the "
+                                        "global voxel distribution", default=False)
+    guiding_mis: EnumProperty(name="MIS Heuristic", default='POWER', items=[
+        ('POWER', "Power", "Power heuristic (beta = 2)"), ('BALANCE', "Balance", "Balance heuristic")])
+    guiding_global_only: BoolProperty(name="Global Voxels Only", description="Ablation: ignore superpixels and "
+                                      "supervoxels, sample voxels by importance only", default=False)
     max_film_memory: FloatProperty(name="Max Film Memory", description="Refuse renders whose film would need "
                                    "more than this many GiB", default=16.0, min=0.1)
 
@@ -35,6 +58,9 @@ class VXPGRenderSettings(bpy.types.PropertyGroup):
 class VXPGViewLayerSettings(bpy.types.PropertyGroup):
     use_pass_denoising_data: BoolProperty(name="Denoising Data", default=True, update=_update_passes,
                                           description="Denoising Albedo and Denoising Normal passes")
+    use_pass_guiding_debug: BoolProperty(name="Guiding Debug", default=False, update=_update_passes,
+                                         description="Superpixel, supervoxel, voxel importance, guide pdf and "
+                                         "guided acceptance passes")
     use_pass_sample_count: BoolProperty(name="Sample Count", default=False, update=_update_passes,
                                         description="Per-pixel number of samples")
 

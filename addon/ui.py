@@ -40,6 +40,31 @@ class RENDER_PT_vxpg_sampling(VXPGPanel, bpy.types.Panel):
         col.prop(p, "use_animated_seed")
 
 
+class RENDER_PT_vxpg_guiding(VXPGPanel, bpy.types.Panel):
+    bl_label = "Guiding"
+
+    def draw_header(self, context):
+        self.layout.prop(context.scene.vxpg, "use_guiding", text="")
+
+    def draw(self, context):
+        p = context.scene.vxpg
+        layout = self.layout
+        layout.use_property_split = True
+        layout.active = p.use_guiding
+        col = layout.column(align=True)
+        col.prop(p, "guiding_mode")
+        col.prop(p, "guiding_resolution")
+        col.prop(p, "guiding_fit_to_primary")
+        col = layout.column(align=True)
+        col.prop(p, "guiding_superpixel_size")
+        col.prop(p, "guiding_supervoxels")
+        col.prop(p, "guiding_fuzzy")
+        col = layout.column(align=True)
+        col.prop(p, "guiding_mis")
+        col.prop(p, "guiding_second_bounce")
+        col.prop(p, "guiding_global_only")
+
+
 class RENDER_PT_vxpg_light_paths(VXPGPanel, bpy.types.Panel):
     bl_label = "Light Paths"
 
@@ -98,9 +123,10 @@ class VIEWLAYER_PT_vxpg_passes(VXPGPanel, bpy.types.Panel):
         col = layout.column(heading="VXPG", align=True)
         col.prop(vl.vxpg, "use_pass_denoising_data")
         col.prop(vl.vxpg, "use_pass_sample_count")
+        col.prop(vl.vxpg, "use_pass_guiding_debug")
 
 
-_classes = (RENDER_PT_vxpg_sampling, RENDER_PT_vxpg_light_paths, RENDER_PT_vxpg_film, RENDER_PT_vxpg_performance,
+_classes = (RENDER_PT_vxpg_sampling, RENDER_PT_vxpg_guiding, RENDER_PT_vxpg_light_paths, RENDER_PT_vxpg_film, RENDER_PT_vxpg_performance,
             VIEWLAYER_PT_vxpg_passes)
 
 

@@ -53,7 +53,7 @@ def main():
         for rep in range(reps):
             for engine in ("VXPG", "CYCLES"):  # interleaved A B A B
                 r = run_cli(blend, os.path.join(tmp, f"{scene}_{engine}.exr"), engine, samples=spp[engine],
-                            resolution=res, seed=rep, sets=bounce_sets(BOUNCES))
+                            resolution=res, seed=rep, sets=bounce_sets(BOUNCES) + ["use_guiding=0"])
                 rates[engine].append(r["spp"] / r["cpu_seconds"])
                 results.append({"scene": scene, "resolution": res, "engine": engine, **r})
         v, c = max(rates["VXPG"]), max(rates["CYCLES"])
@@ -63,11 +63,11 @@ def main():
     # Time to first sample with ~1M triangles.
     big = os.path.join(tmp, "million.blend")
     make_million_triangle_blend(big)
-    first = run_cli(big, os.path.join(tmp, "million_vxpg.exr"), "VXPG", samples=1, resolution=(256, 256))
+    first = run_cli(big, os.path.join(tmp, "million_vxpg.exr"), "VXPG", samples=1, resolution=(256, 256), sets=["use_guiding=0"])
     cyc1 = run_cli(big, os.path.join(tmp, "million_cyc.exr"), "CYCLES", samples=1, resolution=(64, 64))
     empty = os.path.join(ROOT, "sample_blends", "cornell_box.blend")
     cyc0 = run_cli(empty, os.path.join(tmp, "empty_cyc.exr"), "CYCLES", samples=1, resolution=(64, 64))
-    vx0 = run_cli(empty, os.path.join(tmp, "empty_vx.exr"), "VXPG", samples=1, resolution=(256, 256))
+    vx0 = run_cli(empty, os.path.join(tmp, "empty_vx.exr"), "VXPG", samples=1, resolution=(256, 256), sets=["use_guiding=0"])
     md = [f"# Throughput: VXPG path tracer vs Cycles CPU\n",
           f"Measured {time.strftime('%Y-%m-%d %H:%M')} on {info['cpu']} ({info['cores']} cores), load average "
           f"{info['load'][0]:.2f}/{info['load'][1]:.2f}/{info['load'][2]:.2f}. {BOUNCES} bounces (total, diffuse, "

@@ -1,8 +1,10 @@
 """Chi-square tests of the BSDF and light samplers against their pdfs (after Mitsuba 3's
 ChiSquareTest): sampled directions are histogrammed on a (z = cos theta, phi) grid over the whole
-sphere, the expected count of each cell is n times the pdf integrated over the cell (Gauss-Legendre),
-cells with an expected count below 5 are pooled, and the chi-square p-value must exceed a
-significance level that is Sidak-corrected for the number of chi-square cases in this file.
+sphere, the expected count of each cell is n times the pdf integrated over the cell (Gauss-Legendre
+product rule for the smooth BSDF pdfs; midpoint rule, refined on the outline, for area lights; the
+edge of cone-shaped lights is made a cell boundary), cells with an expected count below 5 are
+pooled, and the chi-square p-value must exceed a significance level that is Sidak-corrected for the
+number of chi-square cases in this file.
 
 Samples that fail (BSDF 'ok' = 0, light pdf 0) are missing probability mass: expected counts are
 n * integral(pdf) over the cell (never renormalised), and the pdf's integral over the sphere must
@@ -121,7 +123,7 @@ class Grid:
         return np.bincount(iz * self.shape[1] + ip, minlength=self.shape[0] * self.shape[1]).reshape(self.shape)
 
 
-def uniform_grid(nz=64, nphi=128, R=np.eye(3), ires=6):
+def uniform_grid(nz=64, nphi=128, R=np.eye(3), ires=10):
     return Grid(edges(nz), edges(nphi, 0, 2 * np.pi), R, ires)
 
 
@@ -210,13 +212,13 @@ BSDF_CASES = {
     "mix_diffuse_glossy": (side(closure("diffuse", weight=0.5, base=BASE),
                                 closure("glossy", weight=0.5, base=(0.9, 0.9, 0.9), roughness=0.4)), sph(50, -20)),
 }
-N_CHI2_CASES = None  # set below once the light cases are known
+N_CHI2_CASES = None  # BSDF + light chi-square cases, set once the light cases are defined
 
 
 @functools.lru_cache(maxsize=None)
 def bsdf_run(name):
     sd, wo = BSDF_CASES[name]
-    rng = np.random.default_rng(abs(hash(name)) % (2 ** 32) if False else list(BSDF_CASES).index(name) + 1)
+    rng = np.random.default_rng(1 + list(BSDF_CASES).index(name))
     u = f32(rng.random((N_SAMPLES, 3)))
     s = vx.bsdf_sample(sd, wo, u)
     grid = uniform_grid()
@@ -288,7 +290,7 @@ def fresnel_dielectric(cos_i, eta):
     return (rs * rs + rp * rp) / 2
 
 
-@pytest.mark.parametrize("theta", [35.0, 70.0, 150.0, 140.0])
+@pytest.mark.parametrize("theta", [35.0, 70.0, 150.0, 140.0, 130.0])  # > 90: from inside; 130: total internal reflection
 def test_smooth_glass_fresnel_split(theta):
     base = (0.9, 0.7, 0.5)
     sd = side(closure("glass", base=base, roughness=0.0, ior=1.5))
@@ -344,7 +346,7 @@ def make_scene(lights=(), world=None, triangles=None, emission_sampling="BOTH"):
     if world is not None:
         s.set_world(list(world))
     if triangles is not None:
-        mid = s.add_material({"front": {"closures": [], "emission": (1.0, 0.8, 0.6)},
+        mid = s.add_material({"front": {"closures": [], "emission": TRI_L},
                               "emission_sampling": emission_sampling})
         tri = np.arange(3 * len(triangles), dtype=np.uint32).reshape(-1, 3)
         m = s.add_mesh(f32(np.asarray(triangles).reshape(-1, 3)), tri)
@@ -372,7 +374,7 @@ P0 = np.array([0.1, -0.2, 0.3])
 SPOT_COS, SPOT_BLEND = math.cos(math.radians(30)), 0.5
 SPOT_POS = np.array([0.0, 0.0, 3.0])
 SPOT_AXIS = unit([0.0, 0.0, -1.0])
-P_SPOT = SPOT_POS + 2.5 * unit([math.sin(math.radians(28)), 0, -math.cos(math.radians(28))])
+P_SPOT = SPOT_POS + 2.5 * unit([math.sin(math.radians(26)), 0, -math.cos(math.radians(26))])  # in the blend ring
 RECT = dict(type="RECT", L=(2.0, 2.0, 2.0), pos=(0.4, 0.3, 2.0), n=(0, 0, -1), axis_u=(0.6, 0, 0), axis_v=(0, 0.35, 0))
 ELL_N = unit([0.3, 0.2, -1])
 ELL_U = 0.7 * unit(np.cross(ELL_N, [1, 0, 0]))
@@ -384,7 +386,8 @@ SPHERE = dict(type="POINT", L=(3.0, 3.0, 3.0), pos=tuple(SPHERE_C), radius=0.3)
 SUN_N = unit([0.3, -0.2, 1.0])
 SUN_HALF = math.radians(5.0)  # Blender sun angle 10 degrees = angular diameter
 TRI = np.array([[0.0, 0.0, 1.0], [1.2, 0.1, 1.1], [0.2, 0.9, 1.3]])  # normal ~ +z; P0 is behind it
-TRI_SIDES = [0.0, 0.0, 0.0]
+TRI_L = (1.0, 0.8, 0.6)
+P_TRI_FRONT = np.array([0.3, 0.4, 2.4])
 TWO_RECT = dict(type="RECT", L=(4.0, 4.0, 4.0), pos=tuple(P0 + 2.0 * unit([-0.6, 0, 0.8])),
                 n=tuple(-unit([-0.6, 0, 0.8])), axis_u=(0, 0.5, 0), axis_v=tuple(0.3 * unit([0.8, 0, 0.6])))
 TWO_SPHERE_C = P0 + 2.0 * unit([0.6, 0, 0.8])
@@ -408,6 +411,8 @@ def light_cases():
                                       max_angle(P0, np.array(ELLIPSE["pos"]) - P0, rect_outline(ELLIPSE["pos"], ELL_U, ELL_V, True)))),
         "triangle_both_from_behind": (lambda: make_scene(triangles=TRI, emission_sampling="BOTH"), P0,
                                       lambda: cone_grid(TRI.mean(0) - P0, max_angle(P0, TRI.mean(0) - P0, TRI))),
+        "triangle_front_from_front": (lambda: make_scene(triangles=TRI, emission_sampling="FRONT"), P_TRI_FRONT,
+                                      lambda: cone_grid(TRI.mean(0) - P_TRI_FRONT, max_angle(P_TRI_FRONT, TRI.mean(0) - P_TRI_FRONT, TRI))),
         "world": (lambda: make_scene(world=(0.3, 0.4, 0.5)), P0, lambda: uniform_grid(48, 96, frame([0.2, 0.3, 1]), 4)),
         "two_lights": (
             lambda: make_scene([dict(type="POINT", L=(1.0, 1.0, 1.0), pos=tuple(TWO_SPHERE_C), radius=0.4), TWO_RECT]), P0,
@@ -454,13 +459,141 @@ def test_light_pdf_integral(name):
 
 @pytest.mark.parametrize("name", list(LIGHT_CASES))
 def test_light_sample_pdf_matches_light_pdf(name):
-    """The pdf a sample reports is the one light_pdf (what MIS uses) gives its direction."""
+    """The pdf a sample reports is the one light_pdf (what MIS uses) gives its direction (the
+    lights of each case do not overlap, so the sum over lights has a single term)."""
     r = light_run(name)
     s = r["sample"]
     good = s["pdf"] > 0
     lp = r["scene"].light_pdf(list(r["p"]), f32(s["wi"][good]))
-    if name == "two_lights":  # disjoint lights: the sum over lights has one term
-        pass
     close = np.isclose(lp, s["pdf"][good], rtol=2e-3)
     assert close.mean() > 0.999, f"{(~close).sum()} samples with pdf != light_pdf; e.g. {s['pdf'][good][~close][:5]} vs {lp[~close][:5]}"
-    assert np.all(np.isfinite(s["Le"][good])) and np.all(s["Le"][good] > 0)
+
+
+def smoothstep(x):
+    x = min(max(x, 0.0), 1.0)
+    return x * x * (3 - 2 * x)
+
+
+def on_sphere(c, radius):
+    return lambda q: np.abs(np.linalg.norm(q - c, axis=1) - radius) < 1e-3 * radius
+
+
+def on_area(pos, n, au, av, ellipse=False):
+    pos, n, au, av = (np.asarray(x, dtype=np.float64) for x in (pos, n, au, av))
+
+    def f(q):
+        d = q - pos
+        a, b = d @ au / (au @ au), d @ av / (av @ av)
+        inside = (a * a + b * b <= 1 + 1e-3) if ellipse else ((np.abs(a) <= 1 + 1e-4) & (np.abs(b) <= 1 + 1e-4))
+        return (np.abs(d @ unit(n)) < 1e-4) & inside
+    return f
+
+
+def on_triangle(q):
+    e1, e2 = TRI[1] - TRI[0], TRI[2] - TRI[0]
+    n = np.cross(e1, e2)
+    d = q - TRI[0]
+    b1 = np.cross(d, e2) @ n / (n @ n)
+    b2 = np.cross(e1, d) @ n / (n @ n)
+    return (np.abs(d @ unit(n)) < 1e-4) & (b1 >= -1e-4) & (b2 >= -1e-4) & (b1 + b2 <= 1 + 1e-4)
+
+
+def at_infinity(q_dist):
+    return q_dist >= 1e29
+
+
+def spot_attenuation_at(p):
+    c = unit(p - SPOT_POS) @ SPOT_AXIS
+    return smoothstep((c - SPOT_COS) / ((1 - SPOT_COS) * SPOT_BLEND))
+
+
+# name -> per light index: (expected Le, test of the sampled point p + wi * dist, or None: infinite)
+LIGHT_GEOMETRY = {
+    "sphere": {0: (SPHERE["L"], on_sphere(SPHERE_C, 0.3))},
+    "spot_sphere_blend": {0: (tuple(np.array([5.0, 4.0, 3.0]) * spot_attenuation_at(P_SPOT)), on_sphere(SPOT_POS, 0.2))},
+    "sun_10deg": {0: ((2.0, 2.0, 2.0), None)},
+    "rect": {0: (RECT["L"], on_area(RECT["pos"], RECT["n"], RECT["axis_u"], RECT["axis_v"]))},
+    "ellipse": {0: (ELLIPSE["L"], on_area(ELLIPSE["pos"], ELL_N, ELL_U, ELL_V, ellipse=True))},
+    "triangle_both_from_behind": {0: (TRI_L, on_triangle)},
+    "triangle_front_from_front": {0: (TRI_L, on_triangle)},
+    "world": {0: ((0.3, 0.4, 0.5), None)},
+    "two_lights": {0: ((1.0, 1.0, 1.0), on_sphere(TWO_SPHERE_C, 0.4)),
+                   1: (TWO_RECT["L"], on_area(TWO_RECT["pos"], TWO_RECT["n"], TWO_RECT["axis_u"], TWO_RECT["axis_v"]))},
+}
+
+
+@pytest.mark.parametrize("name", list(LIGHT_CASES))
+def test_light_sample_point_and_radiance(name):
+    """Sampled points lie on the light (infinite lights: dist = inf), with its radiance (spot: the
+    smooth cone attenuation towards the shading point, independent of the sampled point)."""
+    if name == "spot_sphere_blend":  # the shading point is in the blend ring
+        assert 0.2 < spot_attenuation_at(P_SPOT) < 0.8
+    r = light_run(name)
+    s, p = r["sample"], r["p"]
+    good = s["pdf"] > 0
+    geo = LIGHT_GEOMETRY[name]
+    assert set(np.unique(s["light"][good])) <= set(geo)
+    for li, (Le, on_light) in geo.items():
+        sel = good & (s["light"] == li)
+        assert sel.any()
+        np.testing.assert_allclose(s["Le"][sel], np.broadcast_to(Le, (sel.sum(), 3)), rtol=1e-5)
+        wi, dist = s["wi"][sel].astype(np.float64), s["dist"][sel].astype(np.float64)
+        np.testing.assert_allclose(np.linalg.norm(wi, axis=1), 1, atol=1e-5)
+        if on_light is None:
+            assert np.all(at_infinity(dist))
+        else:
+            assert np.all((dist > 0) & np.isfinite(dist))
+            q = p + wi * dist[:, None]
+            hit = on_light(q)
+            assert hit.all(), f"{(~hit).sum()} sampled points off the light, e.g. {q[~hit][:3]}"
+    if name == "sun_10deg":
+        assert np.all(s["wi"][good].astype(np.float64) @ SUN_N >= math.cos(SUN_HALF) - 1e-6)
+
+
+def test_two_lights_selection_pmf():
+    """Light selection is proportional to power (pi * L * area for these diffuse emitters); the
+    sample pdf is the selection probability times the light's own solid-angle pdf."""
+    r = light_run("two_lights")
+    s, p = r["sample"], r["p"]
+    assert np.all(s["pdf"] > 0)
+    lum = lambda L: 0.2126 * L[0] + 0.7152 * L[1] + 0.0722 * L[2]
+    power = np.array([lum((1.0, 1.0, 1.0)) * math.pi * 4 * math.pi * 0.4 ** 2,
+                      lum(TWO_RECT["L"]) * math.pi * 4 * np.linalg.norm(np.cross(TWO_RECT["axis_u"], TWO_RECT["axis_v"]))])
+    pmf = power / power.sum()
+    n = len(s["pdf"])
+    for li in (0, 1):
+        sel = s["light"] == li
+        frac = sel.mean()
+        assert abs(frac - pmf[li]) < 5 * math.sqrt(pmf[li] * (1 - pmf[li]) / n), f"light {li}: chosen {frac:.4f}, pmf {pmf[li]:.4f}"
+        wi, dist = s["wi"][sel].astype(np.float64), s["dist"][sel].astype(np.float64)
+        if li == 0:
+            d = np.linalg.norm(TWO_SPHERE_C - p)
+            own = np.full(sel.sum(), 1 / (2 * math.pi * (1 - math.sqrt(1 - (0.4 / d) ** 2))))
+        else:
+            area = 4 * np.linalg.norm(np.cross(TWO_RECT["axis_u"], TWO_RECT["axis_v"]))
+            own = dist ** 2 / (np.abs(wi @ np.asarray(TWO_RECT["n"])) * area)
+        np.testing.assert_allclose(s["pdf"][sel], pmf[li] * own, rtol=2e-3)
+
+
+def test_spot_outside_cone_has_no_samples():
+    spot = dict(type="SPOT", L=(5.0, 4.0, 3.0), pos=tuple(SPOT_POS), radius=0.2, n=tuple(SPOT_AXIS),
+                spot_cos=SPOT_COS, spot_smooth=(1 - SPOT_COS) * SPOT_BLEND)
+    scene = make_scene([spot])
+    p = SPOT_POS + 2.5 * unit([math.sin(math.radians(40)), 0, -math.cos(math.radians(40))])
+    s = scene.sample_lights(list(p), f32(np.random.default_rng(3).random((10_000, 3))))
+    assert np.all(s["pdf"] == 0) and np.all(s["Le"] == 0)
+
+
+def test_triangle_front_only_from_behind_has_no_samples():
+    scene = make_scene(triangles=TRI, emission_sampling="FRONT")
+    rng = np.random.default_rng(4)
+    s = scene.sample_lights(list(P0), f32(rng.random((20_000, 3))))
+    assert np.all(s["pdf"] == 0), f"{(s['pdf'] > 0).sum()} samples of the back of a front-only emitter"
+    # and MIS must not count it either: no pdf towards points of the triangle
+    b = rng.random((2000, 2))
+    b = np.where(b.sum(1, keepdims=True) > 1, 1 - b, b)
+    q = TRI[0] + b[:, :1] * (TRI[1] - TRI[0]) + b[:, 1:] * (TRI[2] - TRI[0])
+    assert np.all(scene.light_pdf(list(P0), f32(unit(q - P0))) == 0)
+    # while the same emitter with BOTH is sampled from there
+    both = make_scene(triangles=TRI, emission_sampling="BOTH")
+    assert np.all(both.light_pdf(list(P0), f32(unit(q - P0))) > 0)

@@ -31,6 +31,8 @@ def parse_args(argv):
     ap.add_argument("--resolution", type=int, nargs=2, metavar=("W", "H"))
     ap.add_argument("--frames", help="A-B or N (default: the file's current frame)")
     ap.add_argument("--threads", type=int)
+    ap.add_argument("--guiding", dest="guiding", action="store_true", default=None, help="VXPG path guiding on")
+    ap.add_argument("--no-guiding", dest="guiding", action="store_false", help="VXPG path guiding off")
     ap.add_argument("--set", action="append", default=[], metavar="name=value")
     ap.add_argument("--no-png", action="store_true", help="skip the PNG preview")
     return ap.parse_args(argv)
@@ -60,6 +62,8 @@ def apply_settings(scene, args):
         p.time_limit = args.time_limit
     if args.threads is not None:
         p.threads = args.threads
+    if args.guiding is not None:
+        p.use_guiding = args.guiding
     if args.resolution:
         scene.render.resolution_x, scene.render.resolution_y = args.resolution
         scene.render.resolution_percentage = 100

@@ -2,6 +2,7 @@
 // materials, lights and the camera so the Python exporter stays free of native types.
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
+#include <nanobind/stl/pair.h>
 #include <nanobind/stl/shared_ptr.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/vector.h>
@@ -9,6 +10,7 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "guiding/box_sampler.h"
 #include "renderer.h"
 #include "selfcheck.h"
 
@@ -130,6 +132,20 @@ RenderSettings parse_settings(const nb::dict& d) {
   s.seed = uint64_t(get_i(d, "seed", 0));
   s.filter_type = get_i(d, "filter_type", 1);
   s.filter_width = get_f(d, "filter_width", 1.5f);
+  GuideSettings& g = s.guide;
+  auto get_b = [&](const char* k, bool def) { return d.contains(k) ? nb::cast<bool>(d[k]) : def; };
+  auto get_s = [&](const char* k, const char* def) { return d.contains(k) ? nb::cast<std::string>(d[k]) : std::string(def); };
+  g.enabled = get_b("guiding", false);
+  g.resolution = get_i(d, "guiding_resolution", g.resolution);
+  g.fit_to_primary = get_b("guiding_fit_to_primary", g.fit_to_primary);
+  g.fit_margin = get_f(d, "guiding_fit_margin", g.fit_margin);
+  g.superpixel_size = get_i(d, "guiding_superpixel_size", g.superpixel_size);
+  g.supervoxels = get_i(d, "guiding_supervoxels", g.supervoxels);
+  g.fuzzy = get_b("guiding_fuzzy", g.fuzzy);
+  g.reference_mode = get_s("guiding_mode", "PROGRESSIVE") == "REFERENCE";
+  g.second_bounce = get_b("guiding_second_bounce", g.second_bounce);
+  g.balance_heuristic = get_s("guiding_mis", "POWER") == "BALANCE";
+  g.global_only = get_b("guiding_global_only", g.global_only);
   return s;
 }
 
@@ -144,7 +160,7 @@ nb::ndarray<nb::numpy, T> make_array(std::vector<size_t> shape, const std::vecto
 }
 
 // Film -> averaged passes, rows bottom-up like Blender's RenderPass.rect.
-nb::dict film_passes(const Film& f) {
+nb::dict film_passes(const Film& f, const Guide* guide) {
   const size_t n = size_t(f.width) * f.height;
   const std::vector<size_t> s4{size_t(f.height), size_t(f.width), 4}, s3{size_t(f.height), size_t(f.width), 3},
       s1{size_t(f.height), size_t(f.width), 1};
@@ -169,6 +185,22 @@ nb::dict film_passes(const Film& f) {
   out["Denoising Normal"] = make_array(s3, dn);
   out["Object Index"] = make_array(s1, f.object_index);
   out["Sample Count"] = make_array(s1, f.count);
+  if (guide) {
+    std::vector<float> spc(3 * n), svc(3 * n), imp(n), gp(n), acc(n);
+    for (size_t i = 0; i < n; ++i) {
+      float c = f.count[i], inv = c > 0 ? 1 / c : 0;
+      Color sc = superpixel_color(*guide, i);
+      for (int k = 0; k < 3; ++k) { spc[3 * i + k] = sc[k]; svc[3 * i + k] = f.supervoxel[3 * i + k] * inv; }
+      imp[i] = f.importance[i] * inv;
+      gp[i] = f.guide_pdf[i] * inv;
+      acc[i] = f.attempts[i] > 0 ? f.accepts[i] / f.attempts[i] : 0;
+    }
+    out["VXPG Superpixel"] = make_array(s3, spc);
+    out["VXPG Supervoxel"] = make_array(s3, svc);
+    out["VXPG Voxel Importance"] = make_array(s1, imp);
+    out["VXPG Guide PDF"] = make_array(s1, gp);
+    out["VXPG Guided Acceptance"] = make_array(s1, acc);
+  }
   return out;
 }
 
@@ -310,9 +342,11 @@ NB_MODULE(_core, m) {
       });
 
   nb::class_<Renderer>(m, "Renderer")
-      .def("__init__", [](Renderer* r, std::shared_ptr<Scene> s, nb::dict settings) {
-        new (r) Renderer(std::move(s), parse_settings(settings));
-      })
+      .def("__init__", [](Renderer* r, std::shared_ptr<Scene> s, nb::dict settings, int threads) {
+        RenderSettings rs = parse_settings(settings);  // needs the GIL
+        nb::gil_scoped_release nogil;                 // the guide's set-up traces rays
+        new (r) Renderer(std::move(s), rs, threads);
+      }, "scene"_a, "settings"_a, "threads"_a = 0)
       .def("render",
            [](Renderer& r, int samples, double time_limit, int threads, nb::object progress) {
              std::string cb_error;
@@ -344,7 +378,138 @@ NB_MODULE(_core, m) {
            "samples"_a, "time_limit"_a = 0.0, "threads"_a = 0, "progress"_a = nb::none())
       .def("cancel", &Renderer::cancel)
       .def_prop_ro("samples_done", &Renderer::samples_done)
-      .def("passes", [](const Renderer& r) { return film_passes(r.film()); });
+      .def("passes", [](const Renderer& r) { return film_passes(r.film(), r.guide()); })
+      .def_prop_ro("guiding", [](const Renderer& r) { return r.guide() != nullptr; })
+      .def("guide_rebuild", [](Renderer& r) {
+        if (!r.guide()) throw std::runtime_error("guiding is off");
+        nb::gil_scoped_release nogil;
+        r.guide()->rebuild();
+      })
+      .def("guide_dump", [](const Renderer& r) {
+        const Guide* g = r.guide();
+        if (!g) throw std::runtime_error("guiding is off");
+        auto vox = g->voxels();
+        size_t k = vox.size();
+        std::vector<int64_t> cell(k);
+        std::vector<float> lo(3 * k), hi(3 * k), E(k), mean(k);
+        std::vector<int32_t> cl(k), cnt(k);
+        for (size_t i = 0; i < k; ++i) {
+          cell[i] = vox[i].cell; E[i] = vox[i].E; mean[i] = vox[i].mean; cl[i] = vox[i].cluster; cnt[i] = int32_t(vox[i].count);
+          for (int a = 0; a < 3; ++a) { lo[3 * i + a] = vox[i].box.lo[a]; hi[3 * i + a] = vox[i].box.hi[a]; }
+        }
+        const Film& f = r.film();
+        std::vector<int32_t> labels(size_t(f.width) * f.height);
+        for (size_t i = 0; i < labels.size(); ++i) labels[i] = g->superpixel_label(i);
+        nb::dict d;
+        const VoxelGrid& gr = g->grid();
+        d["grid_origin"] = std::vector<float>{gr.origin.x, gr.origin.y, gr.origin.z};
+        d["grid_cell"] = gr.cell;
+        d["grid_n"] = gr.n;
+        d["cell"] = make_array<int64_t>({k}, cell);
+        d["box_lo"] = make_array<float>({k, 3}, lo);
+        d["box_hi"] = make_array<float>({k, 3}, hi);
+        d["importance"] = make_array<float>({k}, E);
+        d["mean"] = make_array<float>({k}, mean);
+        d["count"] = make_array<int32_t>({k}, cnt);
+        d["cluster"] = make_array<int32_t>({k}, cl);
+        d["superpixel"] = make_array<int32_t>({size_t(f.height), size_t(f.width)}, labels);
+        d["superpixel_cluster_pmf"] = make_array<float>({size_t(g->num_superpixels()), size_t(g->num_clusters())},
+                                                         g->superpixel_table());
+        const GuideStats& st = g->stats();
+        d["rebuilds"] = st.rebuilds; d["populated"] = st.populated; d["clusters"] = st.clusters;
+        d["superpixels"] = st.superpixels; d["build_seconds"] = st.build_seconds; d["injections"] = st.injections;
+        d["ready"] = g->ready();
+        return d;
+      })
+      // Test hooks for the guided sampler at a fixed shading point x (superpixel s).
+      .def("guide_sample", [](const Renderer& r, int s, std::vector<float> xv, Arr<float> u) {
+        const Guide* g = r.guide();
+        if (!g) throw std::runtime_error("guiding is off");
+        Vec3 x(xv[0], xv[1], xv[2]);
+        int64_t own = g->voxel(x);
+        size_t n = u.shape(0);
+        std::vector<float> wi(3 * n), pdf(n);
+        std::vector<int32_t> ok(n), accepted(n);
+        const Scene& sc = *r.scene_ptr();
+        for (size_t i = 0; i < n; ++i) {
+          const float* uu = u.data() + 5 * i;
+          Vec3 w;
+          int64_t target;
+          float p;
+          bool good = s >= 0 ? g->sample(s, x, own, uu[0], uu[1], uu[2], Vec2{uu[3], uu[4]}, &w, &target, &p)
+                             : g->sample_global(x, own, uu[1], uu[2], Vec2{uu[3], uu[4]}, &w, &target, &p);
+          if (!good) continue;
+          ok[i] = 1;
+          for (int k = 0; k < 3; ++k) wi[3 * i + k] = w[k];
+          pdf[i] = p;
+          Hit h;
+          if (sc.intersect(x, w, 1e-4f, kInf, &h) && g->voxel(sc.surface(h, w).p) == target) accepted[i] = 1;
+        }
+        nb::dict d;
+        d["wi"] = make_array<float>({n, 3}, wi); d["pdf"] = make_array<float>({n}, pdf);
+        d["ok"] = make_array<int32_t>({n}, ok); d["accepted"] = make_array<int32_t>({n}, accepted);
+        return d;
+      })
+      .def("guide_pdf", [](const Renderer& r, int s, std::vector<float> xv, Arr<float> wi) {
+        const Guide* g = r.guide();
+        if (!g) throw std::runtime_error("guiding is off");
+        Vec3 x(xv[0], xv[1], xv[2]);
+        int64_t own = g->voxel(x);
+        size_t n = wi.shape(0);
+        std::vector<float> out(n, 0.0f);
+        const Scene& sc = *r.scene_ptr();
+        for (size_t i = 0; i < n; ++i) {
+          Vec3 w(wi.data()[3 * i], wi.data()[3 * i + 1], wi.data()[3 * i + 2]);
+          Hit h;
+          if (!sc.intersect(x, w, 1e-4f, kInf, &h)) continue;
+          Vec3 y = sc.surface(h, w).p;
+          out[i] = s >= 0 ? g->pdf(s, x, own, w, y) : g->pdf_global(x, own, w, y);
+        }
+        return make_array<float>({n}, out);
+      })
+      .def("guide_superpixel", [](const Renderer& r, size_t pixel, float u) {
+        return r.guide() ? r.guide()->choose_superpixel(pixel, u) : -1;
+      });
+
+  // Box sampler test hooks.
+  m.def("box_solid_angle", [](std::vector<float> lo, std::vector<float> hi, std::vector<float> x) {
+    Box b{Vec3(lo[0], lo[1], lo[2]), Vec3(hi[0], hi[1], hi[2])};
+    BoxFaces f = box_faces(b, Vec3(x[0], x[1], x[2]));
+    return std::make_pair(f.omega, f.count);
+  });
+  m.def("box_sample", [](std::vector<float> lo, std::vector<float> hi, std::vector<float> xv, Arr<float> u) {
+    Box b{Vec3(lo[0], lo[1], lo[2]), Vec3(hi[0], hi[1], hi[2])};
+    Vec3 x(xv[0], xv[1], xv[2]);
+    BoxFaces f = box_faces(b, x);
+    size_t n = u.shape(0);
+    std::vector<float> wi(3 * n);
+    std::vector<int32_t> ok(n);
+    for (size_t i = 0; i < n; ++i) {
+      const float* uu = u.data() + 3 * i;
+      Vec3 w;
+      if (!sample_box_direction(f, uu[0], Vec2{uu[1], uu[2]}, &w)) continue;
+      ok[i] = 1;
+      for (int k = 0; k < 3; ++k) wi[3 * i + k] = w[k];
+    }
+    nb::dict d;
+    d["wi"] = make_array<float>({n, 3}, wi);
+    d["ok"] = make_array<int32_t>({n}, ok);
+    d["omega"] = f.omega;
+    return d;
+  });
+  m.def("box_pdf", [](std::vector<float> lo, std::vector<float> hi, std::vector<float> xv, Arr<float> wi) {
+    Box b{Vec3(lo[0], lo[1], lo[2]), Vec3(hi[0], hi[1], hi[2])};
+    Vec3 x(xv[0], xv[1], xv[2]);
+    BoxFaces f = box_faces(b, x);
+    size_t n = wi.shape(0);
+    std::vector<float> out(n, 0.0f);
+    for (size_t i = 0; i < n; ++i) {
+      Vec3 w(wi.data()[3 * i], wi.data()[3 * i + 1], wi.data()[3 * i + 2]);
+      if (f.count > 0 && ray_hits_box(b, x, w)) out[i] = 1 / f.omega;
+    }
+    return make_array<float>({n}, out);
+  });
+  m.def("mis_weight", [](float a, float b, bool balance) { return mis_weight(a, b, balance); });
 
   // Sampler test hooks (local frame, z = normal).
   m.def("bsdf_sample", [](nb::dict side, std::vector<float> wo_v, Arr<float> u) {

@@ -1,9 +1,23 @@
 #include "integrator.h"
 
 namespace vxpg {
+namespace {
 
+bool has_transmission(const Bsdf& b) {
+  for (int i = 0; i < b.n_lobes; ++i)
+    if (b.lobes[i].kind == LobeKind::Dielectric) return true;
+  return false;
+}
+
+}  // namespace
+
+// Guided vertices split incident radiance as L_i(x, w) = L_e(y) + D(y) + H(y) (vxpg-algorithm §10.3):
+// L_e by the usual light MIS at x; D (reflected direct light at y = hit(w)) by two-sample MIS
+// between the BSDF sample and the guided sample, each estimating D with one unweighted light
+// sample at y; H by the BSDF path continuation alone. Emission that the unweighted light sample
+// already covers is therefore not counted again one vertex later.
 PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 d, float tmin, float tmax, Rng& rng,
-                      PathAux* aux) {
+                      PathAux* aux, const GuideContext& gc) {
   PathResult res;
   Color beta(1);
   bool prev_singular = true;  // camera rays count as singular: no MIS against NEE
@@ -13,8 +27,21 @@ PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 
   bool terminal = false;  // a bounce limit was reached: only emission at the next vertex
   const LightSampler& ls_sampler = scene.light_sampler();
   const std::vector<Light>& lights = scene.lights();
+  Guide* guide = gc.guide;
+  const bool balance = s.guide.balance_heuristic;
+  // Guiding state carried from a guided vertex to the next one.
+  bool from_guided = false;     // previous vertex was guided: NEE here estimates D, weight w_b
+  bool skip_covered = false;    // previous vertex did an unweighted light sample
+  int sp = -1;                  // fuzzy superpixel of this pixel sample (drawn once)
+  int guided_level = -1;        // 0: superpixel guide at x1, 1: global guide at x2
+  Vec3 gx;                      // guided vertex position
+  int64_t gown = -1;            // its voxel
+  float g_pb = 0;               // BSDF pdf of the continuation direction (non-singular)
+  bool g_singular = false;
+  bool record = false;
 
   auto mis_emitter = [&](int li, const Vec3& dir, float t) -> float {
+    if (skip_covered) return nee_covers(scene, li, prev_p, dir, t) ? 0.0f : 1.0f;
     if (prev_singular || li < 0) return 1.0f;
     float lp = ls_sampler.pmf(li) * light_pdf(lights[li], prev_p, dir, t);
     return power_heuristic(prev_pdf, lp);
@@ -34,8 +61,7 @@ PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 
       }
     }
     if (!hit) {
-      bool camera_ray = bounce == 0;
-      if (camera_ray && s.film_transparent) {
+      if (bounce == 0 && s.film_transparent) {
         res.alpha = 0;
       } else {
         for (int li : scene.infinite_lights()) {
@@ -45,22 +71,34 @@ PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 
       }
       break;
     }
-    SurfacePoint sp = scene.surface(h, d);
+    SurfacePoint sp_hit = scene.surface(h, d);
     Vec3 wo = -d;
-    bool front = dot(wo, sp.ng) >= 0;
-    const Material& mat = scene.material(sp.material);
-    const MaterialSide& side = front ? mat.front : mat.back;
-    if (!is_black(side.emission)) res.L += beta * side.emission * mis_emitter(sp.light, d, h.t);
-    if (terminal) break;
-
     Bsdf bsdf;
-    bsdf.frame = Frame(sp.ns);
-    bsdf.ng = sp.ng;
-    build_bsdf(side, std::fabs(dot(wo, sp.ns)), &bsdf);
+    bool front;
+    surface_bsdf(scene, sp_hit, wo, &bsdf, &front);
+    const Material& mat = scene.material(sp_hit.material);
+    const Color& emission = front ? mat.front.emission : mat.back.emission;
+    if (!is_black(emission)) res.L += beta * emission * mis_emitter(sp_hit.light, d, h.t);
+
+    // Arriving from a guided vertex: the BSDF sample's MIS weight for D(y).
+    float w_direct = 1;
+    if (from_guided) {
+      float pg = 0;
+      if (!g_singular && guide->ready())
+        pg = guided_level == 0 ? guide->pdf(sp, gx, gown, d, sp_hit.p) : guide->pdf_global(gx, gown, d, sp_hit.p);
+      w_direct = g_singular ? 1.0f : mis_weight(g_pb, pg, balance);
+      if (aux && guided_level == 0) {
+        aux->guide_pdf = pg;
+        aux->bounce_voxel = guide->voxel(sp_hit.p);
+      }
+    }
+    skip_covered = false;
+    if (terminal) break;
     if (bounce == 0 && aux) {
       aux->hit = true;
-      aux->normal = front ? sp.ns : -sp.ns;
+      aux->normal = front ? sp_hit.ns : -sp_hit.ns;
       aux->albedo = bsdf.albedo();
+      if (guide) aux->importance = guide->importance_of(guide->voxel(sp_hit.p));
     }
     if (bsdf.empty()) break;
 
@@ -72,22 +110,72 @@ PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 
     }
 
     // Next-event estimation.
-    if (bsdf.has_non_singular() && !ls_sampler.empty()) {
+    if (from_guided) {
+      Color D = direct_light_unweighted(scene, sp_hit, bsdf, wo, rng);
+      res.L += beta * D * w_direct;
+      skip_covered = true;
+      if (record) {
+        Vec3 ny = front ? sp_hit.ng : -sp_hit.ng;
+        guide->record(gc.tile, Injection{guide->voxel(sp_hit.p), max_comp(D), sp_hit.p, ny});
+      }
+    } else if (bsdf.has_non_singular() && !ls_sampler.empty()) {
       float pmf;
       float u_light = rng.uniform();
       Vec2 u2{rng.uniform(), rng.uniform()};
       int li = ls_sampler.sample(u_light, &pmf);
       LightSample ls;
-      if (li >= 0 && sample_light(lights[li], sp.p, u2, &ls)) {
+      if (li >= 0 && sample_light(lights[li], sp_hit.p, u2, &ls)) {
         float bpdf;
         Color f = bsdf.eval(wo, ls.wi, &bpdf);
         if (!is_black(f)) {
-          Vec3 so = offset_ray_origin(sp.p, sp.ng, ls.wi);
+          Vec3 so = offset_ray_origin(sp_hit.p, sp_hit.ng, ls.wi);
           float tfar = ls.dist >= kInf ? kInf : ls.dist * (1 - 1e-4f);
           if (!scene.occluded(so, ls.wi, 0, tfar)) {
             float lpdf = pmf * ls.pdf;
             float w = ls.delta ? 1.0f : power_heuristic(lpdf, bpdf);
             res.L += beta * f * ls.Le * (w / lpdf);
+          }
+        }
+      }
+    }
+    from_guided = false;
+    record = false;
+
+    // Is this a guided vertex? Only where every lobe's next bounce is within the limits, so that
+    // D(y) is the same quantity for both techniques; never for delta or transmissive BSDFs.
+    bool guide_here = false;
+    if (guide && (bounce == 0 || (bounce == 1 && s.guide.second_bounce && guided_level == 0)) &&
+        bsdf.has_non_singular() && !has_transmission(bsdf) && bounce + 1 <= s.max_bounces &&
+        n_diffuse + 1 <= s.diffuse_bounces && n_glossy + 1 <= s.glossy_bounces) {
+      guide_here = true;
+      guided_level = bounce;
+      gx = sp_hit.p;
+      gown = guide->voxel(gx);
+      record = bounce == 0 && guide->records_injections();
+      if (bounce == 0) sp = guide->ready() ? guide->choose_superpixel(gc.pixel, rng.uniform()) : -1;
+      // The guided sample: accepted only if its first hit lies in the voxel it aimed at.
+      float u_c = rng.uniform(), u_v = rng.uniform(), u_f = rng.uniform();
+      Vec2 ug{rng.uniform(), rng.uniform()};
+      Vec3 wg;
+      int64_t target;
+      float pg;
+      bool ok = guide->ready() &&
+                (bounce == 0 ? (sp >= 0 && guide->sample(sp, gx, gown, u_c, u_v, u_f, ug, &wg, &target, &pg))
+                             : guide->sample_global(gx, gown, u_v, u_f, ug, &wg, &target, &pg));
+      if (ok) {
+        if (aux && bounce == 0) ++aux->guided_attempts;
+        float pb;
+        Color f = bsdf.eval(wo, wg, &pb);
+        Hit hg;
+        Vec3 og = offset_ray_origin(gx, sp_hit.ng, wg);
+        if (!is_black(f) && scene.intersect(og, wg, 0, kInf, &hg)) {
+          SurfacePoint sy = scene.surface(hg, wg);
+          if (guide->voxel(sy.p) == target) {
+            if (aux && bounce == 0) ++aux->guided_accepts;
+            Bsdf by;
+            surface_bsdf(scene, sy, -wg, &by);
+            Color D = direct_light_unweighted(scene, sy, by, -wg, rng);
+            res.L += beta * f * D * (mis_weight(pg, pb, balance) / pg);
           }
         }
       }
@@ -100,6 +188,8 @@ PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 
     if (!bsdf.sample(wo, u_lobe, u2, &bs)) break;
     beta *= bs.weight;
     if (!is_finite(beta) || is_black(beta)) break;
+    // A singular continuation is not covered by the unweighted light sample: count its emission.
+    if (skip_covered && (bs.flags & kLobeSingular)) skip_covered = false;
     if (bs.flags & kLobeDiffuse) ++n_diffuse;
     if (bs.flags & kLobeGlossy) ++n_glossy;
     if (bs.flags & kLobeTransmission) ++n_transmission;
@@ -109,8 +199,13 @@ PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 
       terminal = true;
     prev_singular = (bs.flags & kLobeSingular) != 0;
     prev_pdf = bs.pdf;
-    prev_p = sp.p;
-    o = offset_ray_origin(sp.p, sp.ng, bs.wi);
+    prev_p = sp_hit.p;
+    if (guide_here) {
+      from_guided = true;
+      g_pb = bs.pdf;
+      g_singular = prev_singular;
+    }
+    o = offset_ray_origin(sp_hit.p, sp_hit.ng, bs.wi);
     d = bs.wi;
     tmin = 0;
     tmax = kInf;

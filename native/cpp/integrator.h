@@ -1,8 +1,12 @@
 // Unidirectional path tracer: NEE with MIS (power heuristic) for every light, Russian roulette
 // and Cycles-style bounce limits (NEE at bounces 0..N, emission reached up to bounce N+1).
+// With a Guide, the first bounce (and optionally the second) combines the BSDF sample with a
+// VXPG guided sample by MIS for the reflected direct light D(y); see integrator.cpp.
 #pragma once
+#include "guiding/guide.h"
 #include "rng.h"
 #include "scene.h"
+#include "shading.h"
 
 namespace vxpg {
 
@@ -12,12 +16,17 @@ struct RenderSettings {
   uint64_t seed = 0;
   int filter_type = 1;  // 0 box, 1 Blackman-Harris
   float filter_width = 1.5f;
+  GuideSettings guide;
 };
 
-struct PathAux {     // first-hit data for the denoising / data passes
+struct PathAux {     // first-hit data for the denoising / data / guiding debug passes
   bool hit = false;
   Vec3 normal;       // world space shading normal, facing the camera ray
   Color albedo{0};
+  int64_t bounce_voxel = -1;  // voxel of the first BSDF bounce's hit
+  float guide_pdf = 0;        // guide pdf of the first-bounce BSDF direction
+  int guided_attempts = 0, guided_accepts = 0;
+  float importance = 0;       // E_v of the primary hit's voxel
 };
 
 struct PathResult {
@@ -25,13 +34,18 @@ struct PathResult {
   float alpha = 1;
 };
 
-PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 d, float tmin, float tmax, Rng& rng,
-                      PathAux* aux);
+struct GuideContext {
+  Guide* guide = nullptr;  // nullptr: plain path tracing
+  size_t pixel = 0;
+  int tile = 0;
+};
 
-// Offset a ray origin off the surface to the side of the new direction.
-inline Vec3 offset_ray_origin(const Vec3& p, const Vec3& ng, const Vec3& w) {
-  float scale = 1e-5f * (1 + std::max(std::fabs(p.x), std::max(std::fabs(p.y), std::fabs(p.z))));
-  return p + ng * (dot(w, ng) > 0 ? scale : -scale);
+PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 d, float tmin, float tmax, Rng& rng,
+                      PathAux* aux, const GuideContext& gc = GuideContext());
+
+inline float mis_weight(float a, float b, bool balance) {
+  if (balance) return a + b > 0 ? a / (a + b) : 0.0f;
+  return power_heuristic(a, b);
 }
 
 }  // namespace vxpg

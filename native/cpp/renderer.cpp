@@ -27,9 +27,22 @@ void Film::allocate(int w, int h) {
   depth.assign(n, 1e10f);
   position.assign(3 * n, 0.0f);
   object_index.assign(n, 0.0f);
+  supervoxel.assign(3 * n, 0.0f);
+  importance.assign(n, 0.0f);
+  guide_pdf.assign(n, 0.0f);
+  attempts.assign(n, 0.0f);
+  accepts.assign(n, 0.0f);
 }
 
-Renderer::Renderer(std::shared_ptr<Scene> scene, const RenderSettings& settings)
+// Stable pseudo-random colour for an id (debug passes).
+static Color hash_color(int64_t id) {
+  if (id < 0) return Color(0);
+  uint64_t h = mix64(uint64_t(id) * 0x9e3779b97f4a7c15ULL + 0x1234567ULL);
+  return Color(0.15f + 0.85f * float(h & 0xFF) / 255, 0.15f + 0.85f * float((h >> 8) & 0xFF) / 255,
+               0.15f + 0.85f * float((h >> 16) & 0xFF) / 255);
+}
+
+Renderer::Renderer(std::shared_ptr<Scene> scene, const RenderSettings& settings, int threads)
     : scene_(std::move(scene)), settings_(settings) {
   if (!scene_ || !scene_->committed()) throw std::runtime_error("Renderer: scene is not committed");
   const Camera& c = scene_->camera();
@@ -38,6 +51,18 @@ Renderer::Renderer(std::shared_ptr<Scene> scene, const RenderSettings& settings)
   film_.allocate(c.width, c.height);
   tiles_x_ = (c.width + kTile - 1) / kTile;
   tiles_y_ = (c.height + kTile - 1) / kTile;
+  if (settings_.guide.enabled) {
+    int nt = threads > 0 ? threads : int(std::max(1u, std::thread::hardware_concurrency()));
+    guide_ = std::make_unique<Guide>(scene_, settings_.guide, c.width, c.height, settings_.seed, nt);
+  }
+}
+
+Color superpixel_color(const Guide& g, size_t pixel) {
+  const GuidePixel& gp = g.pixel(pixel);
+  Color c(0);
+  for (int k = 0; k < 4; ++k)
+    if (gp.cand[k] >= 0) c += hash_color(gp.cand[k]) * gp.w[k];
+  return c;
 }
 
 void Renderer::render_tile(int pass, int tile, uint64_t* invalid) {
@@ -60,7 +85,8 @@ void Renderer::render_tile(int pass, int tile, uint64_t* invalid) {
       float tmin, tmax;
       cam.generate_ray(fx, fy, &o, &d, &tmin, &tmax);
       PathAux aux;
-      PathResult r = trace_path(*scene_, settings_, o, d, tmin, tmax, rng, &aux);
+      GuideContext gc{guide_.get(), pix, tile};
+      PathResult r = trace_path(*scene_, settings_, o, d, tmin, tmax, rng, &aux, gc);
       if (!is_finite(r.L) || !std::isfinite(r.alpha)) {  // never let a NaN reach the film
         r.L = Color(0);
         ++*invalid;
@@ -76,6 +102,15 @@ void Renderer::render_tile(int pass, int tile, uint64_t* invalid) {
         Vec3 cn = cam_frame.to_local(aux.normal);  // Cycles stores denoising normals in camera space
         float* dn = &film_.dnormal[3 * pix];
         dn[0] += cn.x; dn[1] += cn.y; dn[2] += -cn.z;
+      }
+      if (guide_) {
+        Color sv = guide_->ready() ? hash_color(guide_->cluster_of(aux.bounce_voxel)) : Color(0);
+        float* s = &film_.supervoxel[3 * pix];
+        s[0] += sv.x; s[1] += sv.y; s[2] += sv.z;
+        film_.importance[pix] += aux.importance;
+        film_.guide_pdf[pix] += aux.guide_pdf;
+        film_.attempts[pix] += float(aux.guided_attempts);
+        film_.accepts[pix] += float(aux.guided_accepts);
       }
       if (pass == 0) {  // data passes from the pixel-centre ray, like Cycles' sample 0
         cam.generate_ray(x + 0.5f, y + 0.5f, &o, &d, &tmin, &tmax);
@@ -112,6 +147,7 @@ RenderStats Renderer::render(int samples, double time_limit, int threads, const 
   while (samples_done_ < samples && !cancel_) {
     if (time_limit > 0 && st.samples_done > 0 && elapsed() >= time_limit) break;
     const int pass = samples_done_;
+    if (guide_) guide_->begin_pass(pass, ntiles);  // rebuild on schedule from passes < this one
     std::atomic<int> next{0}, done_tiles{0}, finished{0};
     std::vector<std::thread> pool;
     pool.reserve(nthreads);
@@ -135,6 +171,7 @@ RenderStats Renderer::render(int samples, double time_limit, int threads, const 
     }
     for (auto& th : pool) th.join();
     if (done_tiles.load() < ntiles) break;  // cancelled mid-pass: the partial pass stays in the film
+    if (guide_) guide_->end_pass();          // this pass's injections feed later passes only
     ++samples_done_;
     ++st.samples_done;
     if (st.first_sample_seconds < 0) st.first_sample_seconds = elapsed();

@@ -18,6 +18,8 @@ struct Film {
   std::vector<float> count;     // samples per pixel
   std::vector<float> normal, albedo, dnormal;  // sums (3 per pixel)
   std::vector<float> depth, position, object_index;  // from the pixel-centre ray of sample 0
+  // Guiding debug passes.
+  std::vector<float> supervoxel, importance, guide_pdf, attempts, accepts;
   void allocate(int w, int h);
 };
 
@@ -35,7 +37,7 @@ using ProgressFn = std::function<bool(int, int, float)>;
 
 class Renderer {
  public:
-  Renderer(std::shared_ptr<Scene> scene, const RenderSettings& settings);
+  Renderer(std::shared_ptr<Scene> scene, const RenderSettings& settings, int threads = 0);
   // Render passes [samples_done, samples). May be called again to continue (progressive).
   RenderStats render(int samples, double time_limit, int threads, const ProgressFn& progress);
   void cancel() { cancel_ = true; }
@@ -43,10 +45,15 @@ class Renderer {
   const Film& film() const { return film_; }
   int samples_done() const { return samples_done_; }
   const RenderSettings& settings() const { return settings_; }
+  const Guide* guide() const { return guide_.get(); }
+  const Scene* scene_ptr() const { return scene_.get(); }
+  Guide* guide() { return guide_.get(); }
 
  private:
   void render_tile(int pass, int tile, uint64_t* invalid);
+  int threads_hint_ = 0;
   std::shared_ptr<Scene> scene_;
+  std::unique_ptr<Guide> guide_;
   RenderSettings settings_;
   PixelFilter filter_;
   Film film_;
@@ -56,5 +63,6 @@ class Renderer {
 };
 
 double process_cpu_seconds();
+Color superpixel_color(const Guide& g, size_t pixel);
 
 }  // namespace vxpg

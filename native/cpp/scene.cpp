@@ -293,6 +293,19 @@ bool Scene::occluded(const Vec3& o, const Vec3& d, float tmin, float tmax) const
   return r.tfar < 0;
 }
 
+void Scene::triangle(int i, size_t t, Vec3* p0, Vec3* p1, Vec3* p2) const {
+  const Instance& in = instances_[i];
+  const Mesh& m = *meshes_[in.mesh];
+  const uint32_t* v = &m.tri[3 * t];
+  auto P = [&](uint32_t k) {
+    if (in.flattened) return Vec3(in.Pw[3 * k], in.Pw[3 * k + 1], in.Pw[3 * k + 2]);
+    return in.xf.point(Vec3(m.P[3 * k], m.P[3 * k + 1], m.P[3 * k + 2]));
+  };
+  *p0 = P(v[0]);
+  *p1 = P(v[1]);
+  *p2 = P(v[2]);
+}
+
 SurfacePoint Scene::surface(const Hit& h, const Vec3& ray_d) const {
   (void)ray_d;
   const Instance& in = instances_[h.inst];

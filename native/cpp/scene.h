@@ -84,6 +84,9 @@ class Scene {
   size_t bad_vertices() const;
   size_t bad_triangles() const;
   const std::vector<Instance>& instances() const { return instances_; }
+  const Mesh& mesh(int i) const { return *meshes_[i]; }
+  // World-space vertices of triangle t of instance i.
+  void triangle(int i, size_t t, Vec3* p0, Vec3* p1, Vec3* p2) const;
   double build_seconds = 0;
 
  private:

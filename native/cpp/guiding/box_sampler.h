@@ -1,0 +1,36 @@
+// "Bounding voxel sampling": directions uniform in the solid angle of an axis-aligned box as seen
+// from x, over the box faces that face x (spherical rectangles, Urena et al. 2013). Faces seen
+// from behind are never used (the reference implementation's bias). Sampler and pdf share
+// box_faces(), so both sides agree on which faces count and on Omega.
+#pragma once
+#include "voxel_grid.h"
+#include "../sampling.h"
+
+namespace vxpg {
+
+struct SphericalRect {  // rectangle s + a*ex + b*ey, a,b in [0,1], seen from o
+  Vec3 o, x, y, z;      // local frame: x, y along the edges, z towards o's side (z0 < 0)
+  float x0, y0, x1, y1, z0;
+  float b0, b1, k, S;   // solid angle S
+};
+
+// Set up the spherical rectangle; returns false if degenerate (solid angle ~0).
+bool spherical_rect_init(const Vec3& o, const Vec3& s, const Vec3& ex, const Vec3& ey, SphericalRect* r);
+Vec3 spherical_rect_sample(const SphericalRect& r, Vec2 u);  // unit direction from o
+
+constexpr float kMinFaceSolidAngle = 1e-9f;
+
+struct BoxFaces {
+  SphericalRect face[3];
+  int count = 0;
+  float omega = 0;  // sum of front-face solid angles = solid angle of the silhouette
+};
+
+// Front faces of box b as seen from x (none if x is inside the box).
+BoxFaces box_faces(const Box& b, const Vec3& x);
+// Uniform direction in the silhouette; returns false if no front face.
+bool sample_box_direction(const BoxFaces& f, float u_face, Vec2 u, Vec3* wi);
+// Slab test: does the ray x + t*w (t > 0) pierce box b?
+bool ray_hits_box(const Box& b, const Vec3& x, const Vec3& w);
+
+}  // namespace vxpg

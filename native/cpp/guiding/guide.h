@@ -1,0 +1,145 @@
+// Voxel Path Guiding (Lu et al. 2024) for the CPU path tracer. Narrow interface to the integrator:
+// choose_superpixel / sample / pdf at the first bounce, sample_global / pdf_global at the second,
+// record() for light injection. Tables used in sample pass k depend only on passes < k
+// (progressive mode) or on a separate injection sample of pass k (reference mode).
+#pragma once
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <unordered_map>
+#include <vector>
+#include "../scene.h"
+#include "box_sampler.h"
+
+namespace vxpg {
+
+struct GuideSettings {
+  bool enabled = false;
+  int resolution = 64;
+  bool fit_to_primary = false;  // fit the grid to the primary hits (plus margin) instead of the scene
+  float fit_margin = 0.1f;      // relative margin around the primary-hit bounds
+  int superpixel_size = 32;
+  int supervoxels = 32;
+  bool fuzzy = true;
+  bool reference_mode = false;  // per-pass separate injection sample + full rebuild (the paper's pipeline)
+  bool second_bounce = false;   // global voxel guiding at the second bounce
+  bool balance_heuristic = false;
+  bool global_only = false;     // ablation: no superpixels / supervoxels, global voxel CDF at bounce 1
+  float w_u = 3.5e-5f;          // pixel-distance weight of Eq. 2 (scene units^2 per px^2), scaled by scene size
+  float w_e = 1.0f;             // importance weight of Eq. 4 (on E / mean E)
+};
+
+struct Injection {  // one first-bounce BSDF sample's reflected direct light
+  int64_t cell;
+  float value;      // max RGB of the unweighted direct-light estimate at y
+  Vec3 y, ny;
+};
+
+struct GuidePixel {  // primary hit through the pixel centre + fuzzy superpixel candidates
+  bool valid = false;
+  Vec3 p, ng, ns, wo;
+  int material = 0;
+  int cand[4] = {-1, -1, -1, -1};
+  float w[4] = {0, 0, 0, 0};
+  int label = -1;
+};
+
+struct GuideStats {
+  int rebuilds = 0, populated = 0, clusters = 0, superpixels = 0;
+  double build_seconds = 0;
+  uint64_t injections = 0;
+};
+
+class Guide {
+ public:
+  Guide(std::shared_ptr<const Scene> scene, const GuideSettings& s, int width, int height, uint64_t seed, int threads);
+
+  const GuideSettings& settings() const { return set_; }
+  int64_t voxel(const Vec3& p) const { return grid_.voxel(p); }
+  bool ready() const { return ready_; }
+
+  // Called by the renderer around every sample pass.
+  void begin_pass(int pass, int ntiles);
+  void end_pass();
+  void record(int tile, const Injection& inj) { tile_records_[tile].push_back(inj); }
+  bool records_injections() const { return !set_.reference_mode; }
+
+  // First bounce (superpixel-conditioned distribution).
+  int choose_superpixel(size_t pixel, float u) const;
+  bool sample(int s, const Vec3& x, int64_t own, float u_c, float u_v, float u_f, Vec2 u, Vec3* wi, int64_t* target,
+              float* pdf) const;
+  float pdf(int s, const Vec3& x, int64_t own, const Vec3& wi, const Vec3& y) const;
+  // Second bounce / ablation: global voxel distribution (no visibility, no clusters).
+  bool sample_global(const Vec3& x, int64_t own, float u_v, float u_f, Vec2 u, Vec3* wi, int64_t* target,
+                     float* pdf) const;
+  float pdf_global(const Vec3& x, int64_t own, const Vec3& wi, const Vec3& y) const;
+
+  // Debug-pass queries.
+  int superpixel_label(size_t pixel) const { return pixels_[pixel].label; }
+  const GuidePixel& pixel(size_t i) const { return pixels_[i]; }
+  int cluster_of(int64_t cell) const;
+  float importance_of(int64_t cell) const;
+  const GuideStats& stats() const { return stats_; }
+  // Structure dump (tools/dump_guide.py): populated voxels and their data.
+  struct VoxelInfo { int64_t cell; Box box; float E; int cluster; float mean; uint32_t count; };
+  std::vector<VoxelInfo> voxels() const;
+  const VoxelGrid& grid() const { return grid_; }
+  std::vector<float> superpixel_table() const;  // (superpixels x clusters) P(c|s)
+  int num_superpixels() const { return n_sp_; }
+  int num_clusters() const { return n_clusters_; }
+  // Rebuild from the current sums immediately (tests, dumps).
+  void rebuild();
+
+ private:
+  struct VoxelAcc {
+    double sum = 0;
+    uint32_t count = 0;
+    uint32_t seen = 0;  // reservoir counter
+    Vec3 rep[4], rep_n[4];
+  };
+  struct Populated {
+    int64_t cell;
+    Box box;
+    float E;
+    int cluster;
+    Vec3 y, ny;
+  };
+  void build_geometry_boxes();
+  void init_pixels();
+  void reference_injection(int pass);
+  void merge(const std::vector<Injection>& recs, uint64_t salt);
+  int populated_index(int64_t cell) const;
+  float voxel_term(int pi, const Vec3& x, int64_t own, const Vec3* wi, BoxFaces* faces) const;
+
+  std::shared_ptr<const Scene> scene_;
+  GuideSettings set_;
+  int width_, height_;
+  uint64_t seed_;
+  int threads_;
+  VoxelGrid grid_;
+  std::unordered_map<int64_t, Box> boxes_;     // geometry box per cell holding geometry
+  std::unordered_map<int64_t, VoxelAcc> acc_;  // running injection sums
+  std::vector<std::vector<Injection>> tile_records_;
+  std::vector<GuidePixel> pixels_;
+  int sp_x_ = 0, sp_y_ = 0, n_sp_ = 0;
+  std::vector<std::vector<int>> sp_members_;
+  // Tables (rebuilt on a schedule).
+  bool ready_ = false;
+  std::vector<Populated> pop_;
+  std::unordered_map<int64_t, int> pop_index_;
+  int n_clusters_ = 0;
+  std::vector<float> cluster_I_;                 // I_c
+  std::vector<std::vector<int>> cluster_voxels_; // populated indices per cluster
+  std::vector<std::vector<float>> cluster_cdf_;
+  std::vector<float> global_cdf_;
+  float global_total_ = 0;
+  std::vector<float> sp_cdf_;                    // n_sp x n_clusters, cumulative
+  std::vector<float> sp_pmf_;                    // n_sp x n_clusters
+  std::vector<float> sp_total_;
+  GuideStats stats_;
+  int pass_ = 0;
+};
+
+bool rebuild_scheduled(int pass);  // passes 1, 2, 4, 8, then every 8
+
+}  // namespace vxpg
