@@ -53,3 +53,33 @@ def md_table(header, rows):
     for r in rows:
         out.append("| " + " | ".join(str(x) for x in r) + " |")
     return "\n".join(out)
+
+
+def read_combined(path):
+    """Combined RGB of a multilayer EXR written by Blender, (H, W, 3) float32, top row first."""
+    import OpenEXR
+    import numpy as np
+    with OpenEXR.File(path, separate_channels=True) as f:
+        ch = {n: c for p in f.parts for n, c in p.channels.items()}
+    return np.stack([np.asarray(ch[f"ViewLayer.Combined.{c}"].pixels) for c in "RGB"], axis=-1).astype(np.float32)
+
+
+def rel_mse(img, ref, eps=0.01, trim=0.0):
+    import numpy as np
+    err = ((img - ref) ** 2 / (ref ** 2 + eps)).mean(axis=-1).ravel()
+    if trim > 0:
+        k = int(len(err) * (1 - trim))
+        err = np.partition(err, k)[:k]
+    return float(err.mean())
+
+
+def flip_ldr(img, ref):
+    """Mean LDR FLIP after the protocol's tone map sRGB(clip(0.18 / mean(ref) * x))."""
+    import numpy as np
+    import flip_evaluator
+    s = 0.18 / max(float(ref.mean()), 1e-8)
+
+    def tm(x):
+        x = np.clip(x * s, 0, 1)
+        return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1 / 2.4) - 0.055).astype(np.float32)
+    return float(flip_evaluator.evaluate(tm(ref), tm(img), "LDR")[1])

@@ -139,6 +139,7 @@ def save(scene, name, samples=64, max_bounces=8):
         scene.vxpg.diffuse_bounces = max_bounces
         scene.vxpg.glossy_bounces = max_bounces
     path = os.path.join(OUT, name + ".blend")
+    bpy.context.preferences.filepaths.save_version = 0  # no .blend1 backups
     bpy.ops.wm.save_as_mainfile(filepath=path, compress=True)
     print("wrote", path)
 

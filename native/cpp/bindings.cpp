@@ -418,6 +418,7 @@ NB_MODULE(_core, m) {
         const GuideStats& st = g->stats();
         d["rebuilds"] = st.rebuilds; d["populated"] = st.populated; d["clusters"] = st.clusters;
         d["superpixels"] = st.superpixels; d["build_seconds"] = st.build_seconds; d["injections"] = st.injections;
+        d["last_rebuild_pass"] = st.last_rebuild_pass; d["injections_at_last_rebuild"] = st.injections_at_last_rebuild;
         d["ready"] = g->ready();
         return d;
       })

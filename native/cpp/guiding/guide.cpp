@@ -501,6 +501,8 @@ void Guide::rebuild() {
   }
   ready_ = true;
   ++stats_.rebuilds;
+  stats_.last_rebuild_pass = pass_;
+  stats_.injections_at_last_rebuild = stats_.injections;
   stats_.populated = n;
   stats_.clusters = n_clusters_;
   stats_.build_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

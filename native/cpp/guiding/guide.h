@@ -48,6 +48,8 @@ struct GuideStats {
   int rebuilds = 0, populated = 0, clusters = 0, superpixels = 0;
   double build_seconds = 0;
   uint64_t injections = 0;
+  int last_rebuild_pass = -1;            // the pass whose tables were built last
+  uint64_t injections_at_last_rebuild = 0;  // injections merged when they were built
 };
 
 class Guide {
