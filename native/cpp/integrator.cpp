@@ -13,9 +13,10 @@ bool has_transmission(const Bsdf& b) {
 
 // Guided vertices split incident radiance as L_i(x, w) = L_e(y) + D(y) + H(y) (vxpg-algorithm §10.3):
 // L_e by the usual light MIS at x; D (reflected direct light at y = hit(w)) by two-sample MIS
-// between the BSDF sample and the guided sample, each estimating D with one unweighted light
-// sample at y; H by the BSDF path continuation alone. Emission that the unweighted light sample
-// already covers is therefore not counted again one vertex later.
+// between the BSDF sample and the guided sample, each estimating D with the same MIS direct-light
+// estimator at y (light sample + BSDF sample's emission); H by the BSDF path continuation alone.
+// On the BSDF side that estimator is the path's own NEE at y and the emission one vertex later,
+// both scaled by the BSDF sample's guiding MIS weight.
 PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 d, float tmin, float tmax, Rng& rng,
                       PathAux* aux, const GuideContext& gc) {
   PathResult res;
@@ -25,13 +26,12 @@ PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 
   Vec3 prev_p = o;
   int bounce = 0, n_diffuse = 0, n_glossy = 0, n_transmission = 0;
   bool terminal = false;  // a bounce limit was reached: only emission at the next vertex
-  const LightSampler& ls_sampler = scene.light_sampler();
   const std::vector<Light>& lights = scene.lights();
   Guide* guide = gc.guide;
   const bool balance = s.guide.balance_heuristic;
   // Guiding state carried from a guided vertex to the next one.
   bool from_guided = false;     // previous vertex was guided: NEE here estimates D, weight w_b
-  bool skip_covered = false;    // previous vertex did an unweighted light sample
+  float emit_scale = 1;         // guiding MIS weight of the emission reached at this vertex
   int sp = -1;                  // fuzzy superpixel of this pixel sample (drawn once)
   int guided_level = -1;        // 0: superpixel guide at x1, 1: global guide at x2
   Vec3 gx;                      // guided vertex position
@@ -41,10 +41,7 @@ PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 
   bool record = false;
 
   auto mis_emitter = [&](int li, const Vec3& dir, float t) -> float {
-    if (skip_covered) return nee_covers(scene, li, prev_p, dir, t) ? 0.0f : 1.0f;
-    if (prev_singular || li < 0) return 1.0f;
-    float lp = ls_sampler.pmf(li) * light_pdf(lights[li], prev_p, dir, t);
-    return power_heuristic(prev_pdf, lp);
+    return emit_scale * emitter_mis(scene, li, prev_p, dir, t, prev_pdf, prev_singular);
   };
 
   for (;;) {
@@ -92,7 +89,7 @@ PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 
         aux->bounce_voxel = guide->voxel(sp_hit.p);
       }
     }
-    skip_covered = false;
+    emit_scale = 1;
     if (terminal) break;
     if (bounce == 0 && aux) {
       aux->hit = true;
@@ -109,34 +106,17 @@ PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 
       beta = beta / q;
     }
 
-    // Next-event estimation.
+    // Next-event estimation (at the vertex after a guided one it is part of D, weighted by w_b).
+    Color nee = direct_light_nee(scene, sp_hit, bsdf, wo, rng);
     if (from_guided) {
-      Color D = direct_light_unweighted(scene, sp_hit, bsdf, wo, rng);
-      res.L += beta * D * w_direct;
-      skip_covered = true;
+      res.L += beta * nee * w_direct;
+      emit_scale = w_direct;  // the emission the next BSDF ray finds completes D(y)
       if (record) {
         Vec3 ny = front ? sp_hit.ng : -sp_hit.ng;
-        guide->record(gc.tile, Injection{guide->voxel(sp_hit.p), max_comp(D), sp_hit.p, ny});
+        guide->record(gc.tile, Injection{guide->voxel(sp_hit.p), max_comp(nee), sp_hit.p, ny});
       }
-    } else if (bsdf.has_non_singular() && !ls_sampler.empty()) {
-      float pmf;
-      float u_light = rng.uniform();
-      Vec2 u2{rng.uniform(), rng.uniform()};
-      int li = ls_sampler.sample(u_light, &pmf);
-      LightSample ls;
-      if (li >= 0 && sample_light(lights[li], sp_hit.p, u2, &ls)) {
-        float bpdf;
-        Color f = bsdf.eval(wo, ls.wi, &bpdf);
-        if (!is_black(f)) {
-          Vec3 so = offset_ray_origin(sp_hit.p, sp_hit.ng, ls.wi);
-          float tfar = ls.dist >= kInf ? kInf : ls.dist * (1 - 1e-4f);
-          if (!scene.occluded(so, ls.wi, 0, tfar)) {
-            float lpdf = pmf * ls.pdf;
-            float w = ls.delta ? 1.0f : power_heuristic(lpdf, bpdf);
-            res.L += beta * f * ls.Le * (w / lpdf);
-          }
-        }
-      }
+    } else {
+      res.L += beta * nee;
     }
     from_guided = false;
     record = false;
@@ -174,7 +154,7 @@ PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 
             if (aux && bounce == 0) ++aux->guided_accepts;
             Bsdf by;
             surface_bsdf(scene, sy, -wg, &by);
-            Color D = direct_light_unweighted(scene, sy, by, -wg, rng);
+            Color D = direct_light_mis(scene, sy, by, -wg, rng);
             res.L += beta * f * D * (mis_weight(pg, pb, balance) / pg);
           }
         }
@@ -188,8 +168,6 @@ PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 
     if (!bsdf.sample(wo, u_lobe, u2, &bs)) break;
     beta *= bs.weight;
     if (!is_finite(beta) || is_black(beta)) break;
-    // A singular continuation is not covered by the unweighted light sample: count its emission.
-    if (skip_covered && (bs.flags & kLobeSingular)) skip_covered = false;
     if (bs.flags & kLobeDiffuse) ++n_diffuse;
     if (bs.flags & kLobeGlossy) ++n_glossy;
     if (bs.flags & kLobeTransmission) ++n_transmission;

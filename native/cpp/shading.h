@@ -20,10 +20,16 @@ inline void surface_bsdf(const Scene& scene, const SurfacePoint& sp, const Vec3&
   if (front_out) *front_out = front;
 }
 
-// One light sample at a surface point, without MIS: an unbiased estimate of the reflected
-// direct light (from every light NEE can sample) towards wo.
-inline Color direct_light_unweighted(const Scene& scene, const SurfacePoint& sp, const Bsdf& bsdf, const Vec3& wo,
-                                     Rng& rng) {
+// MIS weight of emission from light `li` reached by a BSDF ray from p (pdf bsdf_pdf).
+inline float emitter_mis(const Scene& scene, int li, const Vec3& p, const Vec3& d, float t, float bsdf_pdf,
+                         bool singular) {
+  if (singular || li < 0) return 1.0f;
+  float lp = scene.light_sampler().pmf(li) * light_pdf(scene.lights()[li], p, d, t);
+  return power_heuristic(bsdf_pdf, lp);
+}
+
+// Light sample with MIS at a surface point (the path tracer's NEE).
+inline Color direct_light_nee(const Scene& scene, const SurfacePoint& sp, const Bsdf& bsdf, const Vec3& wo, Rng& rng) {
   const LightSampler& ls_sampler = scene.light_sampler();
   float u_light = rng.uniform();
   Vec2 u2{rng.uniform(), rng.uniform()};
@@ -38,15 +44,46 @@ inline Color direct_light_unweighted(const Scene& scene, const SurfacePoint& sp,
   Vec3 so = offset_ray_origin(sp.p, sp.ng, ls.wi);
   float tfar = ls.dist >= kInf ? kInf : ls.dist * (1 - 1e-4f);
   if (scene.occluded(so, ls.wi, 0, tfar)) return Color(0);
-  return f * ls.Le / (pmf * ls.pdf);
+  float lpdf = pmf * ls.pdf;
+  float w = ls.delta ? 1.0f : power_heuristic(lpdf, bpdf);
+  return f * ls.Le * (w / lpdf);
 }
 
-// True if light sampling could have produced the emitter reached by a ray (used to drop the
-// BSDF-hit emission that an unweighted light sample already covers).
-inline bool nee_covers(const Scene& scene, int light, const Vec3& p, const Vec3& d, float t) {
-  if (light < 0) return false;
-  if (scene.light_sampler().pmf(light) <= 0) return false;
-  return light_pdf(scene.lights()[light], p, d, t) > 0;
+// Reflected direct light at a surface point towards wo, by MIS of one light sample and one BSDF
+// sample (whose ray is traced for the emission it reaches): exactly the direct-light part the
+// path tracer computes at a vertex and the emission it finds one vertex later.
+inline Color direct_light_mis(const Scene& scene, const SurfacePoint& sp, const Bsdf& bsdf, const Vec3& wo, Rng& rng) {
+  Color L = direct_light_nee(scene, sp, bsdf, wo, rng);
+  BsdfSample bs;
+  float u_lobe = rng.uniform();
+  Vec2 u2{rng.uniform(), rng.uniform()};
+  if (!bsdf.sample(wo, u_lobe, u2, &bs)) return L;
+  bool singular = (bs.flags & kLobeSingular) != 0;
+  const auto& lights = scene.lights();
+  Vec3 o = offset_ray_origin(sp.p, sp.ng, bs.wi);
+  Hit h;
+  bool hit = scene.intersect(o, bs.wi, 0, kInf, &h);
+  float tg = hit ? h.t : kInf;
+  Color Le(0);
+  for (int li : scene.analytic_lights()) {
+    float t = intersect_light(lights[li], o, bs.wi);
+    if (t < tg) {
+      Color e = light_emitted(lights[li], o, bs.wi, t);
+      if (!is_black(e)) Le += e * emitter_mis(scene, li, sp.p, bs.wi, t, bs.pdf, singular);
+    }
+  }
+  if (!hit) {
+    for (int li : scene.infinite_lights()) {
+      Color e = infinite_emitted(lights[li], bs.wi);
+      if (!is_black(e)) Le += e * emitter_mis(scene, li, sp.p, bs.wi, kInf, bs.pdf, singular);
+    }
+  } else {
+    SurfacePoint s2 = scene.surface(h, bs.wi);
+    const Material& m = scene.material(s2.material);
+    const Color& e = dot(-bs.wi, s2.ng) >= 0 ? m.front.emission : m.back.emission;
+    if (!is_black(e)) Le += e * emitter_mis(scene, s2.light, sp.p, bs.wi, h.t, bs.pdf, singular);
+  }
+  return L + bs.weight * Le;
 }
 
 }  // namespace vxpg

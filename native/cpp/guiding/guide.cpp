@@ -308,7 +308,7 @@ void Guide::reference_injection(int pass) {
       SurfacePoint sy = sc.surface(h2, bs.wi);
       Bsdf by;
       surface_bsdf(sc, sy, -bs.wi, &by);
-      Color D = direct_light_unweighted(sc, sy, by, -bs.wi, rng);
+      Color D = direct_light_nee(sc, sy, by, -bs.wi, rng);
       rows[y].push_back(Injection{grid_.voxel(sy.p), max_comp(D), sy.p, dot(sy.ng, bs.wi) < 0 ? sy.ng : -sy.ng});
     }
   });
