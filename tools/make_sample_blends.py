@@ -167,8 +167,9 @@ def cornell_box():
 
 
 def door_ajar():
-    """Two rooms joined by a door ajar by 10 degrees. The only light is in the far room and faces
-    away from the door, so everything the camera sees is lit indirectly through the gap."""
+    """Two rooms joined by a door ajar by 10 degrees. The only light is in the far room; the light
+    it sends through the gap lands where the camera does not look, so every visible pixel is lit
+    indirectly (the case VXPG exists for: camera -> x1 -> lit patch -> lamp)."""
     scene = reset()
     wall = material("Wall", color=(0.7, 0.7, 0.7))
     floor = material("Floor", color=(0.45, 0.35, 0.25))
@@ -188,8 +189,11 @@ def door_ajar():
     # door leaf hinged at (4.0, 2.0), swung 10 degrees into room A
     box("Door", (3.95, 2.0, 0.0), (4.0, 2.9, 1.99), door_m, rot_z=math.radians(10), pivot=(4.0, 2.0))
     # light in room B near the wall, facing +x (away from the door)
-    light("Lamp", 'AREA', (4.6, 2.4, 1.2), rot=(0, math.radians(90), 0), energy=300.0, size=0.6)
-    camera((0.4, 0.5, 1.5), (4.0, 2.6, 0.9), lens=22)
+    # The lamp faces the door (rotation (0, 90 deg, 0) turns its emitting -Z towards -x): light
+    # through the gap makes a bright patch in room A that the camera does not see.
+    light("Lamp", 'AREA', (4.6, 2.4, 1.2), rot=(0, math.radians(90), 0), energy=600.0, size=0.6)
+    # The camera looks away from the door: nothing it sees is lit directly, only through the gap.
+    camera((3.7, 3.7, 1.6), (0.5, 0.8, 0.7), lens=22)
     scene.render.resolution_x, scene.render.resolution_y = 480, 270
     save(scene, "door_ajar", samples=64, max_bounces=8)
 

@@ -488,7 +488,7 @@ NB_MODULE(_core, m) {
     for (size_t i = 0; i < n; ++i) {
       const float* uu = u.data() + 3 * i;
       Vec3 w;
-      if (!sample_box_direction(f, uu[0], Vec2{uu[1], uu[2]}, &w)) continue;
+      if (!sample_box_direction(f, x, uu[0], Vec2{uu[1], uu[2]}, &w)) continue;
       ok[i] = 1;
       for (int k = 0; k < 3; ++k) wi[3 * i + k] = w[k];
     }

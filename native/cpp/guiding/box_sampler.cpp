@@ -65,6 +65,28 @@ Vec3 spherical_rect_sample(const SphericalRect& r, Vec2 u) {
   return normalize(p);
 }
 
+float rect_solid_angle(const Vec3& x, const Vec3& s, const Vec3& ex, const Vec3& ey) {
+  auto tri = [](const double* a, const double* b, const double* c) {
+    double la = std::sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
+    double lb = std::sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2]);
+    double lc = std::sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
+    double bxc[3] = {b[1] * c[2] - b[2] * c[1], b[2] * c[0] - b[0] * c[2], b[0] * c[1] - b[1] * c[0]};
+    double num = std::fabs(a[0] * bxc[0] + a[1] * bxc[1] + a[2] * bxc[2]);
+    double ab = a[0] * b[0] + a[1] * b[1] + a[2] * b[2], ac = a[0] * c[0] + a[1] * c[1] + a[2] * c[2];
+    double bc = b[0] * c[0] + b[1] * c[1] + b[2] * c[2];
+    double den = la * lb * lc + ab * lc + ac * lb + bc * la;
+    return 2 * std::atan2(num, den);
+  };
+  double p0[3], p1[3], p2[3], p3[3];
+  for (int k = 0; k < 3; ++k) {
+    p0[k] = double(s[k]) - x[k];
+    p1[k] = p0[k] + ex[k];
+    p2[k] = p1[k] + ey[k];
+    p3[k] = p0[k] + ey[k];
+  }
+  return float(tri(p0, p1, p2) + tri(p0, p2, p3));
+}
+
 BoxFaces box_faces(const Box& b, const Vec3& x) {
   BoxFaces f;
   Vec3 e = b.extent();
@@ -79,24 +101,29 @@ BoxFaces box_faces(const Box& b, const Vec3& x) {
     Vec3 ex(0), ey(0);
     ex[a1] = e[a1];
     ey[a2] = e[a2];
-    SphericalRect r;
-    if (spherical_rect_init(x, s, ex, ey, &r)) {
-      f.face[f.count++] = r;
-      f.omega += r.S;
-    }
+    float S = rect_solid_angle(x, s, ex, ey);
+    if (!(S > kMinFaceSolidAngle) || !std::isfinite(S)) continue;  // skipped on both sides alike
+    int i = f.count++;
+    f.s[i] = s;
+    f.ex[i] = ex;
+    f.ey[i] = ey;
+    f.S[i] = S;
+    f.omega += S;
   }
   return f;
 }
 
-bool sample_box_direction(const BoxFaces& f, float u_face, Vec2 u, Vec3* wi) {
+bool sample_box_direction(const BoxFaces& f, const Vec3& x, float u_face, Vec2 u, Vec3* wi) {
   if (f.count == 0 || !(f.omega > 0)) return false;
   float t = u_face * f.omega, acc = 0;
   int i = 0;
   for (; i < f.count - 1; ++i) {
-    if (t < acc + f.face[i].S) break;
-    acc += f.face[i].S;
+    if (t < acc + f.S[i]) break;
+    acc += f.S[i];
   }
-  *wi = spherical_rect_sample(f.face[i], u);
+  SphericalRect r;
+  if (!spherical_rect_init(x, f.s[i], f.ex[i], f.ey[i], &r)) return false;
+  *wi = spherical_rect_sample(r, u);
   return is_finite(*wi);
 }
 

@@ -20,16 +20,21 @@ Vec3 spherical_rect_sample(const SphericalRect& r, Vec2 u);  // unit direction f
 
 constexpr float kMinFaceSolidAngle = 1e-9f;
 
-struct BoxFaces {
-  SphericalRect face[3];
+struct BoxFaces {  // front faces: corner s, edges ex, ey, solid angle S
+  Vec3 s[3], ex[3], ey[3];
+  float S[3];
   int count = 0;
   float omega = 0;  // sum of front-face solid angles = solid angle of the silhouette
 };
 
-// Front faces of box b as seen from x (none if x is inside the box).
+// Solid angle of the rectangle s + [0,1]ex + [0,1]ey seen from x (two Van Oosterom-Strackee
+// triangles, double precision).
+float rect_solid_angle(const Vec3& x, const Vec3& s, const Vec3& ex, const Vec3& ey);
+// Front faces of box b as seen from x (none if x is inside the box). The one routine both the
+// sampler and the pdf use, so they agree on the faces and on Omega.
 BoxFaces box_faces(const Box& b, const Vec3& x);
 // Uniform direction in the silhouette; returns false if no front face.
-bool sample_box_direction(const BoxFaces& f, float u_face, Vec2 u, Vec3* wi);
+bool sample_box_direction(const BoxFaces& f, const Vec3& x, float u_face, Vec2 u, Vec3* wi);
 // Slab test: does the ray x + t*w (t > 0) pierce box b?
 bool ray_hits_box(const Box& b, const Vec3& x, const Vec3& w);
 

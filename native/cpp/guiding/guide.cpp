@@ -316,6 +316,8 @@ void Guide::reference_injection(int pass) {
 }
 
 int Guide::populated_index(int64_t cell) const {
+  if (cell < 0) return -1;
+  if (!dense_index_.empty()) return dense_index_[size_t(cell)];
   auto it = pop_index_.find(cell);
   return it == pop_index_.end() ? -1 : it->second;
 }
@@ -339,8 +341,11 @@ void Guide::rebuild() {
   cells.reserve(acc_.size());
   for (auto& kv : acc_) if (kv.second.count > 0 && kv.second.sum > 0) cells.push_back(kv.first);
   std::sort(cells.begin(), cells.end());
+  for (const Populated& p : pop_)
+    if (!dense_index_.empty()) dense_index_[size_t(p.cell)] = -1;
   pop_.clear();
   pop_index_.clear();
+  if (dense_index_.empty() && grid_.n <= 128) dense_index_.assign(size_t(grid_.n) * grid_.n * grid_.n, -1);
   for (int64_t c : cells) {
     auto bit = boxes_.find(c);
     if (bit == boxes_.end() || bit->second.empty()) continue;  // no geometry: never guidable
@@ -357,7 +362,8 @@ void Guide::rebuild() {
     p.cluster = 0;
     p.y = a.rep[0];
     p.ny = a.rep_n[0];
-    pop_index_[c] = int(pop_.size());
+    if (!dense_index_.empty()) dense_index_[size_t(c)] = int(pop_.size());
+    else pop_index_[c] = int(pop_.size());
     pop_.push_back(p);
   }
   const int n = int(pop_.size());
@@ -552,7 +558,7 @@ bool Guide::sample(int s, const Vec3& x, int64_t own, float u_c, float u_v, floa
   BoxFaces faces;
   float inv_omega = voxel_term(pi, x, own, nullptr, &faces);
   if (!(inv_omega > 0)) return false;
-  if (!sample_box_direction(faces, u_f, u, wi)) return false;
+  if (!sample_box_direction(faces, x, u_f, u, wi)) return false;
   *target = pop_[pi].cell;
   *pdf = sp_pmf_[size_t(s) * n_clusters_ + c] * (pop_[pi].E / cluster_I_[c]) * inv_omega;
   return *pdf > 0;
@@ -578,7 +584,7 @@ bool Guide::sample_global(const Vec3& x, int64_t own, float u_v, float u_f, Vec2
   BoxFaces faces;
   float inv_omega = voxel_term(pi, x, own, nullptr, &faces);
   if (!(inv_omega > 0)) return false;
-  if (!sample_box_direction(faces, u_f, u, wi)) return false;
+  if (!sample_box_direction(faces, x, u_f, u, wi)) return false;
   *target = pop_[pi].cell;
   *pdf = pop_[pi].E / global_total_ * inv_omega;
   return *pdf > 0;

@@ -129,6 +129,7 @@ class Guide {
   bool ready_ = false;
   std::vector<Populated> pop_;
   std::unordered_map<int64_t, int> pop_index_;
+  std::vector<int32_t> dense_index_;  // cell -> populated index for grids up to 128^3 (8 MB)
   int n_clusters_ = 0;
   std::vector<float> cluster_I_;                 // I_c
   std::vector<std::vector<int>> cluster_voxels_; // populated indices per cluster
