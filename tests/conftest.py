@@ -12,9 +12,14 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
+import atexit  # noqa: E402
+
 import addon  # noqa: E402
 
 addon.register()
+# Blender 4.5's bpy module deadlocks at exit while a PropertyGroup with an update= callback is
+# still registered; unregistering first lets the test process exit.
+atexit.register(addon.unregister)
 
 
 @pytest.fixture

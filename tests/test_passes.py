@@ -1,14 +1,18 @@
 """Render passes end to end: registration, pixel contents in the multilayer EXR, compositor sockets,
 several view layers, and pass toggles."""
+
 import bpy
 import numpy as np
 import pytest
 
+import addon
 from addon import final_render
 from helpers import layer_pass, msb, render_to_exr
 
 SAMPLES = 4
 PASS_INDEX = 7
+
+
 
 ALL_CHANNELS = [
     "ViewLayer.Combined.R", "ViewLayer.Combined.G", "ViewLayer.Combined.B", "ViewLayer.Combined.A",
@@ -38,7 +42,8 @@ def plane_scene(scene, cam_type='PERSP', distance=3.0, size=32):
     scene.vxpg.samples = SAMPLES
     scene.vxpg.max_bounces = 2
     albedo = (0.8, 0.6, 0.4)
-    plane = msb.quad("Plane", (-20, -20, 0), (20, -20, 0), (20, 20, 0), (-20, 20, 0), msb.material("Grey", color=albedo))
+    grey = msb.material("Grey", color=albedo)
+    plane = msb.quad("Plane", (-20, -20, 0), (20, -20, 0), (20, 20, 0), (-20, 20, 0), grey)
     plane.pass_index = PASS_INDEX
     cam = msb.camera((0, 0, distance), (0, 0, 0))
     cam.data.type = cam_type

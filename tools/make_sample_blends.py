@@ -294,6 +294,8 @@ def main(argv):
     sys.path.insert(0, ROOT)
     import addon
     addon.register()
+    import atexit
+    atexit.register(addon.unregister)  # Blender 4.5's bpy hangs at exit otherwise
     for name in (argv or list(SCENES)):
         SCENES[name]()
 

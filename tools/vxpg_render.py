@@ -153,6 +153,9 @@ def main(argv):
     import addon
     from addon import final_render
     addon.register()
+    # Blender 4.5's bpy module hangs at exit while our property groups are registered.
+    import atexit
+    atexit.register(addon.unregister)
     bpy.ops.wm.open_mainfile(filepath=os.path.abspath(args.blend))
     scene = bpy.context.scene
     apply_settings(scene, args)

@@ -1,0 +1,264 @@
+"""Cancellation and bad input: the engine must stop cleanly, keep what it rendered, warn about
+what it skipped and refuse impossible renders with a clear error instead of crashing."""
+import re
+import resource
+import threading
+import time
+
+import bpy
+import numpy as np
+import pytest
+
+import addon
+from addon import final_render
+from helpers import layer_pass, msb, render_to_exr
+
+BIG_SAMPLES = 1 << 24  # the property's maximum: never finishes in the test's lifetime
+
+
+
+def rss_bytes():
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) * 1024
+    raise RuntimeError("no VmRSS")
+
+
+def peak_rss_bytes():
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+
+
+def small(scene, size=32, samples=2):
+    scene.render.resolution_x = scene.render.resolution_y = size
+    scene.render.resolution_percentage = 100
+    scene.vxpg.samples = samples
+    scene.vxpg.max_bounces = 3
+    return scene
+
+
+def lit_box_scene(scene, size=32, samples=2):
+    small(scene, size, samples)
+    white = msb.material("White")
+    msb.box("Box", (-1, -1, 0), (1, 1, 2), white)
+    msb.quad("Floor", (-6, -6, 0), (6, -6, 0), (6, 6, 0), (-6, 6, 0), white)
+    msb.camera((0, -6, 2.5), (0, 0, 1))
+    msb.light("Lamp", 'AREA', (0, -1, 4), energy=300.0, size=1.0)
+    return scene
+
+
+def set_world_color(scene, color, strength=1.0):
+    w = bpy.data.worlds.new("TestWorld")
+    scene.world = w
+    w.color = color
+    w.use_nodes = True
+    bg = w.node_tree.nodes.get("Background")
+    bg.inputs["Color"].default_value = (*color, 1.0)
+    bg.inputs["Strength"].default_value = strength
+    return w
+
+
+def render_cancelled(scene, after=0.5, path=None):
+    """Render with an effectively endless sample count and press 'Esc' (request_cancel) after
+    `after` seconds. request_cancel is re-sent until the render returns, in case the first one
+    fired before run() cleared the flag; a time limit is the backstop if cancelling is broken."""
+    scene.vxpg.samples = BIG_SAMPLES
+    scene.vxpg.time_limit = 10.0
+    done = threading.Event()
+
+    def canceller():
+        if done.wait(after):
+            return
+        while not done.is_set():
+            final_render.request_cancel()
+            done.wait(0.1)
+
+    t = threading.Thread(target=canceller, daemon=True)
+    del final_render.LAST_STATS[:]
+    t0 = time.perf_counter()
+    t.start()
+    try:
+        ch = render_to_exr(scene, path)
+    finally:
+        done.set()
+        t.join()
+    return ch, time.perf_counter() - t0
+
+
+# --- cancellation -------------------------------------------------------------------------------
+
+def test_cancel_mid_render_keeps_partial_result(empty_scene, tmp_path):
+    scene = lit_box_scene(empty_scene, size=48)
+    scene.view_layers[0].vxpg.use_pass_sample_count = True
+    out = tmp_path / "cancelled.exr"
+    ch, wall = render_cancelled(scene, after=0.6, path=str(out))
+    assert wall < 8, f"cancel took {wall:.1f} s to stop the render (time limit backstop is 10 s)"
+    assert out.is_file(), "the cancelled render's result was not written"
+    assert "Render Result" in bpy.data.images
+    stats = final_render.LAST_STATS[-1]
+    assert stats["cancelled"] is True, stats
+    assert 0 < stats["spp"] < BIG_SAMPLES, stats
+    count = ch["ViewLayer.Sample Count.X"]
+    assert 0 < count.max() < BIG_SAMPLES and count.min() > 0, (count.min(), count.max())
+    comb = layer_pass(ch, "Combined")
+    assert np.isfinite(comb).all()
+    assert comb.mean() > 1e-3, "cancelled render lost its image"
+
+
+def test_render_after_cancel_is_not_cancelled(empty_scene):
+    """A stale cancel request must not kill the next render."""
+    scene = lit_box_scene(empty_scene, size=16, samples=3)
+    final_render.request_cancel()  # e.g. Esc pressed after the previous render ended
+    del final_render.LAST_STATS[:]
+    ch = render_to_exr(scene)
+    assert final_render.LAST_STATS[-1]["spp"] == 3 and not final_render.LAST_STATS[-1]["cancelled"]
+    assert np.isfinite(layer_pass(ch, "Combined")).all()
+
+
+def test_repeated_cancel_does_not_leak(empty_scene, tmp_path):
+    scene = lit_box_scene(empty_scene, size=48)
+    path = str(tmp_path / "c.exr")
+    _, wall = render_cancelled(scene, after=0.3, path=path)  # warm-up: allocators, caches
+    assert wall < 8 and final_render.LAST_STATS[-1]["cancelled"] is True, \
+        f"cancel did not stop the render ({wall:.1f} s)"
+    before = rss_bytes()
+    for i in range(5):
+        _, wall = render_cancelled(scene, after=0.3, path=path)
+        assert wall < 8, f"cancel #{i} took {wall:.1f} s"
+        assert final_render.LAST_STATS[-1]["cancelled"] is True
+    growth = rss_bytes() - before
+    assert growth < 200 * 2 ** 20, f"RSS grew by {growth / 2**20:.0f} MB over 5 cancelled renders"
+
+
+# --- bad input ----------------------------------------------------------------------------------
+
+def test_camera_only_renders_world_colour(empty_scene):
+    scene = small(empty_scene)
+    msb.camera((0, -5, 1), (0, 0, 1))
+    set_world_color(scene, (0.2, 0.4, 0.6))
+    del final_render.LAST_STATS[:]
+    ch = render_to_exr(scene)
+    comb = layer_pass(ch, "Combined", chans="RGBA")
+    assert np.isfinite(comb).all()
+    np.testing.assert_allclose(comb[..., :3], np.broadcast_to((0.2, 0.4, 0.6), comb[..., :3].shape), rtol=1e-3)
+    st = final_render.LAST_STATS[-1]
+    assert st["triangles"] == 0 and st["spp"] == 2
+
+
+def test_no_lights_black_with_warning(empty_scene):
+    scene = small(empty_scene)
+    msb.camera((0, -5, 1), (0, 0, 1))
+    msb.box("Box", (-1, -1, 0), (1, 1, 2), msb.material("White"))
+    del final_render.LAST_STATS[:]
+    ch = render_to_exr(scene)
+    comb = layer_pass(ch, "Combined")
+    assert np.isfinite(comb).all()
+    assert comb.max() == 0.0, "a scene without lights should be black"
+    warnings = final_render.LAST_STATS[-1]["warnings"]
+    assert any("light" in w.lower() for w in warnings), warnings
+
+
+def test_nan_vertices_and_degenerate_triangles(empty_scene):
+    scene = small(empty_scene)
+    msb.camera((0, -6, 1), (0, 0, 1))
+    msb.light("Lamp", 'POINT', (0, -3, 3), energy=300.0)
+    nan, inf = float("nan"), float("inf")
+    verts = [(-1, 0, 0), (1, 0, 0), (0, 0, 2),          # 0-2: one good triangle
+             (nan, 0, 1), (inf, 0, 0),                   # 3-4: non-finite vertices
+             (2, 0, 0), (3, 0, 0), (4, 0, 0),           # 5-7: collinear
+             (-2, 0, 1), (-2, 0, 1)]                     # 8-9: coincident
+    faces = [(0, 1, 2), (3, 1, 2), (0, 4, 2), (3, 4, 1),  # 3 triangles touching NaN/Inf
+             (5, 6, 7), (8, 9, 0)]                       # zero-area triangles
+    msb.mesh_object("Broken", verts, faces, msb.material("Grey"))
+    del final_render.LAST_STATS[:]
+    ch = render_to_exr(scene)
+    comb = layer_pass(ch, "Combined", chans="RGBA")
+    assert np.isfinite(comb).all(), "non-finite geometry leaked into the image"
+    assert comb[..., :3].max() > 0, "the valid triangle should be lit"
+    warnings = final_render.LAST_STATS[-1]["warnings"]
+    hits = [re.search(r"skipped (\d+) triangles", w) for w in warnings]
+    counts = [int(m.group(1)) for m in hits if m]
+    assert counts, f"no warning about skipped triangles: {warnings}"
+    assert counts[0] >= 3, f"3 triangles use non-finite vertices, warning says {counts[0]}"
+
+
+def test_zero_size_area_light(empty_scene):
+    scene = lit_box_scene(empty_scene)
+    msb.light("Tiny", 'AREA', (1, -2, 3), energy=100.0, size=0.0)
+    del final_render.LAST_STATS[:]
+    ch = render_to_exr(scene)
+    comb = layer_pass(ch, "Combined")
+    assert np.isfinite(comb).all() and comb.mean() > 0
+    warnings = final_render.LAST_STATS[-1]["warnings"]
+    assert any("Tiny" in w and "zero size" in w for w in warnings), warnings
+    assert final_render.LAST_STATS[-1]["lights"] == 1  # only the valid lamp
+
+
+def test_zero_pixel_resolution_refused(empty_scene):
+    scene = lit_box_scene(empty_scene)
+    scene.render.resolution_x = scene.render.resolution_y = 4
+    scene.render.resolution_percentage = 1  # 0.04 px
+    # Blender itself refuses this before calling the engine ("Image too small").
+    with pytest.raises(RuntimeError, match=r"(?i)resolution|too small"):
+        render_to_exr(scene)
+    # The engine's own guard (reached e.g. through border renders) names the resolution.
+    with pytest.raises(RuntimeError, match=r"(?i)resolution 0x0"):
+        final_render.check_resolution(0, 0, scene.vxpg)
+
+
+def test_huge_resolution_refused_without_allocating(empty_scene):
+    scene = lit_box_scene(empty_scene)
+    scene.render.resolution_x = scene.render.resolution_y = 16384
+    scene.render.resolution_percentage = 100
+    peak0 = peak_rss_bytes()
+    t0 = time.perf_counter()
+    with pytest.raises(RuntimeError, match=r"(?i)memory") as err:
+        render_to_exr(scene)
+    assert "16384" in str(err.value)
+    assert time.perf_counter() - t0 < 10
+    grew = peak_rss_bytes() - peak0
+    assert grew < 1024 * 2 ** 20, f"refused render still raised peak RSS by {grew / 2**20:.0f} MB"
+    # and the engine still works afterwards
+    scene.render.resolution_x = scene.render.resolution_y = 16
+    ch = render_to_exr(scene)
+    assert np.isfinite(layer_pass(ch, "Combined")).all()
+
+
+def test_unsupported_shader_node_warns_once_per_material(empty_scene):
+    scene = lit_box_scene(empty_scene, size=24)
+    noisy = msb.material("Noisy", "principled", color=(0.5, 0.2, 0.1))
+    nt = noisy.node_tree
+    noise = nt.nodes.new("ShaderNodeTexNoise")
+    nt.links.new(noise.outputs["Color"], nt.nodes["Principled BSDF"].inputs["Base Color"])
+    toon = bpy.data.materials.new("Toony")
+    toon.use_nodes = True
+    tt = toon.node_tree
+    tt.nodes.clear()
+    out = tt.nodes.new("ShaderNodeOutputMaterial")
+    tt.links.new(tt.nodes.new("ShaderNodeBsdfToon").outputs[0], out.inputs["Surface"])
+    msb.box("NoisyA", (-3, -1, 0), (-2, 0, 1), noisy)
+    msb.box("NoisyB", (2, -1, 0), (3, 0, 1), noisy)   # same material, second object
+    msb.box("ToonA", (-3, -2, 1.5), (-2, -1, 2.5), toon)
+    msb.box("ToonB", (2, -2, 1.5), (3, -1, 2.5), toon)
+    del final_render.LAST_STATS[:]
+    ch = render_to_exr(scene)
+    assert np.isfinite(layer_pass(ch, "Combined")).all()
+    st = final_render.LAST_STATS[-1]
+    assert st["spp"] == 2
+    warnings = st["warnings"]
+    noisy_w = [w for w in warnings if "'Noisy'" in w]
+    toon_w = [w for w in warnings if "'Toony'" in w]
+    assert len(noisy_w) == 1, warnings
+    assert len(toon_w) == 1, warnings
+    assert "ShaderNodeTexNoise" in noisy_w[0] or "Noise" in noisy_w[0]
+    assert "ShaderNodeBsdfToon" in toon_w[0] or "Toon" in toon_w[0]
+    assert not any("'White'" in w for w in warnings)
+
+
+def test_no_camera_refused(empty_scene):
+    scene = small(empty_scene)
+    msb.box("Box", (-1, -1, 0), (1, 1, 2), msb.material("White"))
+    msb.light("Lamp", 'POINT', (0, -3, 3), energy=100.0)
+    assert scene.camera is None
+    with pytest.raises(RuntimeError, match=r"(?i)camera"):
+        render_to_exr(scene)
