@@ -60,7 +60,9 @@ def render_guide(args):
     from addon.export import export_depsgraph
     from addon.final_render import resolution, settings_dict
     from addon.native import core
+    import atexit
     addon.register()
+    atexit.register(addon.unregister)  # Blender 4.5's bpy hangs at exit otherwise
     bpy.ops.wm.open_mainfile(filepath=os.path.abspath(args.blend))
     scene = bpy.context.scene
     p = scene.vxpg

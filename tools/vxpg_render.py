@@ -218,4 +218,14 @@ def main(argv):
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))
+    rc = main(sys.argv[1:])
+    # Blender's module prints its own shutdown messages (e.g. leak reports) after ours; skip them
+    # so the JSON stays the last line. Everything was written already.
+    sys.stdout.flush()
+    sys.stderr.flush()
+    try:
+        import addon
+        addon.unregister()
+    except Exception:
+        pass
+    os._exit(rc)
