@@ -424,6 +424,8 @@ def guided_chi2(r, s, x, n=100_000, nz=32, nphi=64, k=1000, seed=0):
 @pytest.mark.parametrize("point", GUIDED_POINTS, ids=[p[0] for p in GUIDED_POINTS])
 @pytest.mark.parametrize("which", ["superpixel", "global"])
 def test_guided_sampler_matches_pdf(point, which):
+    """Checklist item 2 at a fixed shading point: accepted guided directions ~ p_g (chi-square),
+    integral of p_g = acceptance rate, sample pdf = evaluated pdf (vxpg-algorithm 9.1-9.3)."""
     _, name, target, normal, offset, k = point
     r = guide_renderer(name)
     x, label, pixel = pick_point(r, target, normal, offset)
@@ -760,7 +762,7 @@ def test_dump_guide_tool(tmp_path):
     proc = subprocess.run(
         [sys.executable, os.path.join(ROOT, "tools", "dump_guide.py"), os.path.join(ROOT, "sample_blends", "cornell_box.blend"),
          "--out", str(out), "--samples", "9", "--resolution", "48", "27", "--png", str(prefix), "--threads", "2"],
-        capture_output=True, text=True, timeout=300, env=env)
+        capture_output=True, text=True, timeout=120, env=env)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     data = np.load(out)
     for k in ("grid_origin", "grid_cell", "grid_n", "cell", "box_lo", "box_hi", "importance", "mean", "count",

@@ -43,9 +43,14 @@ struct GuideContext {
 PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 d, float tmin, float tmax, Rng& rng,
                       PathAux* aux, const GuideContext& gc = GuideContext());
 
+// MIS weight of technique a against b; written as 1 / (1 + (b/a)^k) so extreme pdfs neither
+// underflow nor overflow.
 inline float mis_weight(float a, float b, bool balance) {
-  if (balance) return a + b > 0 ? a / (a + b) : 0.0f;
-  return power_heuristic(a, b);
+  if (!(a > 0)) return 0.0f;
+  if (!(b > 0)) return 1.0f;
+  float r = b / a;
+  if (std::isinf(r)) return 0.0f;
+  return balance ? 1.0f / (1.0f + r) : 1.0f / (1.0f + r * r);
 }
 
 }  // namespace vxpg

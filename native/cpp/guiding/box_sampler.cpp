@@ -42,17 +42,18 @@ bool spherical_rect_init(const Vec3& o, const Vec3& s, const Vec3& ex, const Vec
   double g0 = ang(n0, n1), g1 = ang(n1, n2), g2 = ang(n2, n3), g3 = ang(n3, n0);
   double k = 2 * M_PI - g2 - g3;
   double S = g0 + g1 - k;
-  r->b0 = float(n0[2]);
-  r->b1 = float(n2[2]);
-  r->k = float(k);
-  r->S = float(S);
-  return S > kMinFaceSolidAngle && std::isfinite(S);
+  r->b0 = n0[2];
+  r->b1 = n2[2];
+  r->k = k;
+  r->S = S;
+  // No solid-angle threshold here: box_faces() already decided which faces count.
+  return S > 0 && std::isfinite(S);
 }
 
 Vec3 spherical_rect_sample(const SphericalRect& r, Vec2 u) {
-  double au = u.x * double(r.S) + r.k;
+  double au = u.x * r.S + r.k;
   double fu = (std::cos(au) * r.b0 - r.b1) / std::sin(au);
-  double cu = (fu > 0 ? 1.0 : -1.0) / std::sqrt(fu * fu + double(r.b0) * r.b0);
+  double cu = (fu > 0 ? 1.0 : -1.0) / std::sqrt(fu * fu + r.b0 * r.b0);
   cu = std::max(-1.0, std::min(1.0, cu));
   double xu = -(cu * r.z0) / std::sqrt(std::max(1e-30, 1 - cu * cu));
   xu = std::max(double(r.x0), std::min(double(r.x1), xu));

@@ -11,7 +11,7 @@ namespace vxpg {
 struct SphericalRect {  // rectangle s + a*ex + b*ey, a,b in [0,1], seen from o
   Vec3 o, x, y, z;      // local frame: x, y along the edges, z towards o's side (z0 < 0)
   float x0, y0, x1, y1, z0;
-  float b0, b1, k, S;   // solid angle S
+  double b0, b1, k, S;  // double: for small or grazing faces S is far below float's ulp of k ~ pi
 };
 
 // Set up the spherical rectangle; returns false if degenerate (solid angle ~0).
