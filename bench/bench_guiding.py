@@ -72,7 +72,10 @@ def main():
     ap.add_argument("--scene", default="door_ajar")
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--ref-spp", type=int, default=4096)
+    ap.add_argument("--bounces", type=int, default=8, help="bounce limit in every renderer (default 8)")
     args = ap.parse_args()
+    global BOUNCES
+    BOUNCES = args.bounces
     blend = os.path.join(ROOT, "sample_blends", args.scene + ".blend")
     tmp = tempfile.mkdtemp(prefix="vxpg_guiding_")
     info = machine()
@@ -121,7 +124,7 @@ def main():
             img, r = run(blend, hres, tmp, name, engine, sets, 3, budget_cpu=30)
             hd.append({"method": name, "budget": 30, "resolution": hres, **metrics(img, href, r)})
             print(hd[-1], flush=True)
-    save_montage(args.scene, ref, crops)
+    save_montage(args.scene + ("" if BOUNCES == 8 else f"_{BOUNCES}bounce"), ref, crops)
     write_report(args, info, ref_info, rows, per_sample, abl, hd, time.time() - t_start)
 
 
@@ -154,6 +157,8 @@ def summarize(rows, key):
 def write_report(args, info, ref_info, rows, per_sample, abl, hd, seconds):
     os.makedirs(RESULTS, exist_ok=True)
     stem = "guiding" if args.scene == "door_ajar" else f"guiding_{args.scene}"
+    if BOUNCES != 8:
+        stem += f"_{BOUNCES}bounce"
     hdr = ["method", "CPU-s budget", "spp (mean)", "spp/CPU-s", "relMSE", "trimmed relMSE", "FLIP", "relMSE x CPU-s"]
     body = []
     for budget in sorted({r["budget"] for r in rows}):

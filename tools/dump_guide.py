@@ -38,17 +38,7 @@ def parse_args(argv):
     return ap.parse_args(argv)
 
 
-def _coerce(target, name, text):
-    if not hasattr(target, name):
-        raise SystemExit(f"error: unknown setting '{name}'")
-    cur = getattr(target, name)
-    if isinstance(cur, bool):
-        return text.lower() in ("1", "true", "yes", "on")
-    if isinstance(cur, int):
-        return int(text)
-    if isinstance(cur, float):
-        return float(text)
-    return text
+from vxpg_render import _coerce  # noqa: E402  (one --set parser for both CLIs)
 
 
 def render_guide(args):
