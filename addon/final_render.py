@@ -19,7 +19,9 @@ def request_cancel():
 LAST_STATS = []
 
 FILTERS = {'BOX': 0, 'BLACKMAN_HARRIS': 1}
-_FILM_BYTES_PER_PIXEL = 4 * (4 + 1 + 3 * 3 + 1 + 3 + 1) + 4 * 24  # native film + pass copies
+# native film (24 floats incl. guiding debug sums) + averaged pass copies (~24 floats) + the guide's
+# per-pixel record (primary hit + fuzzy superpixels, ~88 bytes) and injection records (~40 bytes)
+_FILM_BYTES_PER_PIXEL = 4 * 24 + 4 * 24 + 88 + 40
 
 
 def resolution(scene):
