@@ -29,7 +29,9 @@ class VXPGRenderSettings(bpy.types.PropertyGroup):
                                 subtype='PIXEL')
     threads: IntProperty(name="Threads", description="Render threads (0 = all cores)", default=0, min=0, max=1024)
     # Voxel Path Guiding (Lu et al. 2024)
-    use_guiding: BoolProperty(name="Path Guiding", description="Voxel Path Guiding of the first bounce",
+    use_guiding: BoolProperty(name="Path Guiding", description="Voxel Path Guiding of the first bounce's "
+                              "reflected direct light. Pays off where indirect light comes from a few "
+                              "directly lit surfaces; costs about three extra rays per sample",
                               default=True)
     guiding_resolution: IntProperty(name="Voxel Resolution", description="Guiding voxels per axis", default=64,
                                     min=32, max=256)
