@@ -146,6 +146,8 @@ class FinalRender:
                  "first_sample_seconds": first_sample, "cancelled": cancelled,
                  "warnings": list(exported.report.warnings), **{k: v for k, v in exported.stats.items()
                                                                  if k != "camera"}}
+        if renderer.guiding:
+            stats["guide"] = renderer.guide_stats()
         LAST_STATS.append(stats)
         engine.update_stats("", f"Done: {spp} samples in {wall:.2f} s" + (" (cancelled)" if cancelled else ""))
         if os.environ.get("VXPG_VERBOSE"):

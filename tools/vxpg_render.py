@@ -197,7 +197,8 @@ def main(argv):
             warnings = sorted({w for s in st for w in s["warnings"]})
             extra = {"first_sample_seconds": st[0]["first_sample_seconds"] if st else None,
                      "export_seconds": st[0]["export_seconds"] if st else None,
-                     "triangles": st[0]["triangles"] if st else None}
+                     "triangles": st[0]["triangles"] if st else None,
+                     "guide": st[0].get("guide") if st else None}
         else:
             spp = 0
             for line in stats_lines:

@@ -380,6 +380,14 @@ NB_MODULE(_core, m) {
       .def_prop_ro("samples_done", &Renderer::samples_done)
       .def("passes", [](const Renderer& r) { return film_passes(r.film(), r.guide()); })
       .def_prop_ro("guiding", [](const Renderer& r) { return r.guide() != nullptr; })
+      .def("guide_stats", [](const Renderer& r) {
+        nb::dict d;
+        if (!r.guide()) return d;
+        const GuideStats& st = r.guide()->stats();
+        d["rebuilds"] = st.rebuilds; d["populated_voxels"] = st.populated; d["supervoxels"] = st.clusters;
+        d["superpixels"] = st.superpixels; d["build_seconds"] = st.build_seconds; d["injections"] = st.injections;
+        return d;
+      })
       .def("guide_rebuild", [](Renderer& r) {
         if (!r.guide()) throw std::runtime_error("guiding is off");
         nb::gil_scoped_release nogil;
