@@ -26,7 +26,6 @@ PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 
   Vec3 prev_p = o;
   int bounce = 0, n_diffuse = 0, n_glossy = 0, n_transmission = 0;
   bool terminal = false;  // a bounce limit was reached: only emission at the next vertex
-  const std::vector<Light>& lights = scene.lights();
   Guide* guide = gc.guide;
   const bool balance = s.guide.balance_heuristic;
   // Guiding state carried from a guided vertex to the next one.
@@ -47,25 +46,12 @@ PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 
   for (;;) {
     Hit h;
     bool hit = scene.intersect(o, d, tmin, tmax, &h);
-    float t_geo = hit ? h.t : kInf;
-    // Lights are not in the BVH and do not occlude: add every analytic light crossed first.
-    for (int li : scene.analytic_lights()) {
-      if (bounce == 0 && !lights[li].visible_camera) continue;
-      float t = intersect_light(lights[li], o, d);
-      if (t < t_geo && t >= tmin) {
-        Color Le = light_emitted(lights[li], o, d, t);
-        if (!is_black(Le)) res.L += beta * Le * mis_emitter(li, d, t);
-      }
-    }
+    const bool camera_ray = bounce == 0;
+    const bool transparent_bg = camera_ray && s.film_transparent;
+    res.L += beta * emission_along_ray(scene, o, d, tmin, hit ? h.t : kInf, camera_ray, !transparent_bg,
+                                       [&](int li, float t) { return mis_emitter(li, d, t); });
     if (!hit) {
-      if (bounce == 0 && s.film_transparent) {
-        res.alpha = 0;
-      } else {
-        for (int li : scene.infinite_lights()) {
-          Color Le = infinite_emitted(lights[li], d);
-          if (!is_black(Le)) res.L += beta * Le * mis_emitter(li, d, kInf);
-        }
-      }
+      if (transparent_bg) res.alpha = 0;
       break;
     }
     SurfacePoint sp_hit = scene.surface(h, d);
@@ -73,8 +59,7 @@ PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 
     Bsdf bsdf;
     bool front;
     surface_bsdf(scene, sp_hit, wo, &bsdf, &front);
-    const Material& mat = scene.material(sp_hit.material);
-    const Color& emission = front ? mat.front.emission : mat.back.emission;
+    const Color& emission = surface_emission(scene, sp_hit, d);
     if (!is_black(emission)) res.L += beta * emission * mis_emitter(sp_hit.light, d, h.t);
 
     // Arriving from a guided vertex: the BSDF sample's MIS weight for D(y).

@@ -28,6 +28,37 @@ inline float emitter_mis(const Scene& scene, int li, const Vec3& p, const Vec3& 
   return power_heuristic(bsdf_pdf, lp);
 }
 
+// Emission a ray (o, d) collects before its geometry hit at t_geo: analytic lights it crosses
+// (lights are not in the BVH and do not occlude) and, if it escapes, the infinite lights; each
+// weighted by weight(light index, distance).
+template <class Weight>
+inline Color emission_along_ray(const Scene& scene, const Vec3& o, const Vec3& d, float tmin, float t_geo,
+                                bool camera_ray, bool infinite, Weight weight) {
+  Color L(0);
+  const auto& lights = scene.lights();
+  for (int li : scene.analytic_lights()) {
+    if (camera_ray && !lights[li].visible_camera) continue;
+    float t = intersect_light(lights[li], o, d);
+    if (t < t_geo && t >= tmin) {
+      Color e = light_emitted(lights[li], o, d, t);
+      if (!is_black(e)) L += e * weight(li, t);
+    }
+  }
+  if (infinite && !(t_geo < kInf)) {
+    for (int li : scene.infinite_lights()) {
+      Color e = infinite_emitted(lights[li], d);
+      if (!is_black(e)) L += e * weight(li, kInf);
+    }
+  }
+  return L;
+}
+
+// Radiance a surface emits towards the origin of a ray with direction d (side by winding).
+inline const Color& surface_emission(const Scene& scene, const SurfacePoint& sp, const Vec3& d) {
+  const Material& m = scene.material(sp.material);
+  return dot(-d, sp.ng) >= 0 ? m.front.emission : m.back.emission;
+}
+
 // Light sample with MIS at a surface point (the path tracer's NEE).
 inline Color direct_light_nee(const Scene& scene, const SurfacePoint& sp, const Bsdf& bsdf, const Vec3& wo, Rng& rng) {
   const LightSampler& ls_sampler = scene.light_sampler();
@@ -59,29 +90,15 @@ inline Color direct_light_mis(const Scene& scene, const SurfacePoint& sp, const 
   Vec2 u2{rng.uniform(), rng.uniform()};
   if (!bsdf.sample(wo, u_lobe, u2, &bs)) return L;
   bool singular = (bs.flags & kLobeSingular) != 0;
-  const auto& lights = scene.lights();
+  auto w = [&](int li, float t) { return emitter_mis(scene, li, sp.p, bs.wi, t, bs.pdf, singular); };
   Vec3 o = offset_ray_origin(sp.p, sp.ng, bs.wi);
   Hit h;
   bool hit = scene.intersect(o, bs.wi, 0, kInf, &h);
-  float tg = hit ? h.t : kInf;
-  Color Le(0);
-  for (int li : scene.analytic_lights()) {
-    float t = intersect_light(lights[li], o, bs.wi);
-    if (t < tg) {
-      Color e = light_emitted(lights[li], o, bs.wi, t);
-      if (!is_black(e)) Le += e * emitter_mis(scene, li, sp.p, bs.wi, t, bs.pdf, singular);
-    }
-  }
-  if (!hit) {
-    for (int li : scene.infinite_lights()) {
-      Color e = infinite_emitted(lights[li], bs.wi);
-      if (!is_black(e)) Le += e * emitter_mis(scene, li, sp.p, bs.wi, kInf, bs.pdf, singular);
-    }
-  } else {
+  Color Le = emission_along_ray(scene, o, bs.wi, 0, hit ? h.t : kInf, false, true, w);
+  if (hit) {
     SurfacePoint s2 = scene.surface(h, bs.wi);
-    const Material& m = scene.material(s2.material);
-    const Color& e = dot(-bs.wi, s2.ng) >= 0 ? m.front.emission : m.back.emission;
-    if (!is_black(e)) Le += e * emitter_mis(scene, s2.light, sp.p, bs.wi, h.t, bs.pdf, singular);
+    const Color& e = surface_emission(scene, s2, bs.wi);
+    if (!is_black(e)) Le += e * w(s2.light, h.t);
   }
   return L + bs.weight * Le;
 }
