@@ -571,8 +571,10 @@ VARIANTS = {
     "progressive_global_only": dict(guiding_mode="PROGRESSIVE", guiding_global_only=True),
 }
 UNB_SCENES = ["door_ajar", "cornell_box"]
+# Glossy coats, metals and glass (guiding skipped there) under area + sun + world lights.
+GLOSSY_SCENES = ["studio", "glossy_spheres"]
 # Comparisons in this section (each one image-mean test and one block test).
-N_UNB = len(UNB_SCENES) * len(VARIANTS) + 1
+N_UNB = len(UNB_SCENES) * len(VARIANTS) + len(GLOSSY_SCENES) + 1
 UNB_ALPHA = 0.01 / N_UNB
 
 
@@ -614,6 +616,16 @@ def test_guided_render_unbiased(name, variant):
         assert np.all(np.isfinite(x))
     ok, msg = compare_sets(imgs, unguided_set(name), UNB_ALPHA)
     assert ok, f"{name}, {variant}: guided render differs from the unguided one: {msg}"
+
+
+@pytest.mark.parametrize("name", GLOSSY_SCENES)
+def test_guided_render_unbiased_glossy_and_mixed_lights(name):
+    imgs = render_set(name, range(UNB_SEEDS_GUIDED), guiding=True, guiding_mode="PROGRESSIVE",
+                      guiding_second_bounce=True)
+    for x in imgs:
+        assert np.all(np.isfinite(x))
+    ok, msg = compare_sets(imgs, unguided_set(name), UNB_ALPHA)
+    assert ok, f"{name}: guided render differs from the unguided one: {msg}"
 
 
 def test_unbiasedness_check_has_power():
