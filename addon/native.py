@@ -2,18 +2,16 @@
 development and tests from the virtual environment the Makefile builds."""
 
 _core = None
-_error = None
 
 
 def core():
     """Return the vxpg_core module or raise RuntimeError with an actionable message."""
-    global _core, _error
+    global _core
     if _core is not None:
         return _core
     try:
         import vxpg_core
     except ImportError as e:  # missing wheel or Embree ABI mismatch (self-check)
-        _error = str(e)
         raise RuntimeError(
             f"VXPG native core could not be loaded ({e}). Reinstall the extension zip built for "
             "this Blender version (it bundles the cp311/cp313 wheels).") from e

@@ -51,7 +51,6 @@ class Renderer {
 
  private:
   void render_tile(int pass, int tile, uint64_t* invalid);
-  int threads_hint_ = 0;
   std::shared_ptr<Scene> scene_;
   std::unique_ptr<Guide> guide_;
   RenderSettings settings_;
