@@ -6,6 +6,8 @@ import bpy
 
 from . import passes
 from .final_render import FinalRender
+from .viewport import ViewportSession
+from .viewport_draw import ViewportDraw
 
 
 class VXPGRenderEngine(bpy.types.RenderEngine):
@@ -17,6 +19,14 @@ class VXPGRenderEngine(bpy.types.RenderEngine):
 
     def __init__(self, *args, **kwargs):  # this signature is required by Blender 5.x
         super().__init__(*args, **kwargs)
+        self._viewport = None  # created at the first view_update (Rendered shading only)
+        self._draw = None
+        self._viewport_error = None
+
+    def __del__(self):
+        vp = getattr(self, "_viewport", None)
+        if vp is not None:
+            vp.free()  # joins the native render thread before the scene goes away
 
     def update(self, data, depsgraph):
         pass  # export happens in render(), per view layer
@@ -29,6 +39,41 @@ class VXPGRenderEngine(bpy.types.RenderEngine):
             traceback.print_exc()
             self.report({'ERROR'}, msg)
             self.error_set(msg)
+
+    # -- viewport: thin shims around ViewportSession (sync, thread) and ViewportDraw (gpu) ------
+    def view_update(self, context, depsgraph):
+        try:
+            if self._viewport is None:
+                self._viewport = ViewportSession(depsgraph.scene.vxpg.threads)
+            self._viewport.update(depsgraph, depsgraph.updates)
+            self._viewport_error = None
+            for w in self._viewport.sync.report.warnings:
+                self.report({'WARNING'}, w)
+            self._viewport.sync.report.warnings.clear()
+        except Exception as e:  # never let an export error take the viewport (or Blender) down
+            traceback.print_exc()
+            self._viewport_error = f"VXPG: {e}"
+            self.report({'ERROR'}, self._viewport_error)
+
+    def view_draw(self, context, depsgraph):
+        vp = self._viewport
+        if vp is None:
+            return
+        try:
+            vp.set_view_from_region(context.region, context.region_data, context.space_data)
+            frame = vp.frame()
+            if self._draw is None:
+                self._draw = ViewportDraw()
+            self._draw.draw(self, depsgraph.scene, (context.region.width, context.region.height), frame)
+            st = vp.status()
+            msg = self._viewport_error or st["error"] or (
+                f"Sample {frame.samples}" if frame is not None and not frame.preview else "Rendering")
+            self.update_stats("", msg)
+            if vp.is_rendering():
+                self.tag_redraw()  # poll for the next finished pass; view_draw never waits for it
+        except Exception as e:
+            traceback.print_exc()
+            self.update_stats("", f"VXPG: {e}")
 
     def update_render_passes(self, scene=None, renderlayer=None):
         passes.register_passes(self, scene, renderlayer)

@@ -53,6 +53,15 @@ class VXPGRenderSettings(bpy.types.PropertyGroup):
         ('POWER', "Power", "Power heuristic (beta = 2)"), ('BALANCE', "Balance", "Balance heuristic")])
     guiding_global_only: BoolProperty(name="Global Voxels Only", description="Ablation: ignore superpixels and "
                                       "supervoxels, sample voxels by importance only", default=False)
+    # Viewport (Rendered shading)
+    viewport_samples: IntProperty(name="Viewport Samples", description="Samples per pixel in the viewport "
+                                  "(0 = keep refining until the view changes)", default=1024, min=0, max=1 << 24)
+    viewport_pixel_size: EnumProperty(name="Navigation Pixel Size", default='4', description="Render the first "
+                                      "sample after every change at this pixel size, so navigating and editing "
+                                      "stay responsive; full resolution follows at once",
+                                      items=[('1', "1x", "No reduced-resolution preview"), ('2', "2x", ""),
+                                             ('4', "4x", ""), ('8', "8x", "")])
+    viewport_pause: BoolProperty(name="Pause", description="Pause viewport rendering", default=False)
     max_film_memory: FloatProperty(name="Max Film Memory", description="Refuse renders whose film would need "
                                    "more than this many GiB", default=16.0, min=0.1)
 

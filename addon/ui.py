@@ -40,6 +40,20 @@ class RENDER_PT_vxpg_sampling(VXPGPanel, bpy.types.Panel):
         col.prop(p, "use_animated_seed")
 
 
+class RENDER_PT_vxpg_viewport(VXPGPanel, bpy.types.Panel):
+    bl_label = "Viewport"
+    bl_parent_id = "RENDER_PT_vxpg_sampling"
+
+    def draw(self, context):
+        p = context.scene.vxpg
+        layout = self.layout
+        layout.use_property_split = True
+        col = layout.column(align=True)
+        col.prop(p, "viewport_samples", text="Samples")
+        col.prop(p, "viewport_pixel_size")
+        col.prop(p, "viewport_pause")
+
+
 class RENDER_PT_vxpg_guiding(VXPGPanel, bpy.types.Panel):
     bl_label = "Guiding"
 
@@ -126,7 +140,7 @@ class VIEWLAYER_PT_vxpg_passes(VXPGPanel, bpy.types.Panel):
         col.prop(vl.vxpg, "use_pass_guiding_debug")
 
 
-_classes = (RENDER_PT_vxpg_sampling, RENDER_PT_vxpg_guiding, RENDER_PT_vxpg_light_paths, RENDER_PT_vxpg_film, RENDER_PT_vxpg_performance,
+_classes = (RENDER_PT_vxpg_sampling, RENDER_PT_vxpg_viewport, RENDER_PT_vxpg_guiding, RENDER_PT_vxpg_light_paths, RENDER_PT_vxpg_film, RENDER_PT_vxpg_performance,
             VIEWLAYER_PT_vxpg_passes)
 
 

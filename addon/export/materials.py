@@ -194,10 +194,26 @@ class MaterialTable:
         default, _ = translate(None)
         self._scn.add_material(default)
 
+    @staticmethod
+    def key(mat):
+        return mat.original.as_pointer() if mat.original else mat.as_pointer()
+
+    def update(self, mat):
+        """Re-translate an edited material in place (viewport sync); False if it is not in use."""
+        key = self.key(mat)
+        mid = self._ids.get(key)
+        if mid is None:
+            return False
+        d, warning = translate(mat)
+        if warning:
+            self._report.warn(("mat", key, warning), warning)
+        self._scn.set_material(mid, d)
+        return True
+
     def index(self, mat):
         if mat is None:
             return 0
-        key = mat.original.as_pointer() if mat.original else mat.as_pointer()
+        key = self.key(mat)
         mid = self._ids.get(key)
         if mid is None:
             d, warning = translate(mat)

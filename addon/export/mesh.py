@@ -68,8 +68,9 @@ def mesh_arrays(mesh, need_uvs=False):
             "corner_normals": corner_normals, "uvs": uvs, "material_slots": slots}
 
 
-def export_mesh(scn, obj, report):
-    """Add obj's evaluated geometry as a native mesh; returns its id or -1 when empty."""
+def export_mesh(scn, obj, report, replace=None):
+    """Add obj's evaluated geometry as a native mesh; returns its id or -1 when empty. With
+    replace=id the data goes into that existing mesh slot instead (dynamic scenes)."""
     if obj.type == 'MESH':
         me, owned = obj.data, False
     else:
@@ -78,6 +79,9 @@ def export_mesh(scn, obj, report):
         arrs = mesh_arrays(me) if me is not None else None
         if arrs is None:
             return -1
+        if replace is not None:
+            scn.replace_mesh(replace, **arrs)
+            return replace
         return scn.add_mesh(**arrs)
     finally:
         if owned:

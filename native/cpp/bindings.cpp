@@ -11,6 +11,7 @@
 #include <stdexcept>
 
 #include "guiding/box_sampler.h"
+#include "interactive.h"
 #include "renderer.h"
 #include "selfcheck.h"
 
@@ -224,6 +225,20 @@ Bsdf test_bsdf(const nb::dict& side, const Vec3& wo) {
   return b;
 }
 
+Mesh mesh_from_arrays(const Arr<float>& P, const Arr<uint32_t>& tri, const nb::object& N, const nb::object& Nc,
+                      const nb::object& uv, const nb::object& slot) {
+  if (P.ndim() != 2 || P.shape(1) != 3) throw std::invalid_argument("positions must be (n, 3) float32");
+  if (tri.ndim() != 2 || tri.shape(1) != 3) throw std::invalid_argument("triangles must be (m, 3) uint32");
+  Mesh mesh;
+  mesh.P.assign(P.data(), P.data() + P.size());
+  mesh.tri.assign(tri.data(), tri.data() + tri.size());
+  if (!N.is_none()) { auto a = nb::cast<Arr<float>>(N); mesh.N.assign(a.data(), a.data() + a.size()); }
+  if (!Nc.is_none()) { auto a = nb::cast<Arr<float>>(Nc); mesh.Nc.assign(a.data(), a.data() + a.size()); }
+  if (!uv.is_none()) { auto a = nb::cast<Arr<float>>(uv); mesh.uv.assign(a.data(), a.data() + a.size()); }
+  if (!slot.is_none()) { auto a = nb::cast<Arr<int32_t>>(slot); mesh.slot.assign(a.data(), a.data() + a.size()); }
+  return mesh;
+}
+
 }  // namespace
 
 NB_MODULE(_core, m) {
@@ -242,22 +257,32 @@ NB_MODULE(_core, m) {
 
   nb::class_<Scene>(m, "Scene")
       .def(nb::init<>())
+      .def("set_dynamic", &Scene::set_dynamic)
+      .def_prop_ro("dynamic", &Scene::dynamic)
       .def("add_mesh",
            [](Scene& s, Arr<float> P, Arr<uint32_t> tri, nb::object N, nb::object Nc, nb::object uv, nb::object slot) {
-             if (P.ndim() != 2 || P.shape(1) != 3) throw std::invalid_argument("positions must be (n, 3) float32");
-             if (tri.ndim() != 2 || tri.shape(1) != 3) throw std::invalid_argument("triangles must be (m, 3) uint32");
-             Mesh mesh;
-             mesh.P.assign(P.data(), P.data() + P.size());
-             mesh.tri.assign(tri.data(), tri.data() + tri.size());
-             if (!N.is_none()) { auto a = nb::cast<Arr<float>>(N); mesh.N.assign(a.data(), a.data() + a.size()); }
-             if (!Nc.is_none()) { auto a = nb::cast<Arr<float>>(Nc); mesh.Nc.assign(a.data(), a.data() + a.size()); }
-             if (!uv.is_none()) { auto a = nb::cast<Arr<float>>(uv); mesh.uv.assign(a.data(), a.data() + a.size()); }
-             if (!slot.is_none()) { auto a = nb::cast<Arr<int32_t>>(slot); mesh.slot.assign(a.data(), a.data() + a.size()); }
+             Mesh mesh = mesh_from_arrays(P, tri, N, Nc, uv, slot);
              nb::gil_scoped_release nogil;
              return s.add_mesh(std::move(mesh));
            },
            "positions"_a, "triangles"_a, "normals"_a = nb::none(), "corner_normals"_a = nb::none(),
            "uvs"_a = nb::none(), "material_slots"_a = nb::none())
+      .def("replace_mesh",
+           [](Scene& s, int id, Arr<float> P, Arr<uint32_t> tri, nb::object N, nb::object Nc, nb::object uv,
+              nb::object slot) {
+             Mesh mesh = mesh_from_arrays(P, tri, N, Nc, uv, slot);
+             nb::gil_scoped_release nogil;
+             s.replace_mesh(id, std::move(mesh));
+           },
+           "mesh"_a, "positions"_a, "triangles"_a, "normals"_a = nb::none(), "corner_normals"_a = nb::none(),
+           "uvs"_a = nb::none(), "material_slots"_a = nb::none())
+      .def("remove_mesh", &Scene::remove_mesh)
+      .def("clear_instances", &Scene::clear_instances)
+      .def("clear_lights", &Scene::clear_lights)
+      .def("set_material", [](Scene& s, int id, nb::dict d) { s.set_material(id, parse_material(d)); })
+      .def_prop_ro("geometry_version", &Scene::geometry_version)
+      .def_prop_ro("num_meshes", &Scene::num_meshes)
+      .def_prop_ro("num_instances", [](const Scene& s) { return s.instances().size(); })
       .def("add_instance",
            [](Scene& s, int mesh, Arr<float> xf, std::vector<int32_t> mats, int object_index) {
              if (xf.size() != 16) throw std::invalid_argument("transform must be 4x4 float32");
@@ -481,6 +506,48 @@ NB_MODULE(_core, m) {
       });
 
   // Box sampler test hooks.
+  nb::class_<InteractiveRenderer>(m, "InteractiveRenderer")
+      .def(nb::init<int>(), "threads"_a = 0)
+      .def("start",
+           [](InteractiveRenderer& ir, std::shared_ptr<Scene> s, nb::dict settings, nb::dict camera,
+              int preview_pixel_size, int max_samples) {
+             if (!s || !s->committed()) throw std::runtime_error("start: scene is not committed");
+             InteractiveJob job;
+             job.scene = std::move(s);
+             job.settings = parse_settings(settings);
+             job.camera = parse_camera(camera);
+             if (job.camera.width <= 0 || job.camera.height <= 0) throw std::invalid_argument("start: empty view");
+             job.preview_pixel_size = std::max(1, preview_pixel_size);
+             job.max_samples = max_samples;
+             nb::gil_scoped_release nogil;
+             return ir.start(std::move(job));
+           },
+           "scene"_a, "settings"_a, "camera"_a, "preview_pixel_size"_a = 4, "max_samples"_a = 0)
+      .def("stop", [](InteractiveRenderer& ir) { nb::gil_scoped_release nogil; ir.stop(); })
+      .def("set_paused", &InteractiveRenderer::set_paused)
+      .def_prop_ro("paused", &InteractiveRenderer::paused)
+      .def("frame", [](const InteractiveRenderer& ir, uint64_t since) -> nb::object {
+        InteractiveFrame f;
+        {
+          nb::gil_scoped_release nogil;
+          if (!ir.frame(since, &f)) return nb::none();
+        }
+        nb::dict d;
+        d["width"] = f.width; d["height"] = f.height; d["samples"] = f.samples; d["preview"] = f.preview;
+        d["version"] = f.version; d["job"] = f.job;
+        d["pixels"] = make_array<float>({size_t(f.height), size_t(f.width), 4}, f.rgba);
+        return d;
+      }, "since"_a = 0)
+      .def("status", [](const InteractiveRenderer& ir) {
+        auto st = ir.status();
+        nb::dict d;
+        d["job"] = st.job; d["version"] = st.version; d["samples"] = st.samples; d["running"] = st.running;
+        d["idle"] = st.idle; d["job_seconds"] = st.job_seconds; d["first_frame_seconds"] = st.first_frame_seconds;
+        d["samples_per_second"] = st.samples_per_second; d["error"] = st.error;
+        d["guide_cache_hits"] = st.guide_cache_hits; d["guide_cache_builds"] = st.guide_cache_builds;
+        return d;
+      });
+
   m.def("box_solid_angle", [](std::vector<float> lo, std::vector<float> hi, std::vector<float> x) {
     Box b{Vec3(lo[0], lo[1], lo[2]), Vec3(hi[0], hi[1], hi[2])};
     BoxFaces f = box_faces(b, Vec3(x[0], x[1], x[2]));

@@ -42,10 +42,12 @@ static Color hash_color(int64_t id) {
                0.15f + 0.85f * float((h >> 16) & 0xFF) / 255);
 }
 
-Renderer::Renderer(std::shared_ptr<Scene> scene, const RenderSettings& settings, int threads)
-    : scene_(std::move(scene)), settings_(settings) {
+Renderer::Renderer(std::shared_ptr<Scene> scene, const RenderSettings& settings, int threads, const Camera* camera,
+                   const std::atomic<bool>* stop, GuideCache* cache)
+    : scene_(std::move(scene)), stop_(stop), settings_(settings) {
   if (!scene_ || !scene_->committed()) throw std::runtime_error("Renderer: scene is not committed");
-  const Camera& c = scene_->camera();
+  camera_ = camera ? *camera : scene_->camera();
+  const Camera& c = camera_;
   if (c.width <= 0 || c.height <= 0) throw std::runtime_error("Renderer: resolution must be positive");
   filter_.build(settings_.filter_type == 0 ? FilterType::Box : FilterType::BlackmanHarris, settings_.filter_width);
   film_.allocate(c.width, c.height);
@@ -53,7 +55,7 @@ Renderer::Renderer(std::shared_ptr<Scene> scene, const RenderSettings& settings,
   tiles_y_ = (c.height + kTile - 1) / kTile;
   if (settings_.guide.enabled) {
     int nt = threads > 0 ? threads : int(std::max(1u, std::thread::hardware_concurrency()));
-    guide_ = std::make_unique<Guide>(scene_, settings_.guide, c.width, c.height, settings_.seed, nt);
+    guide_ = std::make_unique<Guide>(scene_, c, settings_.guide, c.width, c.height, settings_.seed, nt, stop_, cache);
   }
 }
 
@@ -66,7 +68,7 @@ Color superpixel_color(const Guide& g, size_t pixel) {
 }
 
 void Renderer::render_tile(int pass, int tile, uint64_t* invalid) {
-  const Camera& cam = scene_->camera();
+  const Camera& cam = camera_;
   const int W = film_.width, H = film_.height;
   int x0 = (tile % tiles_x_) * kTile, y0 = (tile / tiles_x_) * kTile;
   int x1 = std::min(W, x0 + kTile), y1 = std::min(H, y0 + kTile);
@@ -132,6 +134,13 @@ RenderStats Renderer::render(int samples, double time_limit, int threads, const 
   using Clock = std::chrono::steady_clock;
   RenderStats st;
   cancel_ = false;
+  // Edits to a dynamic scene are refused while this count is non-zero.
+  struct ActiveGuard {
+    std::atomic<int>& n;
+    explicit ActiveGuard(std::atomic<int>& c) : n(c) { ++n; }
+    ~ActiveGuard() { --n; }
+  } active(scene_->active_renders);
+  auto stopped = [&] { return cancel_.load() || (stop_ && stop_->load()); };
   auto t0 = Clock::now();
   double cpu0 = process_cpu_seconds();
   int nthreads = threads > 0 ? threads : int(std::max(1u, std::thread::hardware_concurrency()));
@@ -144,7 +153,7 @@ RenderStats Renderer::render(int samples, double time_limit, int threads, const 
     if (progress && !progress(samples_done_, samples, frac)) cb_cancel = true;
     if (cb_cancel) cancel_ = true;
   };
-  while (samples_done_ < samples && !cancel_) {
+  while (samples_done_ < samples && !stopped()) {
     if (time_limit > 0 && st.samples_done > 0 && elapsed() >= time_limit) break;
     const int pass = samples_done_;
     if (guide_) guide_->begin_pass(pass, ntiles);  // rebuild on schedule from passes < this one
@@ -153,7 +162,7 @@ RenderStats Renderer::render(int samples, double time_limit, int threads, const 
     pool.reserve(nthreads);
     for (int t = 0; t < nthreads; ++t) {
       pool.emplace_back([&, t] {
-        for (int tile; !cancel_ && (tile = next.fetch_add(1)) < ntiles;) {
+        for (int tile; !stopped() && (tile = next.fetch_add(1)) < ntiles;) {
           render_tile(pass, tile, &invalid[t]);
           done_tiles.fetch_add(1);
         }
@@ -178,7 +187,7 @@ RenderStats Renderer::render(int samples, double time_limit, int threads, const 
     last_cb = Clock::now();
     call_progress(0.0f);
   }
-  st.cancelled = cancel_.load();
+  st.cancelled = stopped();
   st.wall_seconds = elapsed();
   st.cpu_seconds = process_cpu_seconds() - cpu0;
   st.paths = uint64_t(st.samples_done) * film_.width * film_.height;

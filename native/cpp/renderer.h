@@ -37,21 +37,28 @@ using ProgressFn = std::function<bool(int, int, float)>;
 
 class Renderer {
  public:
-  Renderer(std::shared_ptr<Scene> scene, const RenderSettings& settings, int threads = 0);
+  // camera: the view to render (default: the scene's camera). stop: an external flag that, when
+  // set, cancels render() and the guide's set-up (the viewport's thread owns it). cache: guide
+  // geometry shared between renderers of the same scene geometry (viewport restarts).
+  Renderer(std::shared_ptr<Scene> scene, const RenderSettings& settings, int threads = 0,
+           const Camera* camera = nullptr, const std::atomic<bool>* stop = nullptr, GuideCache* cache = nullptr);
   // Render passes [samples_done, samples). May be called again to continue (progressive).
   RenderStats render(int samples, double time_limit, int threads, const ProgressFn& progress);
   void cancel() { cancel_ = true; }
-  bool cancel_requested() const { return cancel_; }
+  bool cancel_requested() const { return cancel_ || (stop_ && stop_->load()); }
   const Film& film() const { return film_; }
   int samples_done() const { return samples_done_; }
   const RenderSettings& settings() const { return settings_; }
   const Guide* guide() const { return guide_.get(); }
   const Scene* scene_ptr() const { return scene_.get(); }
+  const Camera& camera() const { return camera_; }
   Guide* guide() { return guide_.get(); }
 
  private:
   void render_tile(int pass, int tile, uint64_t* invalid);
   std::shared_ptr<Scene> scene_;
+  Camera camera_;
+  const std::atomic<bool>* stop_ = nullptr;
   std::unique_ptr<Guide> guide_;
   RenderSettings settings_;
   PixelFilter filter_;

@@ -30,8 +30,17 @@ Scene::~Scene() {
   if (device_) rtcReleaseDevice(device_);
 }
 
-int Scene::add_mesh(Mesh&& m) {
-  if (committed_) throw std::runtime_error("scene already committed");
+void Scene::set_dynamic(bool d) {
+  if (committed_) throw std::runtime_error("set_dynamic: scene already committed");
+  dynamic_ = d;
+}
+
+void Scene::check_editable() const {
+  if (committed_ && !dynamic_) throw std::runtime_error("scene already committed");
+  if (active_renders.load() > 0) throw std::runtime_error("scene is being rendered; stop the render before editing it");
+}
+
+void Scene::sanitize(Mesh& m) {
   m.num_verts = m.P.size() / 3;
   m.num_tris = m.tri.size() / 3;
   // Sanitise: non-finite vertices are zeroed and every triangle using one (or an index out of
@@ -59,12 +68,63 @@ int Scene::add_mesh(Mesh&& m) {
   if (!m.uv.empty() && m.uv.size() != 6 * m.num_tris) m.uv.clear();
   if (!m.slot.empty() && m.slot.size() != m.num_tris) m.slot.clear();
   m.P.push_back(0);  // Embree reads vertices with 16-byte loads
+}
+
+int Scene::add_mesh(Mesh&& m) {
+  check_editable();
+  sanitize(m);
   meshes_.push_back(std::make_unique<Mesh>(std::move(m)));
   return int(meshes_.size()) - 1;
 }
 
+void Scene::replace_mesh(int id, Mesh&& m) {
+  if (!dynamic_) throw std::runtime_error("replace_mesh needs a dynamic scene");
+  check_editable();
+  if (id < 0 || id >= int(meshes_.size())) throw std::runtime_error("replace_mesh: invalid mesh id");
+  sanitize(m);
+  Mesh& old = *meshes_[id];
+  m.users = old.users;
+  if (old.proto) rtcReleaseScene(old.proto);
+  old = std::move(m);
+  old.proto = nullptr;
+  top_dirty_ = lights_dirty_ = true;
+}
+
+void Scene::remove_mesh(int id) {
+  if (!dynamic_) throw std::runtime_error("remove_mesh needs a dynamic scene");
+  check_editable();
+  if (id < 0 || id >= int(meshes_.size())) throw std::runtime_error("remove_mesh: invalid mesh id");
+  for (const Instance& in : instances_)
+    if (in.mesh == id) throw std::runtime_error("remove_mesh: the mesh still has instances");
+  Mesh& old = *meshes_[id];
+  if (old.proto) rtcReleaseScene(old.proto);
+  old = Mesh();  // frees the arrays; the id stays reserved
+  old.P.push_back(0);
+}
+
+void Scene::clear_instances() {
+  if (!dynamic_) throw std::runtime_error("clear_instances needs a dynamic scene");
+  check_editable();
+  instances_.clear();
+  for (auto& m : meshes_) m->users = 0;
+  top_dirty_ = lights_dirty_ = true;
+}
+
+void Scene::clear_lights() {
+  check_editable();
+  user_lights_.clear();
+  lights_dirty_ = true;
+}
+
+void Scene::set_material(int id, Material&& m) {
+  check_editable();
+  if (id < 0 || id >= int(materials_.size())) throw std::runtime_error("set_material: invalid material id");
+  materials_[id] = std::move(m);
+  lights_dirty_ = true;  // emission may have changed
+}
+
 int Scene::add_instance(int mesh, const float* m4, std::vector<int32_t> materials, int object_index) {
-  if (committed_) throw std::runtime_error("scene already committed");
+  check_editable();
   if (mesh < 0 || mesh >= int(meshes_.size())) throw std::runtime_error("add_instance: invalid mesh id");
   Instance in;
   in.mesh = mesh;
@@ -80,20 +140,31 @@ int Scene::add_instance(int mesh, const float* m4, std::vector<int32_t> material
   in.materials = std::move(materials);
   in.object_index = object_index;
   meshes_[mesh]->users++;
+  top_dirty_ = lights_dirty_ = true;
   instances_.push_back(std::move(in));
   return int(instances_.size()) - 1;
 }
 
 int Scene::add_material(Material&& m) {
+  check_editable();
   materials_.push_back(std::move(m));
   return int(materials_.size()) - 1;
 }
 
-void Scene::add_light(const Light& l) { user_lights_.push_back(l); }
+void Scene::add_light(const Light& l) {
+  check_editable();
+  user_lights_.push_back(l);
+  lights_dirty_ = true;
+}
 
 size_t Scene::num_triangles() const {
   size_t n = 0;
   for (const auto& in : instances_) n += meshes_[in.mesh]->num_tris;
+  return n;
+}
+size_t Scene::num_meshes() const {
+  size_t n = 0;
+  for (const auto& m : meshes_) n += m->num_tris > 0;
   return n;
 }
 size_t Scene::bad_vertices() const {
@@ -115,8 +186,14 @@ static RTCGeometry make_triangles(RTCDevice dev, const float* P, size_t nv, cons
   return g;
 }
 
+static RTCBuildQuality quality_for(size_t tris) {
+  // High-quality BVHs trace faster but build ~3x slower: keep big scenes fast to start.
+  return tris < 200000 ? RTC_BUILD_QUALITY_HIGH : tris < 500000 ? RTC_BUILD_QUALITY_MEDIUM : RTC_BUILD_QUALITY_LOW;
+}
+
 void Scene::commit() {
-  if (committed_) return;
+  if (committed_ && !dynamic_) return;
+  check_editable();
   auto t0 = std::chrono::steady_clock::now();
   if (materials_.empty()) {
     Material def;
@@ -124,10 +201,64 @@ void Scene::commit() {
     def.back = def.front;
     materials_.push_back(def);
   }
+  if (!dynamic_) build_static();
+  else if (top_dirty_) build_dynamic();
+  if (top_dirty_) {
+    RTCError err = rtcGetDeviceError(device_);
+    if (err != RTC_ERROR_NONE) throw std::runtime_error("Embree BVH build failed: " + embree_error_string(err));
+    if (!(bmin_.x <= bmax_.x)) { bmin_ = Vec3(-1); bmax_ = Vec3(1); }
+    ++geometry_version_;
+  }
+  if (lights_dirty_) build_lights();
+  top_dirty_ = lights_dirty_ = false;
+  committed_ = true;
+  build_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void Scene::build_dynamic() {
+  // Every mesh is a prototype; the top level holds one instance per object. Rebuilding the top
+  // level is cheap (one leaf per instance), so any instance change rebuilds it whole.
+  if (top_) rtcReleaseScene(top_);
   top_ = rtcNewScene(device_);
-  // High-quality BVHs trace faster but build ~3x slower: keep big scenes fast to start.
-  rtcSetSceneBuildQuality(top_, num_triangles() < 200000 ? RTC_BUILD_QUALITY_HIGH
-                          : num_triangles() < 500000 ? RTC_BUILD_QUALITY_MEDIUM : RTC_BUILD_QUALITY_LOW);
+  rtcSetSceneBuildQuality(top_, RTC_BUILD_QUALITY_LOW);
+  geom_to_inst_.clear();
+  bmin_ = Vec3(kInf);
+  bmax_ = Vec3(-kInf);
+  for (size_t ii = 0; ii < instances_.size(); ++ii) {
+    Instance& in = instances_[ii];
+    Mesh& m = *meshes_[in.mesh];
+    in.flattened = false;
+    in.Pw.clear();
+    if (m.num_tris == 0) continue;
+    if (!m.proto) {
+      m.proto = rtcNewScene(device_);
+      rtcSetSceneBuildQuality(m.proto, quality_for(m.num_tris));
+      RTCGeometry g = make_triangles(device_, m.P.data(), m.num_verts, m.tri.data(), m.num_tris);
+      rtcAttachGeometry(m.proto, g);
+      rtcReleaseGeometry(g);
+      rtcCommitScene(m.proto);
+    }
+    RTCGeometry g = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_INSTANCE);
+    rtcSetGeometryInstancedScene(g, m.proto);
+    rtcSetGeometryTransform(g, 0, RTC_FORMAT_FLOAT3X4_ROW_MAJOR, in.xf.m);
+    rtcCommitGeometry(g);
+    unsigned gid = rtcAttachGeometry(top_, g);
+    rtcReleaseGeometry(g);
+    RTCBounds b;
+    rtcGetSceneBounds(m.proto, &b);
+    for (int c = 0; c < 8; ++c) {
+      Vec3 q = in.xf.point(Vec3(c & 1 ? b.upper_x : b.lower_x, c & 2 ? b.upper_y : b.lower_y, c & 4 ? b.upper_z : b.lower_z));
+      if (is_finite(q)) { bmin_ = vmin(bmin_, q); bmax_ = vmax(bmax_, q); }
+    }
+    if (geom_to_inst_.size() <= gid) geom_to_inst_.resize(gid + 1, -1);
+    geom_to_inst_[gid] = int(ii);
+  }
+  rtcCommitScene(top_);
+}
+
+void Scene::build_static() {
+  top_ = rtcNewScene(device_);
+  rtcSetSceneBuildQuality(top_, quality_for(num_triangles()));
   for (size_t ii = 0; ii < instances_.size(); ++ii) {
     Instance& in = instances_[ii];
     Mesh& m = *meshes_[in.mesh];
@@ -172,11 +303,10 @@ void Scene::commit() {
     geom_to_inst_[gid] = int(ii);
   }
   rtcCommitScene(top_);
-  RTCError err = rtcGetDeviceError(device_);
-  if (err != RTC_ERROR_NONE) throw std::runtime_error("Embree BVH build failed: " + embree_error_string(err));
-  if (!(bmin_.x <= bmax_.x)) { bmin_ = Vec3(-1); bmax_ = Vec3(1); }
+}
 
-  // Lights: user lights, world, then one light per emissive triangle.
+// Lights: user lights, world, then one light per emissive triangle.
+void Scene::build_lights() {
   float radius = 0.5f * length(bmax_ - bmin_) + 1e-3f;
   lights_ = user_lights_;
   for (Light& l : lights_) {
@@ -197,6 +327,7 @@ void Scene::commit() {
         l.power = lum;
     }
   }
+  world_light_ = -1;
   if (!is_black(world_)) {
     Light w;
     w.type = LightType::World;
@@ -207,6 +338,7 @@ void Scene::commit() {
   }
   for (auto& in : instances_) {
     const Mesh& m = *meshes_[in.mesh];
+    in.tri_light.clear();
     bool any = false;
     for (int32_t mid : in.materials) {
       const Material& mat = material(mid);
@@ -254,8 +386,6 @@ void Scene::commit() {
     if (l.infinite()) infinite_.push_back(int(i));
   }
   sampler_.build(lights_);
-  committed_ = true;
-  build_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
 bool Scene::intersect(const Vec3& o, const Vec3& d, float tmin, float tmax, Hit* h) const {

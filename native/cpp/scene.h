@@ -1,8 +1,12 @@
 // The native scene: meshes (prototypes), instances, materials, lights, camera, world, and the
 // Embree BVH over them. Meshes used by a single instance are flattened into world space;
 // shared meshes become Embree instances of one prototype BVH.
+// A dynamic scene (the viewport) instead keeps every mesh as a prototype so that it can be edited
+// after commit(): transforms only rebuild the small top-level BVH, a mesh edit only that mesh's BVH.
+// Edits are allowed only while no Renderer is rendering it (checked: active_renders).
 #pragma once
 #include <embree4/rtcore.h>
+#include <atomic>
 #include <memory>
 #include <string>
 #include <vector>
@@ -58,13 +62,25 @@ class Scene {
   Scene(const Scene&) = delete;
   Scene& operator=(const Scene&) = delete;
 
+  void set_dynamic(bool d);
+  bool dynamic() const { return dynamic_; }
   int add_mesh(Mesh&& m);
+  // Dynamic scenes only: replace a mesh's data (its instances keep referring to it), free one, or
+  // drop all instances / user lights before re-adding them. commit() then rebuilds what changed.
+  void replace_mesh(int id, Mesh&& m);
+  void remove_mesh(int id);
+  void clear_instances();
+  void clear_lights();
+  void set_material(int id, Material&& m);
+  // Bumped whenever geometry or transforms change (guide geometry caches key on it).
+  uint64_t geometry_version() const { return geometry_version_; }
+  std::atomic<int> active_renders{0};
   int add_instance(int mesh, const float* m4x4_rowmajor, std::vector<int32_t> materials, int object_index);
   int add_material(Material&& m);
   void add_light(const Light& l);
-  void set_world(const Color& L) { world_ = L; }
-  void set_camera(const Camera& c) { camera_ = c; }
-  void commit();  // builds BVHs, emissive-triangle lights and the light sampler
+  void set_world(const Color& L) { check_editable(); world_ = L; lights_dirty_ = true; }
+  void set_camera(const Camera& c) { check_editable(); camera_ = c; }
+  void commit();  // builds BVHs, emissive-triangle lights and the light sampler (dynamic: what changed)
 
   bool intersect(const Vec3& o, const Vec3& d, float tmin, float tmax, Hit* h) const;
   bool occluded(const Vec3& o, const Vec3& d, float tmin, float tmax) const;
@@ -81,6 +97,7 @@ class Scene {
   Vec3 bounds_max() const { return bmax_; }
   bool committed() const { return committed_; }
   size_t num_triangles() const;
+  size_t num_meshes() const;
   size_t bad_vertices() const;
   size_t bad_triangles() const;
   const std::vector<Instance>& instances() const { return instances_; }
@@ -90,6 +107,11 @@ class Scene {
   double build_seconds = 0;
 
  private:
+  static void sanitize(Mesh& m);
+  void check_editable() const;
+  void build_static();
+  void build_dynamic();
+  void build_lights();
   RTCDevice device_ = nullptr;
   RTCScene top_ = nullptr;
   std::vector<std::unique_ptr<Mesh>> meshes_;
@@ -104,6 +126,9 @@ class Scene {
   Camera camera_;
   Vec3 bmin_{kInf}, bmax_{-kInf};
   bool committed_ = false;
+  bool dynamic_ = false;
+  bool top_dirty_ = true, lights_dirty_ = true;
+  uint64_t geometry_version_ = 0;
 };
 
 std::string embree_error_string(RTCError e);

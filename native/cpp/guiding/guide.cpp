@@ -68,9 +68,10 @@ inline int popdiff(const Sig& a, const Sig& b) {
 
 bool rebuild_scheduled(int pass) { return pass == 1 || pass == 2 || pass == 4 || (pass >= 8 && pass % 8 == 0); }
 
-Guide::Guide(std::shared_ptr<const Scene> scene, const GuideSettings& s, int width, int height, uint64_t seed,
-             int threads)
-    : scene_(std::move(scene)), set_(s), width_(width), height_(height), seed_(seed), threads_(std::max(1, threads)) {
+Guide::Guide(std::shared_ptr<const Scene> scene, const Camera& camera, const GuideSettings& s, int width, int height,
+             uint64_t seed, int threads, const std::atomic<bool>* stop, GuideCache* cache)
+    : scene_(std::move(scene)), cam_(camera), stop_(stop), set_(s), width_(width), height_(height), seed_(seed),
+      threads_(std::max(1, threads)) {
   set_.resolution = std::max(8, std::min(256, set_.resolution));
   set_.superpixel_size = std::max(4, set_.superpixel_size);
   set_.supervoxels = std::max(1, std::min(256, set_.supervoxels));
@@ -84,11 +85,18 @@ Guide::Guide(std::shared_ptr<const Scene> scene, const GuideSettings& s, int wid
       grid_.fit(b.lo - m, b.hi + m, set_.resolution);
     }
   }
-  build_geometry_boxes();
+  build_geometry_boxes(cache);
 }
 
-void Guide::build_geometry_boxes() {
+void Guide::build_geometry_boxes(GuideCache* cache) {
   const Scene& sc = *scene_;
+  if (cache && cache->boxes && cache->scene == &sc && cache->version == sc.geometry_version() &&
+      cache->grid.n == grid_.n && cache->grid.cell == grid_.cell && cache->grid.origin.x == grid_.origin.x &&
+      cache->grid.origin.y == grid_.origin.y && cache->grid.origin.z == grid_.origin.z) {
+    boxes_ = cache->boxes;
+    ++cache->hits;
+    return;
+  }
   const auto& insts = sc.instances();
   std::vector<size_t> start(insts.size() + 1, 0);
   for (size_t i = 0; i < insts.size(); ++i) start[i + 1] = start[i] + sc.mesh(insts[i].mesh).num_tris;
@@ -101,6 +109,7 @@ void Guide::build_geometry_boxes() {
     size_t lo = total * t / T, hi = total * (t + 1) / T;
     size_t inst = std::upper_bound(start.begin(), start.end(), lo) - start.begin() - 1;
     for (size_t g = lo; g < hi; ++g) {
+      if ((g & 1023) == 0 && stop_ && stop_->load()) return;
       while (g >= start[inst + 1]) ++inst;
       Vec3 v[3];
       sc.triangle(int(inst), g - start[inst], &v[0], &v[1], &v[2]);
@@ -142,18 +151,26 @@ void Guide::build_geometry_boxes() {
   std::vector<std::thread> pool;
   for (int t = 0; t < T; ++t) pool.emplace_back(work, t);
   for (auto& th : pool) th.join();
-  boxes_ = std::move(local[0]);
+  auto boxes = std::make_shared<BoxMap>(std::move(local[0]));
   for (int t = 1; t < T; ++t)
     for (auto& kv : local[t]) {
-      auto it = boxes_.find(kv.first);
-      if (it == boxes_.end()) boxes_.emplace(kv.first, kv.second);
+      auto it = boxes->find(kv.first);
+      if (it == boxes->end()) boxes->emplace(kv.first, kv.second);
       else it->second.merge(kv.second);
     }
+  boxes_ = boxes;
+  if (cache && !(stop_ && stop_->load())) {  // an abandoned build is incomplete: never cache it
+    cache->scene = &sc;
+    cache->version = sc.geometry_version();
+    cache->grid = grid_;
+    cache->boxes = boxes_;
+    ++cache->builds;
+  }
 }
 
 void Guide::init_pixels() {
   const Scene& sc = *scene_;
-  const Camera& cam = sc.camera();
+  const Camera& cam = cam_;
   pixels_.assign(size_t(width_) * height_, GuidePixel());
   parallel_for(threads_, size_t(height_), [&](size_t y) {
     for (int x = 0; x < width_; ++x) {
@@ -284,7 +301,7 @@ void Guide::reference_injection(int pass) {
   // The paper's per-frame pipeline: a separate BSDF sample per pixel feeds this pass's tables only.
   acc_.clear();
   const Scene& sc = *scene_;
-  const Camera& cam = sc.camera();
+  const Camera& cam = cam_;
   std::vector<std::vector<Injection>> rows(height_);
   parallel_for(threads_, size_t(height_), [&](size_t y) {
     for (int x = 0; x < width_; ++x) {
@@ -347,8 +364,8 @@ void Guide::rebuild() {
   pop_index_.clear();
   if (dense_index_.empty() && grid_.n <= 128) dense_index_.assign(size_t(grid_.n) * grid_.n * grid_.n, -1);
   for (int64_t c : cells) {
-    auto bit = boxes_.find(c);
-    if (bit == boxes_.end() || bit->second.empty()) continue;  // no geometry: never guidable
+    auto bit = boxes_->find(c);
+    if (bit == boxes_->end() || bit->second.empty()) continue;  // no geometry: never guidable
     const VoxelAcc& a = acc_[c];
     Vec3 e = bit->second.extent();
     float ex[3] = {e.x, e.y, e.z};

@@ -29,6 +29,18 @@ struct GuideSettings {
   float w_e = 1.0f;             // importance weight of Eq. 4 (on E / mean E)
 };
 
+using BoxMap = std::unordered_map<int64_t, Box>;
+
+// Geometry boxes depend only on the scene's geometry and the grid, not on the camera or the
+// lighting: the viewport keeps one cache so that a camera or material change reuses them.
+struct GuideCache {
+  const Scene* scene = nullptr;
+  uint64_t version = 0;
+  VoxelGrid grid;
+  std::shared_ptr<const BoxMap> boxes;
+  int hits = 0, builds = 0;
+};
+
 struct Injection {  // one first-bounce BSDF sample's reflected direct light
   int64_t cell;
   float value;      // max RGB of the unweighted direct-light estimate at y
@@ -54,7 +66,10 @@ struct GuideStats {
 
 class Guide {
  public:
-  Guide(std::shared_ptr<const Scene> scene, const GuideSettings& s, int width, int height, uint64_t seed, int threads);
+  // stop: set by another thread to abandon the set-up early (the guide is then unusable and its
+  // renderer is discarded). cache: see GuideCache.
+  Guide(std::shared_ptr<const Scene> scene, const Camera& camera, const GuideSettings& s, int width, int height,
+        uint64_t seed, int threads, const std::atomic<bool>* stop = nullptr, GuideCache* cache = nullptr);
 
   const GuideSettings& settings() const { return set_; }
   int64_t voxel(const Vec3& p) const { return grid_.voxel(p); }
@@ -106,7 +121,7 @@ class Guide {
     int cluster;
     Vec3 y, ny;
   };
-  void build_geometry_boxes();
+  void build_geometry_boxes(GuideCache* cache);
   void init_pixels();
   void reference_injection(int pass);
   void merge(const std::vector<Injection>& recs, uint64_t salt);
@@ -114,12 +129,14 @@ class Guide {
   float voxel_term(int pi, const Vec3& x, int64_t own, const Vec3* wi, BoxFaces* faces) const;
 
   std::shared_ptr<const Scene> scene_;
+  Camera cam_;
+  const std::atomic<bool>* stop_ = nullptr;
   GuideSettings set_;
   int width_, height_;
   uint64_t seed_;
   int threads_;
   VoxelGrid grid_;
-  std::unordered_map<int64_t, Box> boxes_;     // geometry box per cell holding geometry
+  std::shared_ptr<const BoxMap> boxes_;        // geometry box per cell holding geometry
   std::unordered_map<int64_t, VoxelAcc> acc_;  // running injection sums
   std::vector<std::vector<Injection>> tile_records_;
   std::vector<GuidePixel> pixels_;

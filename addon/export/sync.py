@@ -1,0 +1,190 @@
+"""Incremental depsgraph -> native scene sync for the viewport.
+
+The native scene is dynamic (every mesh a prototype BVH under a small top level), so each kind of
+edit touches only its own data:
+  transform / visibility / instancing -> the instance list is rebuilt (matrices only, no mesh export)
+  geometry                            -> that mesh is re-exported into its existing slot
+  material                            -> that material is re-translated
+  light / world                       -> lights / world re-exported (cheap)
+Counters in `counts` make this testable (tests/test_viewport.py).
+"""
+import time
+from collections import Counter
+
+import bpy
+
+from ..native import core
+from . import ExportReport, add_instance_groups, lights, materials, mesh, scene_warnings, walk_instances, world
+
+# Data-blocks whose geometry is what an object renders (an update on them is a geometry edit).
+_GEOMETRY_DATA = (bpy.types.Mesh, bpy.types.Curve, bpy.types.MetaBall)
+
+
+def _ptr(idb):
+    """Identity of the original data-block (evaluated copies are re-created by the depsgraph)."""
+    o = idb.original
+    return (o if o is not None else idb).as_pointer()
+
+
+class SyncChanges:
+    """What one sync changed, so the caller knows what must restart."""
+
+    def __init__(self):
+        self.geometry = False   # meshes or instance transforms (guide geometry boxes must be rebuilt)
+        self.shading = False    # materials, lights, world
+        self.settings = False   # scene render settings
+        self.full = False
+
+    @property
+    def any(self):
+        return self.geometry or self.shading or self.settings or self.full
+
+
+class SceneSync:
+    def __init__(self):
+        self.report = ExportReport()
+        self.scn = None
+        self.counts = Counter()  # meshes, materials, lights, worlds, instance_rebuilds, full_syncs
+        self._meshes = {}        # mesh key -> native mesh id
+        self._free = []          # native mesh slots whose data was freed (reused before growing)
+        self.last_seconds = 0.0
+
+    # -- full export ---------------------------------------------------------------------------
+    def full(self, depsgraph):
+        t0 = time.perf_counter()
+        self.report = ExportReport()
+        self.scn = core().Scene()
+        self.scn.set_dynamic(True)
+        self.mats = materials.MaterialTable(self.scn, self.report)
+        self._meshes, self._free = {}, []
+        self._sync_instances(depsgraph, dirty=set())
+        self._sync_lights(depsgraph)
+        self._sync_world(depsgraph)
+        self.scn.commit()
+        scene_warnings(self.scn, self.report)
+        self.counts["full_syncs"] += 1
+        self.last_seconds = time.perf_counter() - t0
+        ch = SyncChanges()
+        ch.full = ch.geometry = ch.shading = True
+        return ch
+
+    # -- incremental ---------------------------------------------------------------------------
+    def update(self, depsgraph, updates):
+        """Apply depsgraph.updates; returns SyncChanges (nothing changed -> .any is False)."""
+        if self.scn is None:
+            return self.full(depsgraph)
+        t0 = time.perf_counter()
+        ch = SyncChanges()
+        dirty_meshes, dirty_mats = set(), []  # original data / object pointers with new geometry
+        instances = lights_dirty = world_dirty = False
+        for u in updates:
+            idb = u.id
+            if isinstance(idb, bpy.types.Object):
+                if idb.type == 'LIGHT':
+                    lights_dirty = True
+                elif idb.type == 'CAMERA':
+                    continue  # the view is set separately (set_view)
+                else:
+                    instances = True
+                    # A plain mesh object's geometry flag is also raised by material edits; its
+                    # Mesh data-block update says whether the vertices changed. Modifier stacks
+                    # and curves are evaluated per object, so their flag is what counts.
+                    if u.is_updated_geometry and (idb.type != 'MESH' or len(idb.modifiers) > 0):
+                        dirty_meshes.add(_ptr(idb))
+            elif isinstance(idb, _GEOMETRY_DATA):
+                if u.is_updated_geometry:
+                    dirty_meshes.add(_ptr(idb))
+                    instances = True
+            elif isinstance(idb, bpy.types.Material):
+                dirty_mats.append(idb)
+            elif isinstance(idb, bpy.types.Light):
+                lights_dirty = True
+            elif isinstance(idb, bpy.types.World):
+                world_dirty = True
+            elif isinstance(idb, bpy.types.NodeTree):
+                # A material's or world's own tree comes with that data-block's update; a node
+                # group may be used anywhere.
+                if not getattr(idb.original, "is_embedded_data", True):
+                    dirty_mats.extend(m.evaluated_get(depsgraph) for m in bpy.data.materials if m.node_tree)
+                    world_dirty = True
+            elif isinstance(idb, bpy.types.Collection):
+                instances = lights_dirty = True
+            elif isinstance(idb, bpy.types.Scene):
+                # Objects linked/unlinked, frame or render-setting changes: re-walk (cheap) and
+                # let the caller re-read the settings.
+                instances = lights_dirty = world_dirty = True
+                ch.settings = True
+        for mat in dirty_mats:
+            if self.mats.update(mat):
+                self.counts["materials"] += 1
+                ch.shading = True
+        if instances:
+            if self._sync_instances(depsgraph, dirty_meshes):
+                ch.geometry = True
+        if lights_dirty:
+            self._sync_lights(depsgraph)
+            ch.shading = True
+        if world_dirty:
+            self._sync_world(depsgraph)
+            ch.shading = True
+        if ch.any:
+            self.scn.commit()
+            scene_warnings(self.scn, self.report)
+        self.last_seconds = time.perf_counter() - t0
+        return ch
+
+    # -- parts ---------------------------------------------------------------------------------
+    def _sync_instances(self, depsgraph, dirty):
+        """Re-walk the instances; export new or dirty meshes only. Returns True if anything changed."""
+        scn, report = self.scn, self.report
+        used = {}
+        exported = [False]
+
+        def mesh_id_for(obj):
+            key = mesh.mesh_key(obj)
+            mid = used.get(key)
+            if mid is not None:
+                return mid
+            old = self._meshes.get(key)
+            orig = obj.original if obj.original is not None else obj
+            edited = _ptr(orig) in dirty or (orig.data is not None and _ptr(orig.data) in dirty)
+            if old is not None and old >= 0 and not edited:
+                mid = old
+            else:
+                slot = old if old is not None and old >= 0 else (self._free.pop() if self._free else None)
+                mid = mesh.export_mesh(scn, obj, report, replace=slot)
+                if mid < 0 and slot is not None:
+                    self._free.append(slot)
+                self.counts["meshes"] += 1
+                exported[0] = True
+            used[key] = mid
+            return mid
+
+        groups = walk_instances(depsgraph, report, mesh_id_for, self.mats, geometry=True)
+        signature = [(k, [m.tobytes() for m in v[0]], v[1]) for k, v in groups.items()]
+        if not exported[0] and signature == getattr(self, "_signature", None) and set(used) == set(self._meshes):
+            return False  # e.g. a selection change: nothing to render differently
+        self._signature = signature
+        scn.clear_instances()
+        add_instance_groups(scn, groups)
+        # Meshes no longer rendered free their memory; their slots are reused.
+        for key, mid in self._meshes.items():
+            if key not in used and mid >= 0 and mid not in used.values():
+                scn.remove_mesh(mid)
+                self._free.append(mid)
+        self._meshes = {k: v for k, v in used.items() if v >= 0}
+        self.counts["instance_rebuilds"] += 1
+        return True
+
+    def _sync_lights(self, depsgraph):
+        self.scn.clear_lights()
+
+        def on_light(obj, matrix):
+            lights.export_light(self.scn, obj, matrix, self.report)
+
+        walk_instances(depsgraph, self.report, None, self.mats, on_light, geometry=False)
+        self.counts["lights"] += 1
+
+    def _sync_world(self, depsgraph):
+        world.export_world(self.scn, depsgraph.scene, self.report)
+        self.counts["worlds"] += 1

@@ -1,0 +1,76 @@
+"""Thin GPU shim for RenderEngine.view_draw: upload the latest viewport frame and draw it.
+
+Shader choice: the documented Python-engine template (bpy.types.RenderEngine example) is
+blend_set('ALPHA_PREMULT') -> bind_display_space_shader(scene) -> gpu_extras.presets.draw_texture_2d
+-> unbind_display_space_shader() -> blend_set('NONE').  draw_texture_2d binds the builtin 'IMAGE'
+shader itself (batch.draw(shader)), but in Blender 4.x/5.x bind_display_space_shader binds that very
+same builtin (GPU_SHADER_3D_IMAGE, rna_render.cc) and no OCIO code: the viewport's float
+colour buffer is display-transformed (OCIO) as a whole when it reaches the screen
+(gpu_viewport_draw_colormanaged).  So draw_texture_2d loses nothing, and it must keep
+is_scene_linear_with_rec709_srgb_target=False, or the image would be transformed twice.
+"""
+import numpy as np
+
+HALF_MAX = 65504.0
+
+
+def to_half_range(pixels):
+    """float32 (h, w, 4) -> new contiguous float32 copy, NaN -> 0, +-inf/out-of-range -> +-HALF_MAX."""
+    out = np.nan_to_num(np.asarray(pixels, dtype=np.float32), copy=True,
+                        nan=0.0, posinf=HALF_MAX, neginf=-HALF_MAX)
+    np.clip(out, -HALF_MAX, HALF_MAX, out=out)
+    return np.ascontiguousarray(out, dtype=np.float32)
+
+
+class ViewportDraw:
+    """Holds the GPU texture between draws; re-creates it only when the frame size or frame version changes."""
+
+    def __init__(self, gpu_module=None, presets_module=None):
+        # None -> the real `gpu` / `gpu_extras.presets`, imported lazily at the first draw
+        # (they cannot be imported in background mode).
+        self._gpu = gpu_module
+        self._presets = presets_module
+        self._texture = None
+        self._key = None  # (width, height, version) of the uploaded texture
+
+    def _modules(self):
+        if self._gpu is None:
+            import gpu
+            self._gpu = gpu
+        if self._presets is None:
+            from gpu_extras import presets
+            self._presets = presets
+        return self._gpu, self._presets
+
+    def _upload(self, gpu, frame):
+        w, h = int(frame.width), int(frame.height)
+        key = (w, h, frame.version)
+        if self._texture is not None and key == self._key:
+            return
+        data = to_half_range(frame.pixels).reshape(-1)
+        if data.size != w * h * 4:
+            raise ValueError(f"frame pixels have {data.size} floats, expected {w}x{h}x4")
+        # Buffer wraps the contiguous numpy memory (buffer protocol); GPUTexture copies it.
+        buf = gpu.types.Buffer('FLOAT', w * h * 4, data)
+        self._texture = gpu.types.GPUTexture((w, h), format='RGBA16F', data=buf)
+        self._key = key
+
+    def draw(self, engine, scene, region_size, frame):
+        """Draw `frame` stretched over (0, 0)-region_size; a None frame draws nothing."""
+        if frame is None or frame.width <= 0 or frame.height <= 0:
+            return
+        gpu, presets = self._modules()
+        self._upload(gpu, frame)
+        region_w, region_h = region_size
+        gpu.state.blend_set('ALPHA_PREMULT')
+        engine.bind_display_space_shader(scene)
+        try:
+            presets.draw_texture_2d(self._texture, (0, 0), region_w, region_h)
+        finally:
+            engine.unbind_display_space_shader()
+            gpu.state.blend_set('NONE')
+
+    def free(self):
+        """Drop the texture (the GPU memory goes with the last reference)."""
+        self._texture = None
+        self._key = None
