@@ -30,8 +30,8 @@ class ExportResult:
 
 def walk_instances(depsgraph, report, mesh_id_for, mats, on_light=None, geometry=True):
     """One pass over depsgraph.object_instances. Geometry goes to {(mesh id, material ids):
-    ([matrices], [pass indices])} through mesh_id_for(obj) (which exports or reuses a mesh, -1 =
-    nothing to render); lights go to on_light(obj, matrix_world)."""
+    ([matrices], [pass indices])} through mesh_id_for(obj, material ids) (which exports or reuses
+    a mesh, -1 = nothing to render); lights go to on_light(obj, matrix_world)."""
     inst_groups = {}
     for inst in depsgraph.object_instances:
         obj = inst.object
@@ -48,10 +48,10 @@ def walk_instances(depsgraph, report, mesh_id_for, mats, on_light=None, geometry
                 report.warn(("type", obj.type), f"VXPG: {obj.type.lower()} objects are not supported yet "
                             f"(skipped '{obj.name}')")
             continue
-        mid = mesh_id_for(obj)
+        slots = tuple(mats.index(s.material) for s in obj.material_slots) or (0,)
+        mid = mesh_id_for(obj, slots)
         if mid < 0:
             continue
-        slots = tuple(mats.index(s.material) for s in obj.material_slots) or (0,)
         group = inst_groups.setdefault((mid, slots), ([], []))
         group[0].append(np.array(inst.matrix_world, dtype=np.float32))
         group[1].append(obj.original.pass_index if obj.original else obj.pass_index)
@@ -65,10 +65,10 @@ def add_instance_groups(scn, inst_groups):
     return sum(len(v[0]) for v in inst_groups.values())
 
 
-def scene_warnings(scn, report):
+def scene_warnings(scn, report, mats=None):
     if scn.bad_triangles:
         report.warn("bad", f"VXPG: skipped {scn.bad_triangles} triangles with non-finite or invalid vertices")
-    if scn.num_lights == 0:
+    if scn.num_lights == 0 and not (mats is not None and mats.any_emission):
         report.warn("nolight", "VXPG: the scene has no lights, no emissive materials and a black world; "
                     "the image is black")
 
@@ -81,11 +81,12 @@ def export_depsgraph(depsgraph, width, height):
     meshes = {}  # evaluated data pointer -> native mesh id (one prototype per mesh)
     n_lights = 0
 
-    def mesh_id_for(obj):
-        key = mesh.mesh_key(obj)
+    def mesh_id_for(obj, slots):
+        needs = mats.needs(slots)
+        key = (mesh.mesh_key(obj), frozenset(needs[0]), frozenset(needs[1]))
         mid = meshes.get(key)
         if mid is None:
-            mid = meshes[key] = mesh.export_mesh(scn, obj, report)
+            mid = meshes[key] = mesh.export_mesh(scn, obj, report, texture_inputs=(needs, mats))
         return mid
 
     def on_light(obj, matrix):
@@ -98,7 +99,8 @@ def export_depsgraph(depsgraph, width, height):
     cam = camera.export_camera(scn, depsgraph, width, height, report)
     t_export = time.perf_counter() - t0
     scn.commit()
-    scene_warnings(scn, report)
+    scene_warnings(scn, report, mats)
     stats = {"export_seconds": t_export, "bvh_seconds": scn.build_seconds, "triangles": scn.num_triangles,
-             "instances": n_inst, "meshes": len(meshes), "lights": scn.num_lights, "camera": cam}
+             "instances": n_inst, "meshes": len(meshes), "lights": scn.num_lights, "camera": cam,
+             "images": scn.num_images, "image_bytes": mats.images.bytes}
     return ExportResult(scn, report, stats)

@@ -1,139 +1,114 @@
 """Shader node trees -> native material dicts.
 
-Supported: Principled, Diffuse, Glossy, Glass, Metallic BSDFs, Emission, Mix Shader (constant
-factor, or Geometry->Backfacing for one-sided emitters), Add Shader, RGB and Value inputs.
-Anything else makes the material fall back to its viewport colour, with one warning per material.
+Shaders: Principled (base, metallic, roughness, IOR, transmission, emission, alpha), Diffuse,
+Glossy, Metallic, Glass, Emission, Transparent, Mix Shader (any factor, incl. textures and the
+Geometry->Backfacing idiom for one-sided emitters), Add Shader. Their inputs may be constants or
+texture / utility node graphs (shader_graph.py). An unsupported shader node makes the material
+fall back to its viewport colour; approximations (e.g. a Bump node ignored) keep the material.
+Either way one warning per material is reported.
 """
+from .shader_graph import GraphBuilder, Ref, Unsupported, is_const
+from .textures import TextureTable
 
 _BLACK = (0.0, 0.0, 0.0)
 
 
-class Unsupported(Exception):
-    pass
+def _side(closures=None, emission=_BLACK, transparency=_BLACK, normal=None):
+    return {"closures": list(closures or []), "emission": emission, "transparency": transparency, "normal": normal}
 
 
-def _side(closures=None, emission=_BLACK):
-    return {"closures": list(closures or []), "emission": tuple(emission)}
+class _Translator:
+    """One material's node tree -> front/back sides (closures, emission, transparency, normal)."""
 
+    def __init__(self, g):
+        self.g = g
 
-def _scale(side, w):
-    return {"closures": [dict(c, weight=c["weight"] * w) for c in side["closures"]],
-            "emission": tuple(e * w for e in side["emission"])}
+    def scale(self, side, w):
+        g = self.g
+        return {"closures": [dict(c, weight=g.mul(c["weight"], w)) for c in side["closures"]],
+                "emission": g.mul(side["emission"], w), "transparency": g.mul(side["transparency"], w),
+                "normal": side["normal"]}
 
+    def add(self, a, b):
+        g = self.g
+        return {"closures": a["closures"] + b["closures"], "emission": g.add(a["emission"], b["emission"]),
+                "transparency": g.add(a["transparency"], b["transparency"]), "normal": a["normal"] or b["normal"]}
 
-def _add(a, b):
-    return {"closures": a["closures"] + b["closures"],
-            "emission": tuple(x + y for x, y in zip(a["emission"], b["emission"]))}
+    def normal(self, node):
+        s = node.inputs.get("Normal")
+        if s is not None and s.is_linked:
+            return self.g.socket_value(s, 'vector')
+        return None
 
-
-def _linked_from(socket):
-    for link in socket.links:
-        if link.is_valid and not link.is_muted:
-            return link.from_node, link.from_socket
-    return None, None
-
-
-def _input(node, *names):
-    for n in names:
-        s = node.inputs.get(n)
-        if s is not None:
-            return s
-    raise Unsupported(f"node '{node.name}' has no input {names[0]!r}")
-
-
-def _value(node, *names):
-    """Constant value of an input: its default, or an RGB/Value node feeding it."""
-    s = _input(node, *names)
-    src, out = _linked_from(s)
-    if src is None:
-        v = s.default_value
-    elif src.bl_idname in ('ShaderNodeRGB', 'ShaderNodeValue'):
-        v = out.default_value
-    elif src.bl_idname == 'NodeReroute':
-        return _value_reroute(src)
-    else:
-        raise Unsupported(f"input '{s.name}' of '{node.name}' is driven by unsupported node "
-                          f"'{src.name}' ({src.bl_idname})")
-    try:
-        seq = tuple(float(x) for x in v)
-        return seq[:3]
-    except TypeError:
-        return float(v)
-
-
-def _value_reroute(node):
-    src, out = _linked_from(node.inputs[0])
-    if src is None:
-        raise Unsupported("unconnected reroute")
-    if src.bl_idname in ('ShaderNodeRGB', 'ShaderNodeValue'):
-        v = out.default_value
-        try:
-            return tuple(float(x) for x in v)[:3]
-        except TypeError:
-            return float(v)
-    raise Unsupported(f"reroute fed by unsupported node '{src.name}' ({src.bl_idname})")
-
-
-def _color(node, *names):
-    v = _value(node, *names)
-    return (v, v, v) if isinstance(v, float) else v
-
-
-def _is_backfacing(node, socket):
-    return node is not None and node.bl_idname == 'ShaderNodeNewGeometry' and socket.identifier == 'Backfacing'
-
-
-def _shader(socket, depth=0):
-    """Return (front_side, back_side) for the shader linked into socket."""
-    if depth > 64:
-        raise Unsupported("shader graph too deep (cycle?)")
-    node, out = _linked_from(socket)
-    if node is None:
-        return _side(), _side()
-    t = node.bl_idname
-    if t == 'NodeReroute':
-        return _shader(node.inputs[0], depth + 1)
-    if t == 'ShaderNodeBsdfPrincipled':
-        c = {"kind": "principled", "weight": 1.0, "base": _color(node, "Base Color"),
-             "metallic": _value(node, "Metallic"), "roughness": _value(node, "Roughness"),
-             "ior": _value(node, "IOR"), "transmission": _value(node, "Transmission Weight", "Transmission")}
-        strength = _value(node, "Emission Strength")
-        em = tuple(x * strength for x in _color(node, "Emission Color", "Emission"))
-        s = _side([c], em)
-        return s, s
-    if t == 'ShaderNodeBsdfDiffuse':
-        s = _side([{"kind": "diffuse", "weight": 1.0, "base": _color(node, "Color")}])
-        return s, s
-    if t in ('ShaderNodeBsdfAnisotropic', 'ShaderNodeBsdfGlossy'):
-        s = _side([{"kind": "glossy", "weight": 1.0, "base": _color(node, "Color"),
-                    "roughness": _value(node, "Roughness")}])
-        return s, s
-    if t == 'ShaderNodeBsdfMetallic':
-        s = _side([{"kind": "principled", "weight": 1.0, "base": _color(node, "Base Color"), "metallic": 1.0,
-                    "roughness": _value(node, "Roughness")}])
-        return s, s
-    if t == 'ShaderNodeBsdfGlass':
-        s = _side([{"kind": "glass", "weight": 1.0, "base": _color(node, "Color"),
-                    "roughness": _value(node, "Roughness"), "ior": _value(node, "IOR")}])
-        return s, s
-    if t == 'ShaderNodeEmission':
-        strength = _value(node, "Strength")
-        s = _side([], tuple(x * strength for x in _color(node, "Color")))
-        return s, s
-    if t == 'ShaderNodeAddShader':
-        f1, b1 = _shader(node.inputs[0], depth + 1)
-        f2, b2 = _shader(node.inputs[1], depth + 1)
-        return _add(f1, f2), _add(b1, b2)
-    if t == 'ShaderNodeMixShader':
-        fac_socket = node.inputs[0]
-        src, src_out = _linked_from(fac_socket)
-        f1, b1 = _shader(node.inputs[1], depth + 1)
-        f2, b2 = _shader(node.inputs[2], depth + 1)
-        if _is_backfacing(src, src_out):
-            return f1, b2  # Backfacing = 0 on the front, 1 on the back
-        fac = min(1.0, max(0.0, float(_value(node, "Fac"))))
-        return (_add(_scale(f1, 1 - fac), _scale(f2, fac)), _add(_scale(b1, 1 - fac), _scale(b2, fac)))
-    raise Unsupported(f"shader node '{node.name}' ({t}) is not supported")
+    def shader(self, socket, depth=0):
+        """(front side, back side) of the shader linked into socket."""
+        g = self.g
+        if depth > 64:
+            raise Unsupported("shader graph too deep (cycle?)")
+        node, out = g.linked_from(socket)
+        if node is None:
+            return _side(), _side()
+        t = node.bl_idname
+        col = lambda *n: g.value(node, *n, kind='color')  # noqa: E731
+        val = lambda *n: g.value(node, *n, kind='float')  # noqa: E731
+        if t == 'NodeReroute':
+            return self.shader(node.inputs[0], depth + 1)
+        ms = getattr(node, "distribution", 'MULTI_GGX') == 'MULTI_GGX'
+        if getattr(node, "distribution", 'GGX') not in ('GGX', 'MULTI_GGX'):
+            g.note(f"'{node.name}': {node.distribution} distribution is rendered as GGX")
+        if t == 'ShaderNodeBsdfPrincipled':
+            c = {"kind": "principled", "weight": 1.0, "base": col("Base Color"), "metallic": val("Metallic"),
+                 "roughness": val("Roughness"), "ior": val("IOR"),
+                 "transmission": val("Transmission Weight", "Transmission"), "multiscatter": ms}
+            em = g.mul(col("Emission Color", "Emission"), val("Emission Strength"))
+            s = _side([c], em, normal=self.normal(node))
+            for name, default in (("Coat Weight", 0.0), ("Sheen Weight", 0.0), ("Anisotropic", 0.0)):
+                sock = node.inputs.get(name)
+                if sock is not None and (sock.is_linked or abs(float(sock.default_value) - default) > 1e-6):
+                    g.note(f"Principled '{node.name}': {name.split()[0].lower()} is not rendered yet")
+            tint = node.inputs.get("Specular Tint")
+            if tint is not None and (tint.is_linked or tuple(tint.default_value)[:3] != (1.0, 1.0, 1.0)):
+                g.note(f"Principled '{node.name}': specular tint is not rendered yet")
+            alpha = val("Alpha")
+            if not (is_const(alpha) and alpha >= 1.0):  # Cycles: mix with a Transparent BSDF by alpha
+                alpha = g.clamp01(alpha)
+                s = self.add(self.scale(s, alpha), _side(transparency=g.mul((1.0, 1.0, 1.0), g.one_minus(alpha))))
+            return s, s
+        if t == 'ShaderNodeBsdfDiffuse':
+            s = _side([{"kind": "diffuse", "weight": 1.0, "base": col("Color")}], normal=self.normal(node))
+            return s, s
+        if t in ('ShaderNodeBsdfAnisotropic', 'ShaderNodeBsdfGlossy'):
+            s = _side([{"kind": "glossy", "weight": 1.0, "base": col("Color"), "roughness": val("Roughness"),
+                        "multiscatter": ms}], normal=self.normal(node))
+            return s, s
+        if t == 'ShaderNodeBsdfMetallic':
+            s = _side([{"kind": "principled", "weight": 1.0, "base": col("Base Color"), "metallic": 1.0,
+                        "roughness": val("Roughness"), "multiscatter": ms}], normal=self.normal(node))
+            return s, s
+        if t == 'ShaderNodeBsdfGlass':
+            s = _side([{"kind": "glass", "weight": 1.0, "base": col("Color"), "roughness": val("Roughness"),
+                        "ior": val("IOR")}], normal=self.normal(node))
+            return s, s
+        if t == 'ShaderNodeBsdfTransparent':
+            s = _side(transparency=col("Color"))
+            return s, s
+        if t == 'ShaderNodeEmission':
+            s = _side([], g.mul(col("Color"), val("Strength")))
+            return s, s
+        if t == 'ShaderNodeAddShader':
+            f1, b1 = self.shader(node.inputs[0], depth + 1)
+            f2, b2 = self.shader(node.inputs[1], depth + 1)
+            return self.add(f1, f2), self.add(b1, b2)
+        if t == 'ShaderNodeMixShader':
+            src, src_out = g.linked_from(node.inputs[0])
+            f1, b1 = self.shader(node.inputs[1], depth + 1)
+            f2, b2 = self.shader(node.inputs[2], depth + 1)
+            if src is not None and src.bl_idname == 'ShaderNodeNewGeometry' and src_out.identifier == 'Backfacing':
+                return f1, b2  # Backfacing = 0 on the front, 1 on the back
+            fac = g.clamp01(g.socket_value(node.inputs[0], 'float'))
+            inv = g.one_minus(fac)
+            return (self.add(self.scale(f1, inv), self.scale(f2, fac)), self.add(self.scale(b1, inv), self.scale(b2, fac)))
+        raise Unsupported(f"shader node '{node.name}' ({t}) is not supported")
 
 
 def _output_node(tree):
@@ -152,11 +127,45 @@ def _fallback(mat):
                    "metallic": float(mat.metallic), "roughness": float(mat.roughness)}])
 
 
-def translate(mat):
-    """Return (material dict, warning or None)."""
+def _resolve(g, side):
+    """Python values -> what the binding reads: constants, or {"ref": node index}."""
+    def v(x):
+        return {"ref": g.ref(x)} if isinstance(x, Ref) else x
+
+    closures = [{k: v(x) for k, x in c.items()} for c in side["closures"]]
+    for c in closures:
+        for k in ("base",):
+            if k in c and not isinstance(c[k], dict):
+                c[k] = tuple(c[k]) if isinstance(c[k], (tuple, list)) else (c[k],) * 3
+    out = {"closures": closures}
+    for k in ("emission", "transparency"):
+        x = side[k]
+        out[k] = v(x) if isinstance(x, Ref) else (tuple(x) if isinstance(x, (tuple, list)) else (float(x),) * 3)
+    if side["normal"] is not None:
+        out["normal"] = {"ref": g.ref(side["normal"])}
+    return out
+
+
+def _emits(side):
+    e = side["emission"]
+    return isinstance(e, dict) or any(e)
+
+
+class _NoTextures:
+    """Context for translating without a scene (the default material)."""
+    images = None
+
+    def uv_layer_id(self, name):
+        return 0
+
+
+def translate(mat, ctx=None):
+    """Return (material dict, warning or None, (uv layer names, tangent layer names))."""
+    ctx = ctx or _NoTextures()
     warning = None
     tree = getattr(mat, "node_tree", None) if mat is not None else None
     uses_nodes = tree is not None and getattr(mat, "use_nodes", True)
+    g = GraphBuilder(mat.name if mat is not None else "", ctx, None)
     if not uses_nodes:
         front = back = _fallback(mat)
     else:
@@ -164,50 +173,83 @@ def translate(mat):
             out = _output_node(tree)
             if out is None:
                 raise Unsupported("no Material Output node")
-            front, back = _shader(out.inputs["Surface"])
-            if not front["closures"] and not any(front["emission"]) and not back["closures"] \
-                    and not any(back["emission"]):
-                if not out.inputs["Surface"].is_linked:
-                    raise Unsupported("nothing is connected to the Material Output")
+            front, back = _Translator(g).shader(out.inputs["Surface"])
+            empty = lambda s: not s["closures"] and is_const(s["emission"]) and not any(s["emission"]) \
+                and is_const(s["transparency"]) and not any(s["transparency"])  # noqa: E731
+            if empty(front) and empty(back) and not out.inputs["Surface"].is_linked:
+                raise Unsupported("nothing is connected to the Material Output")
+            if g.notes:
+                warning = f"VXPG: material '{mat.name}': " + "; ".join(g.notes)
         except Unsupported as e:
             warning = f"VXPG: material '{mat.name}': {e}; using its viewport colour"
+            g = GraphBuilder(mat.name, ctx, None)
             front = back = _fallback(mat)
+    front, back = _resolve(g, front), _resolve(g, back)
     sampling = 'AUTO'
     cyc = getattr(mat, "cycles", None)
     if cyc is not None:
         sampling = getattr(cyc, "emission_sampling", 'AUTO')
     if sampling == 'AUTO':  # sample exactly the sides that emit (Backfacing idiom -> front only)
-        f_em, b_em = any(front["emission"]), any(back["emission"])
+        f_em, b_em = _emits(front), _emits(back)
         sampling = {(True, True): 'BOTH', (True, False): 'FRONT', (False, True): 'BACK'}.get((f_em, b_em), 'NONE')
     elif sampling == 'FRONT_BACK':
         sampling = 'BOTH'
-    return {"front": front, "back": back, "emission_sampling": sampling}, warning
+    d = {"front": front, "back": back, "emission_sampling": sampling, "graph": g.graph()}
+    return d, warning, (frozenset(g.uv_names), frozenset(g.tangent_names))
 
 
 class MaterialTable:
-    """bpy Material -> native material id; id 0 is the default grey for empty slots."""
+    """bpy Material -> native material id; id 0 is the default grey for empty slots. Also owns
+    the scene's image table and UV-layer ids (materials name UV layers; meshes export them)."""
 
     def __init__(self, scn, report):
         self._scn = scn
         self._report = report
         self._ids = {}
-        default, _ = translate(None)
+        self._needs = {0: (frozenset(), frozenset())}
+        self._uv_ids = {"": 0}
+        self.images = TextureTable(scn, report)
+        self.any_emission = False  # textured emitters are not light-sampled: no "no lights" warning
+        default, _, _ = translate(None)
         self._scn.add_material(default)
+
+    def uv_layer_id(self, name):
+        """Scene-wide id of a UV layer name ("" = each mesh's active render layer)."""
+        if name not in self._uv_ids:
+            self._uv_ids[name] = len(self._uv_ids)
+        return self._uv_ids[name]
+
+    def uv_layer_names(self):
+        return dict(self._uv_ids)
+
+    def needs(self, mids):
+        """(UV layer names, tangent layer names) the materials mids read."""
+        uvs, tans = set(), set()
+        for m in mids:
+            u, t = self._needs.get(m, (frozenset(), frozenset()))
+            uvs |= u
+            tans |= t
+        return uvs, tans
 
     @staticmethod
     def key(mat):
         return mat.original.as_pointer() if mat.original else mat.as_pointer()
 
+    def _translate(self, mat):
+        d, warning, needs = translate(mat, self)
+        self.any_emission |= _emits(d["front"]) or _emits(d["back"])
+        if warning:
+            self._report.warn(("mat", self.key(mat), warning), warning)
+        return d, needs
+
     def update(self, mat):
         """Re-translate an edited material in place (viewport sync); False if it is not in use."""
-        key = self.key(mat)
-        mid = self._ids.get(key)
+        mid = self._ids.get(self.key(mat))
         if mid is None:
             return False
-        d, warning = translate(mat)
-        if warning:
-            self._report.warn(("mat", key, warning), warning)
+        d, needs = self._translate(mat)
         self._scn.set_material(mid, d)
+        self._needs[mid] = needs
         return True
 
     def index(self, mat):
@@ -216,9 +258,8 @@ class MaterialTable:
         key = self.key(mat)
         mid = self._ids.get(key)
         if mid is None:
-            d, warning = translate(mat)
-            if warning:
-                self._report.warn(("mat", key), warning)
+            d, needs = self._translate(mat)
             mid = self._scn.add_material(d)
             self._ids[key] = mid
+            self._needs[mid] = needs
         return mid

@@ -24,8 +24,8 @@ def _attr(mesh, name, prop, dtype, count, width=1):
 
 
 def mesh_arrays(mesh, need_uvs=False):
-    """Return dict of arrays for a bpy Mesh (evaluated). UVs cost ~0.06 s per 1M triangles and no
-    material reads them yet, so they are exported only on request."""
+    """Return dict of arrays for a bpy Mesh (evaluated). UVs cost ~0.06 s per 1M triangles, so
+    they are exported only when a material reads them (texture_arrays)."""
     nv = len(mesh.vertices)
     ntri = len(mesh.loop_triangles)
     if nv == 0 or ntri == 0:
@@ -65,12 +65,61 @@ def mesh_arrays(mesh, need_uvs=False):
         mesh.uv_layers.active.uv.foreach_get("vector", uv)
         uvs = np.ascontiguousarray(uv.reshape(-1, 2)[tri_loops])
     return {"positions": P.reshape(-1, 3), "triangles": tris, "normals": normals,
-            "corner_normals": corner_normals, "uvs": uvs, "material_slots": slots}
+            "corner_normals": corner_normals, "uvs": uvs, "material_slots": slots, "_tri_loops": tri_loops}
 
 
-def export_mesh(scn, obj, report, replace=None):
+def _uv_layer(mesh, name):
+    layers = mesh.uv_layers
+    if not name:  # Cycles' default UV: the active render layer
+        return next((l for l in layers if l.active_render), layers.active)
+    return layers.get(name)
+
+
+def texture_arrays(mesh, tri_loops, positions, needs, ids, report, obj_name):
+    """UV layers / tangents / texture space that the object's materials read (see MaterialTable)."""
+    uv_names, tangent_names = needs
+    n_loops = len(mesh.loops)
+    uv_layers, tangents = [], []
+    for name in sorted(uv_names):
+        layer = _uv_layer(mesh, name)
+        if layer is None:
+            report.warn(("uv", obj_name, name), f"VXPG: object '{obj_name}' has no UV map "
+                        f"{repr(name) if name else '(active render)'}; its UVs are (0, 0)")
+            continue
+        uv = np.empty(n_loops * 2, np.float32)
+        layer.uv.foreach_get("vector", uv)
+        uv_layers.append((ids(name), np.ascontiguousarray(uv.reshape(-1, 2)[tri_loops])))
+    for name in sorted(tangent_names):
+        layer = _uv_layer(mesh, name)
+        if layer is None:
+            continue
+        try:
+            mesh.calc_tangents(uvmap=layer.name)
+        except RuntimeError as e:  # n-gons: MikkTSpace needs triangles and quads
+            report.warn(("tangent", obj_name), f"VXPG: object '{obj_name}': no tangents for normal maps ({e})")
+            continue
+        t = np.empty(n_loops * 3, np.float32)
+        sign = np.empty(n_loops, np.float32)
+        mesh.loops.foreach_get("tangent", t)
+        mesh.loops.foreach_get("bitangent_sign", sign)
+        ts = np.concatenate([t.reshape(-1, 3), sign.reshape(-1, 1)], axis=1)
+        tangents.append((ids(name), np.ascontiguousarray(ts[tri_loops], dtype=np.float32)))
+        mesh.free_tangents()
+    # Generated coordinates span the texture space (Blender's auto texture space = bounds).
+    if getattr(mesh, "use_auto_texspace", True) or not hasattr(mesh, "texspace_location"):
+        lo, hi = positions.min(axis=0), positions.max(axis=0)
+        loc, size = (lo + hi) / 2, (hi - lo) / 2
+        size = np.where(size > 0, size, 1.0)
+    else:
+        loc, size = np.array(mesh.texspace_location), np.array(mesh.texspace_size)
+    texspace = [float(x) for x in (*loc, *size)]
+    return {"uv_layers": uv_layers or None, "tangents": tangents or None, "texspace": texspace}
+
+
+def export_mesh(scn, obj, report, replace=None, texture_inputs=None):
     """Add obj's evaluated geometry as a native mesh; returns its id or -1 when empty. With
-    replace=id the data goes into that existing mesh slot instead (dynamic scenes)."""
+    replace=id the data goes into that existing mesh slot instead (dynamic scenes).
+    texture_inputs=((uv names, tangent names), MaterialTable) adds what its materials read."""
     if obj.type == 'MESH':
         me, owned = obj.data, False
     else:
@@ -79,6 +128,10 @@ def export_mesh(scn, obj, report, replace=None):
         arrs = mesh_arrays(me) if me is not None else None
         if arrs is None:
             return -1
+        tri_loops = arrs.pop("_tri_loops")
+        if texture_inputs is not None:
+            needs, mats = texture_inputs
+            arrs.update(texture_arrays(me, tri_loops, arrs["positions"], needs, mats.uv_layer_id, report, obj.name))
         if replace is not None:
             scn.replace_mesh(replace, **arrs)
             return replace

@@ -61,7 +61,7 @@ class SceneSync:
         self._sync_lights(depsgraph)
         self._sync_world(depsgraph)
         self.scn.commit()
-        scene_warnings(self.scn, self.report)
+        scene_warnings(self.scn, self.report, self.mats)
         self.counts["full_syncs"] += 1
         self.last_seconds = time.perf_counter() - t0
         ch = SyncChanges()
@@ -129,7 +129,7 @@ class SceneSync:
             ch.shading = True
         if ch.any:
             self.scn.commit()
-            scene_warnings(self.scn, self.report)
+            scene_warnings(self.scn, self.report, self.mats)
         self.last_seconds = time.perf_counter() - t0
         return ch
 
@@ -140,8 +140,9 @@ class SceneSync:
         used = {}
         exported = [False]
 
-        def mesh_id_for(obj):
-            key = mesh.mesh_key(obj)
+        def mesh_id_for(obj, slots):
+            needs = self.mats.needs(slots)
+            key = (mesh.mesh_key(obj), frozenset(needs[0]), frozenset(needs[1]))
             mid = used.get(key)
             if mid is not None:
                 return mid
@@ -152,7 +153,7 @@ class SceneSync:
                 mid = old
             else:
                 slot = old if old is not None and old >= 0 else (self._free.pop() if self._free else None)
-                mid = mesh.export_mesh(scn, obj, report, replace=slot)
+                mid = mesh.export_mesh(scn, obj, report, replace=slot, texture_inputs=(needs, self.mats))
                 if mid < 0 and slot is not None:
                     self._free.append(slot)
                 self.counts["meshes"] += 1

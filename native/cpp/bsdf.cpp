@@ -24,7 +24,7 @@ Color microfacet_reflection_eval(const Lobe& l, Vec3 wo, Vec3 wi, float* pdf) {
   else if (l.kind == LobeKind::Glossy) F = l.color;
   else F = l.color * fresnel_dielectric(cos_om, l.eta);
   *pdf = g.D_visible(wo, wm) / (4 * std::fabs(cos_om));
-  return F * (D * G / (4 * wo.z));
+  return F * l.energy * (D * G / (4 * wo.z));
 }
 
 Color dielectric_eval(const Lobe& l, const Vec3& wo, const Vec3& wi, float* pdf) {
@@ -104,7 +104,7 @@ bool lobe_sample(const Lobe& l, const Vec3& wo_in, float u_c, Vec2 u, Vec3* wi, 
                   : l.kind == LobeKind::Glossy   ? l.color
                                                  : l.color * fresnel_dielectric(wo_u.z, l.eta);
         *wi = Vec3(w.x, w.y, w.z * s);
-        *f_cos = F;
+        *f_cos = F * l.energy;
         *pdf = 1;
         *flags |= kLobeSingular;
         return true;
@@ -223,7 +223,7 @@ bool Bsdf::sample(const Vec3& wo_w, float u_lobe, Vec2 u, BsdfSample* out) const
 
 Color Bsdf::albedo() const {
   Color a(0);
-  for (int i = 0; i < n_lobes; ++i) a += lobes[i].color;
+  for (int i = 0; i < n_lobes; ++i) a += lobes[i].color * lobes[i].energy;
   return vmin(a, Color(1));
 }
 

@@ -30,6 +30,7 @@ struct Lobe {
   float alpha = 1;
   float eta = 1.5f;
   float sel = 0;  // selection probability (normalised by Bsdf::finalize)
+  Color energy{1};  // microfacet reflection: multiple-scattering compensation (microfacet_albedo.h)
   bool singular() const {
     return kind != LobeKind::Lambert && kind != LobeKind::CoatedDiffuse && alpha < kSingularAlpha;
   }

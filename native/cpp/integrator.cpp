@@ -38,9 +38,14 @@ PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 
   float g_pb = 0;               // BSDF pdf of the continuation direction (non-singular)
   bool g_singular = false;
   bool record = false;
+  // Transparent surfaces are passed straight through without a bounce; light-pdf distances for
+  // MIS stay measured from the last real vertex.
+  float t_acc = 0;
+  bool passed_transparent = false;
+  int transparent_hits = 0;
 
   auto mis_emitter = [&](int li, const Vec3& dir, float t) -> float {
-    return emit_scale * emitter_mis(scene, li, prev_p, dir, t, prev_pdf, prev_singular);
+    return emit_scale * emitter_mis(scene, li, prev_p, dir, t + t_acc, prev_pdf, prev_singular);
   };
 
   for (;;) {
@@ -57,16 +62,33 @@ PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 
     SurfacePoint sp_hit = scene.surface(h, d);
     Vec3 wo = -d;
     Bsdf bsdf;
-    bool front;
-    surface_bsdf(scene, sp_hit, wo, &bsdf, &front);
-    const Color& emission = surface_emission(scene, sp_hit, d);
-    if (!is_black(emission)) res.L += beta * emission * mis_emitter(sp_hit.light, d, h.t);
+    Shaded sh;
+    shade_surface(scene, sp_hit, wo, &bsdf, &sh);
+    const bool front = sh.front;
+    if (!is_black(sh.emission)) res.L += beta * sh.emission * mis_emitter(sp_hit.light, d, h.t);
 
-    // Arriving from a guided vertex: the BSDF sample's MIS weight for D(y).
+    // Transparent BSDF / alpha: pass through with probability of the transparency (Cycles' rule).
+    if (!is_black(sh.transparency)) {
+      float pt = clampf((sh.transparency.x + sh.transparency.y + sh.transparency.z) * (1.0f / 3), 0, 1);
+      if (rng.uniform() < pt) {
+        beta *= sh.transparency / pt;
+        if (++transparent_hits > kMaxTransparentHits) break;
+        t_acc += h.t;
+        o = offset_ray_origin(sp_hit.p, sp_hit.ng, d);
+        tmin = 0;
+        tmax = tmax >= kInf ? kInf : tmax - h.t;
+        passed_transparent = true;
+        continue;
+      }
+      beta = beta / (1 - pt);
+    }
+
+    // Arriving from a guided vertex: the BSDF sample's MIS weight for D(y). The guided technique
+    // rejects transparent y (and cannot see past them), so its pdf is 0 there.
     float w_direct = 1;
     if (from_guided) {
       float pg = 0;
-      if (!g_singular && guide->ready())
+      if (!g_singular && guide->ready() && !passed_transparent && !scene.material(sp_hit.material).transparent())
         pg = guided_level == 0 ? guide->pdf(sp, gx, gown, d, sp_hit.p) : guide->pdf_global(gx, gown, d, sp_hit.p);
       w_direct = g_singular ? 1.0f : mis_weight(g_pb, pg, balance);
       if (aux && guided_level == 0) {
@@ -135,7 +157,7 @@ PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 
         Vec3 og = offset_ray_origin(gx, sp_hit.ng, wg);
         if (!is_black(f) && scene.intersect(og, wg, 0, kInf, &hg)) {
           SurfacePoint sy = scene.surface(hg, wg);
-          if (guide->voxel(sy.p) == target) {
+          if (guide->voxel(sy.p) == target && !scene.material(sy.material).transparent()) {
             if (aux && bounce == 0) ++aux->guided_accepts;
             Bsdf by;
             surface_bsdf(scene, sy, -wg, &by);
@@ -163,6 +185,8 @@ PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 
     prev_singular = (bs.flags & kLobeSingular) != 0;
     prev_pdf = bs.pdf;
     prev_p = sp_hit.p;
+    t_acc = 0;
+    passed_transparent = false;
     if (guide_here) {
       from_guided = true;
       g_pb = bs.pdf;

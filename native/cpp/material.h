@@ -1,23 +1,35 @@
 // Materials as exported from Blender node trees: a weighted list of closures per side
-// (front / back, for the Geometry->Backfacing mix idiom) plus emission.
+// (front / back, for the Geometry->Backfacing mix idiom) plus emission. Any closure parameter,
+// the emission, the shading normal and the transparency may instead refer to a node of the
+// material's ShaderGraph (textures); constant materials never evaluate a graph.
 #pragma once
+#include <memory>
 #include <vector>
 #include "bsdf.h"
+#include "microfacet_albedo.h"
+#include "shader_graph.h"
 
 namespace vxpg {
 
 enum class ClosureKind : uint8_t { Principled, Diffuse, Glossy, Glass };
+
+enum ClosureParam : int { kParamBase, kParamWeight, kParamRoughness, kParamMetallic, kParamIor, kParamTransmission,
+                          kNumClosureParams };
 
 struct Closure {
   ClosureKind kind = ClosureKind::Diffuse;
   float weight = 1;
   Color base{0.8f};
   float metallic = 0, roughness = 0.5f, ior = 1.5f, transmission = 0;
+  bool multiscatter = true;  // Cycles' Multiscatter GGX (the default) vs plain GGX
+  int16_t ref[kNumClosureParams] = {-1, -1, -1, -1, -1, -1};  // graph node per parameter or -1
 };
 
 struct MaterialSide {
   std::vector<Closure> closures;
-  Color emission{0};  // radiance emitted from this side
+  Color emission{0};          // radiance emitted from this side
+  Color transparency{0};      // weight of Transparent BSDF closures (pass-through)
+  int16_t emission_ref = -1, transparency_ref = -1, normal_ref = -1;
 };
 
 enum EmissionSampling : int { kEmitNone = 0, kEmitFront = 1, kEmitBack = 2, kEmitBoth = 3 };
@@ -25,13 +37,65 @@ enum EmissionSampling : int { kEmitNone = 0, kEmitFront = 1, kEmitBack = 2, kEmi
 struct Material {
   MaterialSide front, back;  // identical unless the material depends on Backfacing
   int emission_sampling = kEmitBoth;
-  bool emissive() const { return !is_black(front.emission) || !is_black(back.emission); }
+  std::shared_ptr<const ShaderGraph> graph;  // null for constant materials
+  bool emissive() const {
+    return !is_black(front.emission) || !is_black(back.emission) || front.emission_ref >= 0 || back.emission_ref >= 0;
+  }
+  bool textured_emission() const { return front.emission_ref >= 0 || back.emission_ref >= 0; }
+  bool transparent() const {
+    return !is_black(front.transparency) || !is_black(back.transparency) || front.transparency_ref >= 0 ||
+           back.transparency_ref >= 0;
+  }
+  bool needs_graph() const { return graph && !graph->nodes.empty(); }
 };
 
-// Build the lobes for one side; cos_o = |shading cos| of the outgoing direction (coat Fresnel).
-inline void build_bsdf(const MaterialSide& side, float cos_o, Bsdf* b) {
+// One side of a material evaluated at a shading point: constants only.
+struct ShadedSide {
+  Closure closures[kMaxLobes];
+  int n = 0;
+  Color emission{0}, transparency{0};
+  bool has_normal = false;
+  Vec3 normal;
+};
+
+// Resolves graph references with the node values of this shading point (vals may be null for
+// constant materials).
+inline void shade_side(const MaterialSide& side, const Rgba* vals, ShadedSide* out) {
+  out->n = 0;
+  for (const Closure& c0 : side.closures) {
+    if (out->n >= kMaxLobes) break;
+    Closure c = c0;
+    if (vals) {
+      auto fl = [&](int k, float* dst) { if (c.ref[k] >= 0) *dst = vals[c.ref[k]].rgb.x; };
+      if (c.ref[kParamBase] >= 0) c.base = vmax(vals[c.ref[kParamBase]].rgb, Color(0));
+      fl(kParamWeight, &c.weight);
+      fl(kParamRoughness, &c.roughness);
+      fl(kParamMetallic, &c.metallic);
+      fl(kParamIor, &c.ior);
+      fl(kParamTransmission, &c.transmission);
+      c.roughness = clampf(c.roughness, 0, 1);
+      if (!std::isfinite(c.weight)) c.weight = 0;
+    }
+    out->closures[out->n++] = c;
+  }
+  out->emission = side.emission;
+  out->transparency = side.transparency;
+  out->has_normal = false;
+  if (vals) {
+    if (side.emission_ref >= 0) out->emission = vmax(vals[side.emission_ref].rgb, Color(0));
+    if (side.transparency_ref >= 0) out->transparency = vmin(vmax(vals[side.transparency_ref].rgb, Color(0)), Color(1));
+    if (side.normal_ref >= 0) {
+      out->normal = vals[side.normal_ref].rgb;
+      out->has_normal = is_finite(out->normal) && dot(out->normal, out->normal) > 0.25f;
+    }
+  }
+}
+
+// Build the lobes for a list of closures; cos_o = |shading cos| of the outgoing direction (coat Fresnel).
+inline void build_bsdf(const Closure* closures, int n, float cos_o, Bsdf* b) {
   b->n_lobes = 0;
-  for (const Closure& c : side.closures) {
+  for (int ci = 0; ci < n; ++ci) {
+    const Closure& c = closures[ci];
     if (!(c.weight > 0)) continue;
     float alpha = roughness_to_alpha(c.roughness);
     switch (c.kind) {
@@ -42,6 +106,7 @@ inline void build_bsdf(const MaterialSide& side, float cos_o, Bsdf* b) {
       }
       case ClosureKind::Glossy: {
         Lobe l{LobeKind::Glossy, c.base * c.weight, alpha, 1};
+        if (c.multiscatter) l.energy = multiscatter_factor(c.roughness, cos_o, Color(1));
         b->add(l, luminance(l.color) + 1e-4f);
         break;
       }
@@ -54,8 +119,11 @@ inline void build_bsdf(const MaterialSide& side, float cos_o, Bsdf* b) {
         float m = clampf(c.metallic, 0, 1), t = clampf(c.transmission, 0, 1);
         float eta = std::max(c.ior, 1.0001f);
         if (m > 0) {
-          Lobe l{LobeKind::Conductor, c.base * (c.weight * m), alpha, 1};
-          b->add(l, luminance(l.color) + 1e-4f);
+          // Schlick F0 = base colour; the closure weight scales the lobe through energy.
+          Lobe l{LobeKind::Conductor, c.base, alpha, 1};
+          Color F_avg = c.base + (Color(1) - c.base) * (1.0f / 21);
+          l.energy = Color(c.weight * m) * (c.multiscatter ? multiscatter_factor(c.roughness, cos_o, F_avg) : Color(1));
+          b->add(l, luminance(l.color) * c.weight * m + 1e-4f);
         }
         float wd = c.weight * (1 - m);
         if (wd * t > 0) {
@@ -64,10 +132,14 @@ inline void build_bsdf(const MaterialSide& side, float cos_o, Bsdf* b) {
         }
         float wop = wd * (1 - t);
         if (wop > 0) {
+          // Cycles' Principled layering: a dielectric specular layer over a Lambert base that is
+          // attenuated by the layer's directional albedo (energy conserving, not reciprocal).
           float F = fresnel_dielectric(cos_o, eta);
           Lobe spec{LobeKind::CoatReflection, Color(wop), alpha, eta};
+          if (c.multiscatter) spec.energy = multiscatter_factor(c.roughness, cos_o, Color(dielectric_fresnel_average(eta)));
           b->add(spec, wop * F + 1e-4f);
-          Lobe diff{LobeKind::CoatedDiffuse, c.base * (wop * (1 - F)), 1, eta};
+          float E = dielectric_specular_albedo(c.roughness, cos_o, eta, c.multiscatter);
+          Lobe diff{LobeKind::Lambert, c.base * (wop * (1 - E)), 1, eta};
           b->add(diff, luminance(diff.color) + 1e-4f);
         }
         break;
@@ -75,6 +147,10 @@ inline void build_bsdf(const MaterialSide& side, float cos_o, Bsdf* b) {
     }
   }
   b->finalize();
+}
+
+inline void build_bsdf(const MaterialSide& side, float cos_o, Bsdf* b) {
+  build_bsdf(side.closures.data(), int(side.closures.size()), cos_o, b);
 }
 
 }  // namespace vxpg

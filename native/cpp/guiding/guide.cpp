@@ -188,6 +188,10 @@ void Guide::init_pixels() {
       gp.ns = front ? sp.ns : -sp.ns;
       gp.wo = -d;
       gp.material = sp.material;
+      gp.inst = sp.inst;
+      gp.prim = sp.prim;
+      gp.b1 = sp.b1;
+      gp.b2 = sp.b2;
     }
   });
   // Superpixels: SLIC-style, centres at tile centres, one assignment pass over 3x3 tiles.
@@ -508,6 +512,7 @@ void Guide::rebuild() {
           if (sc.occluded(offset_ray_origin(q.p, q.ng, d), d, 0, dl * (1 - 1e-3f))) continue;
           SurfacePoint sp;
           sp.p = q.p; sp.ng = q.ng; sp.ns = q.ns; sp.material = q.material;
+          sp.inst = q.inst; sp.prim = q.prim; sp.b1 = q.b1; sp.b2 = q.b2;
           Bsdf b;
           surface_bsdf(sc, sp, q.wo, &b);
           float pdf;

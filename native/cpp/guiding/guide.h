@@ -51,6 +51,9 @@ struct GuidePixel {  // primary hit through the pixel centre + fuzzy superpixel 
   bool valid = false;
   Vec3 p, ng, ns, wo;
   int material = 0;
+  int inst = -1;  // hit record (textured materials)
+  uint32_t prim = 0;
+  float b1 = 0, b2 = 0;
   int cand[4] = {-1, -1, -1, -1};
   float w[4] = {0, 0, 0, 0};
   int label = -1;

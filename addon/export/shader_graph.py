@@ -1,0 +1,446 @@
+"""Blender texture / utility nodes -> the native ShaderGraph (native/cpp/shader_graph.h).
+
+A value is a Python constant (float or RGB tuple) or a Ref to a graph node; constants stay
+constants, so untextured materials produce no graph at all. Socket conversions follow Blender:
+float -> colour/vector broadcast (free natively), colour -> float = luminance, vector -> float =
+average. Modes are sent as names' indices in the native enums' order (listed here).
+"""
+
+MATH_OPS = ["ADD", "SUBTRACT", "MULTIPLY", "DIVIDE", "MULTIPLY_ADD", "POWER", "LOGARITHM", "SQRT", "INVERSE_SQRT",
+            "ABSOLUTE", "EXPONENT", "MINIMUM", "MAXIMUM", "LESS_THAN", "GREATER_THAN", "SIGN", "COMPARE", "SMOOTH_MIN",
+            "SMOOTH_MAX", "ROUND", "FLOOR", "CEIL", "TRUNC", "FRACT", "MODULO", "FLOORED_MODULO", "WRAP", "SNAP",
+            "PINGPONG", "SINE", "COSINE", "TANGENT", "ARCSINE", "ARCCOSINE", "ARCTANGENT", "ARCTAN2", "SINH", "COSH",
+            "TANH", "RADIANS", "DEGREES"]
+VECTOR_OPS = ["ADD", "SUBTRACT", "MULTIPLY", "DIVIDE", "MULTIPLY_ADD", "CROSS_PRODUCT", "PROJECT", "REFLECT",
+              "REFRACT", "FACEFORWARD", "DOT_PRODUCT", "DISTANCE", "LENGTH", "SCALE", "NORMALIZE", "SNAP", "FLOOR",
+              "CEIL", "MODULO", "WRAP", "FRACTION", "ABSOLUTE", "MINIMUM", "MAXIMUM", "SINE", "COSINE", "TANGENT",
+              "POWER", "SIGN"]
+BLEND_TYPES = ["MIX", "DARKEN", "MULTIPLY", "BURN", "LIGHTEN", "SCREEN", "DODGE", "ADD", "OVERLAY", "SOFT_LIGHT",
+               "LINEAR_LIGHT", "DIFFERENCE", "EXCLUSION", "SUBTRACT", "DIVIDE", "HUE", "SATURATION", "COLOR", "VALUE"]
+GRADIENTS = ["LINEAR", "QUADRATIC", "EASING", "DIAGONAL", "SPHERICAL", "QUADRATIC_SPHERE", "RADIAL"]
+MAPPING_TYPES = ["POINT", "TEXTURE", "VECTOR", "NORMAL"]
+EXTENSIONS = {"REPEAT": 0, "EXTEND": 1, "CLIP": 2, "MIRROR": 3}
+MAP_RANGE = ["LINEAR", "STEPPED", "SMOOTHSTEP", "SMOOTHERSTEP"]
+RAMP_SIZE = 1024
+
+# Procedural textures not evaluated natively yet: replaced by their mean value (with a warning).
+APPROXIMATED_TEXTURES = {"ShaderNodeTexNoise", "ShaderNodeTexVoronoi", "ShaderNodeTexWave", "ShaderNodeTexMagic",
+                         "ShaderNodeTexMusgrave", "ShaderNodeTexBrick", "ShaderNodeTexWhiteNoise",
+                         "ShaderNodeTexGabor", "ShaderNodeTexPointDensity", "ShaderNodeTexIES", "ShaderNodeTexSky"}
+
+
+class Unsupported(Exception):
+    pass
+
+
+class Ref:
+    """A graph node output; kind is 'float', 'color' or 'vector'."""
+    __slots__ = ("i", "kind")
+
+    def __init__(self, i, kind):
+        self.i, self.kind = i, kind
+
+
+def is_const(v):
+    return not isinstance(v, Ref)
+
+
+def _broadcast(v):
+    return (v, v, v) if isinstance(v, float) else tuple(v)
+
+
+class GraphBuilder:
+    def __init__(self, mat_name, textures, report):
+        self.mat_name = mat_name
+        self.textures = textures
+        self.report = report
+        self.nodes = []
+        self.luts = []
+        self._cache = {}
+        self.uv_names = set()       # UV layers read ("" = active render layer)
+        self.tangent_names = set()  # UV layers whose tangents normal maps read
+        self.notes = []             # approximations, reported once per material
+
+    # -- graph primitives ----------------------------------------------------------------------
+    def node(self, op, ins=(), mode=0, p=(), tex=-1, kind='color'):
+        ins = [self.ref(x) for x in ins]
+        self.nodes.append({"op": op, "mode": int(mode), "in": ins, "p": [float(x) for x in p], "tex": int(tex)})
+        return Ref(len(self.nodes) - 1, kind)
+
+    def ref(self, v):
+        """Node index of a value (constants become Const nodes); None -> -1 (unconnected)."""
+        if v is None:
+            return -1
+        if isinstance(v, Ref):
+            return v.i
+        c = _broadcast(float(v) if not isinstance(v, (tuple, list)) else v)
+        key = ("const",) + tuple(c)
+        if key not in self._cache:
+            self.nodes.append({"op": "CONST", "mode": 0, "in": [], "p": [*c[:3], 1.0], "tex": -1})
+            self._cache[key] = len(self.nodes) - 1
+        return self._cache[key]
+
+    def to_float(self, v):
+        if is_const(v):
+            if isinstance(v, (tuple, list)):
+                return 0.2126 * v[0] + 0.7152 * v[1] + 0.0722 * v[2]
+            return float(v)
+        if v.kind == 'float':
+            return v
+        return self.node("GRAY" if v.kind == 'color' else "AVERAGE", [v], kind='float')
+
+    def to_vec(self, v):
+        if is_const(v):
+            return _broadcast(float(v)) if not isinstance(v, (tuple, list)) else tuple(float(x) for x in v[:3])
+        return v
+
+    def mul(self, a, b):
+        """Float x float, or colour x float (floats broadcast natively)."""
+        if is_const(a) and is_const(b):
+            if isinstance(a, tuple) or isinstance(b, tuple):
+                return tuple(x * y for x, y in zip(_broadcast(a), _broadcast(b)))
+            return a * b
+        if is_const(a) and not isinstance(a, tuple) and a == 1.0:
+            return b
+        if is_const(b) and not isinstance(b, tuple) and b == 1.0:
+            return a
+        color = (isinstance(a, tuple) or (isinstance(a, Ref) and a.kind != 'float') or
+                 isinstance(b, tuple) or (isinstance(b, Ref) and b.kind != 'float'))
+        if color:
+            return self.node("VECMATH", [a, b], mode=VECTOR_OPS.index("MULTIPLY"), kind='color')
+        return self.node("MATH", [a, b], mode=MATH_OPS.index("MULTIPLY"), kind='float')
+
+    def add(self, a, b):
+        if is_const(a) and is_const(b):
+            if isinstance(a, tuple) or isinstance(b, tuple):
+                return tuple(x + y for x, y in zip(_broadcast(a), _broadcast(b)))
+            return a + b
+        if is_const(a) and not any(_broadcast(a)):
+            return b
+        if is_const(b) and not any(_broadcast(b)):
+            return a
+        return self.node("VECMATH", [a, b], mode=VECTOR_OPS.index("ADD"), kind='color')
+
+    def one_minus(self, f):
+        if is_const(f):
+            return 1.0 - f
+        return self.node("MATH", [1.0, f], mode=MATH_OPS.index("SUBTRACT"), kind='float')
+
+    def clamp01(self, f):
+        if is_const(f):
+            return min(1.0, max(0.0, f))
+        return self.node("CLAMP", [f, 0.0, 1.0], kind='float')
+
+    def graph(self):
+        return {"nodes": self.nodes, "luts": self.luts} if self.nodes else None
+
+    def note(self, text):
+        if text not in self.notes:
+            self.notes.append(text)
+
+    # -- sockets -------------------------------------------------------------------------------
+    @staticmethod
+    def linked_from(socket):
+        for link in socket.links:
+            if link.is_valid and not link.is_muted:
+                return link.from_node, link.from_socket
+        return None, None
+
+    def socket(self, node, *names):
+        for n in names:
+            for s in node.inputs:
+                if (s.name == n or s.identifier == n) and s.enabled:
+                    return s
+        for n in names:
+            s = node.inputs.get(n)
+            if s is not None:
+                return s
+        raise Unsupported(f"node '{node.name}' has no input {names[0]!r}")
+
+    def value(self, node, *names, kind='float'):
+        return self.socket_value(self.socket(node, *names), kind)
+
+    def socket_value(self, sock, kind='float', default_vector=None):
+        """The value arriving at an input socket, converted to kind."""
+        src, out = self.linked_from(sock)
+        if src is None:
+            if default_vector is not None:
+                return default_vector()
+            if not hasattr(sock, "default_value"):
+                return 0.0 if kind == 'float' else (0.0, 0.0, 0.0)
+            v = sock.default_value
+            try:
+                seq = tuple(float(x) for x in v)
+                v = seq[:3]
+            except TypeError:
+                v = float(v)
+        else:
+            v = self.output(src, out)
+        if kind == 'float':
+            return self.to_float(v)
+        return self.to_vec(v)
+
+    def vector_input(self, node, name, default):
+        """A texture's Vector input; unconnected -> the node's default coordinates."""
+        sock = self.socket(node, name)
+        return self.socket_value(sock, 'vector', default_vector=default)
+
+    # -- coordinates ---------------------------------------------------------------------------
+    def uv(self, name=""):
+        self.uv_names.add(name or "")
+        key = ("uv", name or "")
+        if key not in self._cache:
+            self._cache[key] = self.node("UV", mode=self.textures.uv_layer_id(name or ""), kind='vector').i
+        return Ref(self._cache[key], 'vector')
+
+    def generated(self):
+        return self.node("GENERATED", kind='vector')
+
+    # -- node outputs --------------------------------------------------------------------------
+    def output(self, node, out):
+        key = ("out", node.name, out.identifier)
+        if key in self._cache:
+            r = self._cache[key]
+            return r
+        v = self._output(node, out)
+        self._cache[key] = v
+        return v
+
+    def _output(self, node, out):
+        t = node.bl_idname
+        oname = out.name
+        f = self.value
+        if t in ('ShaderNodeRGB', 'ShaderNodeValue'):
+            v = out.default_value
+            try:
+                return tuple(float(x) for x in v)[:3]
+            except TypeError:
+                return float(v)
+        if t == 'NodeReroute':
+            src, so = self.linked_from(node.inputs[0])
+            if src is None:
+                return 0.0
+            return self.output(src, so)
+        if t == 'ShaderNodeTexImage':
+            return self._image(node, oname)
+        if t == 'ShaderNodeTexCoord':
+            if oname == 'UV':
+                return self.uv("")
+            if oname == 'Generated':
+                return self.generated()
+            if oname == 'Object':
+                if node.object is not None:
+                    raise Unsupported(f"Texture Coordinate '{node.name}': Object coordinates of another object")
+                return self.node("OBJECT", kind='vector')
+            if oname == 'Normal':
+                return self.node("OBJ_NORMAL", kind='vector')
+            raise Unsupported(f"Texture Coordinate output '{oname}' is not supported")
+        if t == 'ShaderNodeUVMap':
+            return self.uv(node.uv_map)
+        if t == 'ShaderNodeNewGeometry':
+            ops = {'Position': "POSITION", 'Normal': "NORMAL", 'True Normal': "TRUE_NORMAL", 'Incoming': "INCOMING",
+                   'Backfacing': "BACKFACING"}
+            if oname not in ops:
+                raise Unsupported(f"Geometry output '{oname}' is not supported")
+            return self.node(ops[oname], kind='float' if oname == 'Backfacing' else 'vector')
+        if t == 'ShaderNodeMapping':
+            vec = self.socket_value(self.socket(node, 'Vector'), 'vector')
+            p = []
+            for name in ('Location', 'Rotation', 'Scale'):
+                s = node.inputs.get(name)
+                if s is None or not s.enabled:
+                    p += [0.0, 0.0, 0.0] if name != 'Scale' else [1.0, 1.0, 1.0]
+                    continue
+                if s.is_linked:
+                    raise Unsupported(f"Mapping '{node.name}': a linked {name} is not supported")
+                p += [float(x) for x in s.default_value]
+            return self.node("MAPPING", [vec], mode=MAPPING_TYPES.index(node.vector_type), p=p, kind='vector')
+        if t == 'ShaderNodeMath':
+            ins = [self.socket_value(s, 'float') for s in node.inputs[:3]]
+            return self.node("MATH", ins, mode=MATH_OPS.index(node.operation), p=[1.0 if node.use_clamp else 0.0],
+                             kind='float')
+        if t == 'ShaderNodeVectorMath':
+            vs = [s for s in node.inputs if s.type == 'VECTOR']
+            ins = [self.socket_value(s, 'vector') for s in vs[:3]]
+            while len(ins) < 3:
+                ins.append(None)
+            sc = node.inputs.get('Scale')
+            scale = self.socket_value(sc, 'float') if sc is not None else 1.0
+            if node.operation == 'REFRACT':
+                scale = self.socket_value(node.inputs['IOR'], 'float') if 'IOR' in node.inputs else scale
+            float_op = node.operation in ('DOT_PRODUCT', 'DISTANCE', 'LENGTH')
+            return self.node("VECMATH", ins + [scale], mode=VECTOR_OPS.index(node.operation),
+                             kind='float' if float_op else 'vector')
+        if t == 'ShaderNodeMix':
+            dt = node.data_type
+            if dt not in ('FLOAT', 'VECTOR', 'RGBA'):
+                raise Unsupported(f"Mix '{node.name}': data type {dt} is not supported")
+            suffix = {'FLOAT': 'Float', 'VECTOR': 'Vector', 'RGBA': 'Color'}[dt]
+            kind = {'FLOAT': 'float', 'VECTOR': 'vector', 'RGBA': 'color'}[dt]
+            if dt == 'VECTOR' and node.factor_mode == 'NON_UNIFORM':
+                fac = self.socket_value(self.socket(node, 'Factor_Vector'), 'vector')
+            else:
+                fac = self.socket_value(self.socket(node, 'Factor_Float'), 'float')
+            a = self.socket_value(self.socket(node, 'A_' + suffix), 'float' if dt == 'FLOAT' else 'vector')
+            b = self.socket_value(self.socket(node, 'B_' + suffix), 'float' if dt == 'FLOAT' else 'vector')
+            blend = node.blend_type if dt == 'RGBA' else 'MIX'
+            clamp_res = dt == 'RGBA' and node.clamp_result
+            return self.node("MIX", [fac, a, b], mode=BLEND_TYPES.index(blend),
+                             p=[1.0 if clamp_res else 0.0, 1.0 if node.clamp_factor else 0.0], kind=kind)
+        if t == 'ShaderNodeMixRGB':
+            fac = f(node, 'Fac')
+            a = self.value(node, 'Color1', kind='color')
+            b = self.value(node, 'Color2', kind='color')
+            return self.node("MIX", [fac, a, b], mode=BLEND_TYPES.index(node.blend_type),
+                             p=[1.0 if node.use_clamp else 0.0, 1.0], kind='color')
+        if t == 'ShaderNodeInvert':
+            return self.node("INVERT", [f(node, 'Fac'), self.value(node, 'Color', kind='color')], kind='color')
+        if t == 'ShaderNodeHueSaturation':
+            return self.node("HSV", [f(node, 'Hue'), f(node, 'Saturation'), f(node, 'Value'), f(node, 'Fac'),
+                                     self.value(node, 'Color', kind='color')], kind='color')
+        if t == 'ShaderNodeGamma':
+            return self.node("GAMMA", [self.value(node, 'Color', kind='color'), f(node, 'Gamma')], kind='color')
+        if t == 'ShaderNodeBrightContrast':
+            return self.node("BRIGHT_CONTRAST", [self.value(node, 'Color', kind='color'), f(node, 'Bright'),
+                                                 f(node, 'Contrast')], kind='color')
+        if t == 'ShaderNodeValToRGB':
+            key = ("ramp", node.name)
+            if key not in self._cache:
+                ramp = node.color_ramp
+                lut = []
+                for i in range(RAMP_SIZE):
+                    lut += [float(x) for x in ramp.evaluate(i / (RAMP_SIZE - 1))]
+                self.luts.append(lut)
+                self._cache[key] = self.node("LUT", [f(node, 'Fac')], mode=0, tex=len(self.luts) - 1).i
+            r = Ref(self._cache[key], 'color')
+            if oname == 'Alpha':
+                return self.node("ALPHA", [r], kind='float')
+            return r
+        if t in ('ShaderNodeRGBCurve', 'ShaderNodeVectorCurve', 'ShaderNodeFloatCurve'):
+            return self._curves(node, t, oname)
+        if t in ('ShaderNodeSeparateColor', 'ShaderNodeSeparateRGB', 'ShaderNodeSeparateHSV', 'ShaderNodeSeparateXYZ'):
+            src = self.value(node, 'Color', 'Image', 'Vector', kind='vector')
+            mode = getattr(node, "mode", 'HSV' if t == 'ShaderNodeSeparateHSV' else 'RGB')
+            if mode == 'HSV':
+                src = self.node("COLOR_CONVERT", [src], mode=0)
+            elif mode == 'HSL':
+                src = self.node("COLOR_CONVERT", [src], mode=2)
+            idx = {'Red': 0, 'R': 0, 'X': 0, 'Hue': 0, 'H': 0, 'Green': 1, 'G': 1, 'Y': 1, 'Saturation': 1, 'S': 1,
+                   'Blue': 2, 'B': 2, 'Z': 2, 'Value': 2, 'V': 2, 'Lightness': 2, 'L': 2}[oname]
+            return self.node("CHANNEL", [src], mode=idx, kind='float')
+        if t in ('ShaderNodeCombineColor', 'ShaderNodeCombineRGB', 'ShaderNodeCombineHSV', 'ShaderNodeCombineXYZ'):
+            ins = [self.socket_value(s, 'float') for s in node.inputs if s.enabled][:3]
+            v = self.node("COMBINE", ins, kind='vector' if t == 'ShaderNodeCombineXYZ' else 'color')
+            mode = getattr(node, "mode", 'HSV' if t == 'ShaderNodeCombineHSV' else 'RGB')
+            if mode == 'HSV':
+                v = self.node("COLOR_CONVERT", [v], mode=1)
+            elif mode == 'HSL':
+                v = self.node("COLOR_CONVERT", [v], mode=3)
+            return v
+        if t == 'ShaderNodeFresnel':
+            n = self._normal_input(node)
+            return self.node("FRESNEL", [f(node, 'IOR'), n], kind='float')
+        if t == 'ShaderNodeLayerWeight':
+            n = self._normal_input(node)
+            return self.node("LAYER_WEIGHT", [f(node, 'Blend'), n], mode=0 if oname == 'Fresnel' else 1, kind='float')
+        if t == 'ShaderNodeTexChecker':
+            vec = self.vector_input(node, 'Vector', self.generated)
+            r = self.node("CHECKER", [vec, self.value(node, 'Color1', kind='color'),
+                                      self.value(node, 'Color2', kind='color'), f(node, 'Scale')])
+            return self.node("ALPHA", [r], kind='float') if oname == 'Fac' else r
+        if t == 'ShaderNodeTexGradient':
+            vec = self.vector_input(node, 'Vector', self.generated)
+            return self.node("GRADIENT", [vec], mode=GRADIENTS.index(node.gradient_type),
+                             kind='float' if oname == 'Fac' else 'color')
+        if t == 'ShaderNodeNormalMap':
+            space = {'TANGENT': 0, 'OBJECT': 1, 'WORLD': 2, 'BLENDER_OBJECT': 1, 'BLENDER_WORLD': 2}[node.space]
+            p = [0.0]
+            if space == 0:
+                self.tangent_names.add(node.uv_map or "")
+                self.uv_names.add(node.uv_map or "")
+                p = [float(self.textures.uv_layer_id(node.uv_map or ""))]
+            return self.node("NORMAL_MAP", [f(node, 'Strength'), self.value(node, 'Color', kind='color')],
+                             mode=space, p=p, kind='vector')
+        if t == 'ShaderNodeBump':
+            self.note(f"Bump '{node.name}' is ignored (its Normal input passes through)")
+            n = self.socket(node, 'Normal')
+            if n.is_linked:
+                return self.socket_value(n, 'vector')
+            return self.node("NORMAL", kind='vector')
+        if t == 'ShaderNodeClamp':
+            return self.node("CLAMP", [f(node, 'Value'), f(node, 'Min'), f(node, 'Max')],
+                             mode=0 if node.clamp_type == 'MINMAX' else 1, kind='float')
+        if t == 'ShaderNodeMapRange':
+            if node.data_type != 'FLOAT':
+                raise Unsupported(f"Map Range '{node.name}': vector mode is not supported")
+            ins = [f(node, n) for n in ('Value', 'From Min', 'From Max', 'To Min', 'To Max')]
+            steps = node.inputs.get('Steps')
+            st = float(steps.default_value) if steps is not None else 4.0
+            return self.node("MAP_RANGE", ins, mode=MAP_RANGE.index(node.interpolation_type),
+                             p=[1.0 if node.clamp else 0.0, st], kind='float')
+        if t in APPROXIMATED_TEXTURES:
+            self.note(f"{node.bl_label} texture '{node.name}' ({t}) is not evaluated yet; using its mean value 0.5")
+            return 0.5 if out.type == 'VALUE' else (0.5, 0.5, 0.5)
+        raise Unsupported(f"input node '{node.name}' ({t}) is not supported")
+
+    def _normal_input(self, node):
+        s = node.inputs.get('Normal')
+        if s is not None and s.is_linked:
+            return self.socket_value(s, 'vector')
+        return None
+
+    def _image(self, node, oname):
+        key = ("image", node.name)
+        if key not in self._cache:
+            img = node.image
+            if img is None:  # Cycles renders an image-less texture node black... with magenta in the viewport
+                self._cache[key] = self.ref((0.0, 0.0, 0.0))
+            else:
+                if node.projection != 'FLAT':
+                    self.note(f"Image Texture '{node.name}': {node.projection.lower()} projection is rendered flat")
+                interp = {'Closest': 0, 'Linear': 1}.get(node.interpolation, 1)
+                if node.interpolation not in ('Closest', 'Linear'):
+                    self.note(f"Image Texture '{node.name}': {node.interpolation} interpolation is rendered Linear")
+                if img.source in ('SEQUENCE', 'MOVIE', 'TILED'):
+                    self.note(f"Image Texture '{node.name}': {img.source.lower()} images use their first frame/tile")
+                vec = self.vector_input(node, 'Vector', lambda: self.uv(""))
+                tid = self.textures.images.index(img, self.mat_name)
+                premul = img.alpha_mode == 'PREMUL'
+                mode = interp | (EXTENSIONS.get(node.extension, 0) << 4)
+                self._cache[key] = self.node("IMAGE", [vec], mode=mode, tex=tid, p=[1.0 if premul else 0.0]).i
+        r = self._cache[key]
+        if oname == 'Alpha':
+            if isinstance(r, int) and self.nodes[r]["op"] == "CONST":
+                return 1.0
+            return self.node("ALPHA", [Ref(r, 'color')], kind='float')
+        return Ref(r, 'color')
+
+    def _curves(self, node, t, oname):
+        mapping = node.mapping
+        mapping.initialize()
+        n = 256
+        if t == 'ShaderNodeFloatCurve':
+            lo, hi = 0.0, 1.0
+            lut = []
+            for i in range(n):
+                x = lo + (hi - lo) * i / (n - 1)
+                y = mapping.evaluate(mapping.curves[0], x)
+                lut += [y, y, y]
+            src = self.value(node, 'Value', kind='float')
+        else:
+            vec = t == 'ShaderNodeVectorCurve'
+            lo, hi = (-1.0, 1.0) if vec else (0.0, 1.0)
+            lut = []
+            for i in range(n):
+                x = lo + (hi - lo) * i / (n - 1)
+                if vec:
+                    lut += [mapping.evaluate(mapping.curves[k], x) for k in range(3)]
+                else:  # per channel after the combined curve, like BKE_curvemapping_evaluate_premulRGBF
+                    c = mapping.evaluate(mapping.curves[3], x)
+                    lut += [mapping.evaluate(mapping.curves[k], c) for k in range(3)]
+            src = self.value(node, 'Color', 'Vector', kind='vector')
+        self.luts.append([float(v) for v in lut])
+        fac = self.value(node, 'Fac', kind='float') if 'Fac' in node.inputs else 1.0
+        r = self.node("LUT", [fac, src], mode=1, tex=len(self.luts) - 1, p=[lo, hi],
+                      kind='float' if t == 'ShaderNodeFloatCurve' else 'color')
+        return r

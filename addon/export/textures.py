@@ -1,0 +1,94 @@
+"""Blender images -> native image textures, each exported once per render and shared.
+
+8-bit images stay 8-bit natively with a 256-entry table to scene-linear (a 4K texture costs
+64 MB, not 256 MB); float images (EXR/HDR) are exported as float32, which Blender already holds
+in scene-linear. Pixels are read with one foreach_get (no per-pixel Python).
+"""
+import numpy as np
+
+# Colour spaces whose values are used as they are (data or already scene-linear Rec.709).
+_LINEAR = {"Non-Color", "Linear Rec.709", "Linear", "Raw", "Linear CIE-XYZ E", "Linear CIE-XYZ D65", "Generic Data",
+           "Linear Rec.709 (sRGB)", "Utility - Linear - sRGB", "scene_linear"}
+_SRGB = {"sRGB", "sRGB IEC 61966-2-1", "Utility - sRGB - Texture"}
+
+
+def srgb_to_linear(x):
+    """The sRGB EOTF (IEC 61966-2-1), which is Blender's sRGB colour space."""
+    x = np.asarray(x, dtype=np.float64)
+    return np.where(x <= 0.04045, x / 12.92, ((x + 0.055) / 1.055) ** 2.4)
+
+
+def decode_table(colorspace):
+    """(256-entry byte -> linear table, approximated?) for an 8-bit image in this colour space."""
+    codes = np.arange(256) / 255.0
+    if colorspace in _LINEAR:
+        return codes.astype(np.float32), False
+    if colorspace in _SRGB:
+        return srgb_to_linear(codes).astype(np.float32), False
+    # Display / log spaces (Filmic Log, AgX Log, Display P3, ...) need Blender's OCIO, which the
+    # Python API does not expose: decode as sRGB and say so.
+    return srgb_to_linear(codes).astype(np.float32), True
+
+
+class TextureTable:
+    """bpy Image -> native image id (one export per image and alpha mode)."""
+
+    MISSING = (1.0, 0.0, 1.0, 1.0)  # Cycles' missing-texture magenta
+
+    def __init__(self, scn, report):
+        self._scn = scn
+        self._report = report
+        self._ids = {}
+        self.bytes = 0  # native texel memory, for the export statistics
+
+    def index(self, image, owner):
+        key = (image.original.as_pointer() if image.original else image.as_pointer())
+        tid = self._ids.get(key)
+        if tid is None:
+            tid = self._ids[key] = self._export(image, owner)
+        return tid
+
+    def _missing(self, image, owner, why):
+        self._report.warn(("image", image.name), f"VXPG: image '{image.name}' (used by '{owner}') {why}; "
+                          "rendering it magenta")
+        px = np.array(self.MISSING, dtype=np.float32).reshape(1, 1, 4)
+        return self._scn.add_image(px)
+
+    def _export(self, image, owner):
+        try:
+            w, h = image.size[0], image.size[1]
+            if w == 0 or h == 0:  # not loaded yet: reading pixels loads it
+                image.pixels[0:4]
+                w, h = image.size[0], image.size[1]
+        except Exception as e:  # missing file, unreadable data
+            return self._missing(image, owner, f"could not be loaded ({e})")
+        if w == 0 or h == 0 or not image.has_data:
+            return self._missing(image, owner, "has no pixels (missing file?)")
+        n = w * h * image.channels
+        buf = np.empty(n, dtype=np.float32)
+        image.pixels.foreach_get(buf)
+        px = buf.reshape(h, w, image.channels)
+        if image.channels != 4:  # grey / RGB images -> RGBA
+            rgba = np.ones((h, w, 4), dtype=np.float32)
+            rgba[..., :3] = px[..., :1] if image.channels == 1 else px[..., :3]
+            px = rgba
+        if image.alpha_mode in ('NONE', 'CHANNEL_PACKED'):
+            if image.alpha_mode == 'NONE':
+                px[..., 3] = 1.0
+        cs = image.colorspace_settings.name
+        if image.is_float:
+            if cs not in _LINEAR:
+                self._report.warn(("image-cs", image.name), f"VXPG: float image '{image.name}' in colour space "
+                                  f"'{cs}' is used as scene-linear")
+            arr = np.ascontiguousarray(px, dtype=np.float32)
+            tid = self._scn.add_image(arr)
+            self.bytes += arr.nbytes
+            return tid
+        lut, approx = decode_table(cs)
+        if approx:
+            self._report.warn(("image-cs", image.name), f"VXPG: image '{image.name}': colour space '{cs}' is "
+                              "approximated as sRGB")
+        arr = np.ascontiguousarray(np.rint(np.clip(px, 0.0, 1.0) * 255.0), dtype=np.uint8)
+        tid = self._scn.add_image(arr, lut.tolist())
+        self.bytes += arr.nbytes
+        return tid

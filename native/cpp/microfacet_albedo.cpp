@@ -1,0 +1,139 @@
+#include "microfacet_albedo.h"
+
+#include <mutex>
+#include <vector>
+
+#include "microfacet.h"
+
+namespace vxpg {
+namespace {
+
+constexpr int kN = 32;           // roughness x mu for E(mu)
+constexpr int kD = 16;           // roughness x mu x eta for the dielectric layer
+constexpr int kSamples = 16;     // per axis (stratified VNDF samples: 256 per cell)
+
+struct Tables {
+  std::vector<float> E, E_avg, D_ss, F_avg;  // F_avg over z in [0, 0.9] (kF entries)
+};
+constexpr int kF = 64;
+
+inline float mu_at(int j, int n) { return std::max(1e-3f, float(j) / (n - 1)); }
+inline float eta_at(int k) {  // Cycles' parametrisation z = sqrt(|eta - 1| / (eta + 1)), z in [0, 0.9]
+  float z = 0.9f * float(k) / (kD - 1), z2 = z * z;
+  return (1 + z2) / (1 - z2);
+}
+
+// Single-scattering albedo with Fresnel F(cos wo.wm) (Fresnel == nullptr: F = 1).
+float albedo(float rough, float mu, float eta, bool fresnel) {
+  float alpha = roughness_to_alpha(rough);
+  if (alpha < kSingularAlpha) return fresnel ? fresnel_dielectric(mu, eta) : 1.0f;
+  GGX g{alpha};
+  Vec3 wo(safe_sqrt(1 - mu * mu), 0, mu);
+  double sum = 0;
+  for (int a = 0; a < kSamples; ++a)
+    for (int b = 0; b < kSamples; ++b) {
+      Vec2 u{(a + 0.5f) / kSamples, (b + 0.5f) / kSamples};
+      Vec3 wm = g.sample_wm(wo, u);
+      Vec3 wi = reflect(wo, wm);
+      if (wi.z <= 0) continue;
+      float w = g.G(wo, wi) / g.G1(wo);  // f cos / pdf of VNDF sampling, F = 1
+      if (fresnel) w *= fresnel_dielectric(dot(wo, wm), eta);
+      sum += w;
+    }
+  return float(sum / (kSamples * kSamples));
+}
+
+const Tables& tables() {
+  static Tables t;
+  static std::once_flag once;
+  std::call_once(once, [] {
+    t.E.resize(kN * kN);
+    t.E_avg.resize(kN);
+    for (int i = 0; i < kN; ++i) {
+      float r = float(i) / (kN - 1);
+      double avg = 0;
+      for (int j = 0; j < kN; ++j) {
+        float e = albedo(r, mu_at(j, kN), 1, false);
+        t.E[i * kN + j] = e;
+      }
+      const int M = 64;  // E_avg by midpoint quadrature over mu
+      for (int j = 0; j < M; ++j) {
+        float mu = (j + 0.5f) / M;
+        avg += 2 * albedo(r, mu, 1, false) * mu / M;
+      }
+      t.E_avg[i] = float(avg);
+    }
+    t.F_avg.resize(kF);
+    for (int k = 0; k < kF; ++k) {
+      float z = 0.9f * float(k) / (kF - 1), z2 = z * z, eta = (1 + z2) / (1 - z2);
+      double sum = 0;
+      const int M = 128;
+      for (int j = 0; j < M; ++j) {
+        float mu = (j + 0.5f) / M;
+        sum += 2 * fresnel_dielectric(mu, eta) * mu / M;
+      }
+      t.F_avg[k] = float(sum);
+    }
+    t.D_ss.resize(kD * kD * kD);
+    for (int i = 0; i < kD; ++i)
+      for (int j = 0; j < kD; ++j)
+        for (int k = 0; k < kD; ++k)
+          t.D_ss[(i * kD + j) * kD + k] = albedo(float(i) / (kD - 1), mu_at(j, kD), eta_at(k), true);
+  });
+  return t;
+}
+
+inline float lerp1(const std::vector<float>& v, int n, float x) {
+  float fx = clampf(x, 0, 1) * (n - 1);
+  int i = std::min(n - 2, int(fx));
+  float a = fx - i;
+  return v[i] * (1 - a) + v[i + 1] * a;
+}
+
+inline float lerp2(const std::vector<float>& v, int n, float x, float y) {
+  float fx = clampf(x, 0, 1) * (n - 1), fy = clampf(y, 0, 1) * (n - 1);
+  int i = std::min(n - 2, int(fx)), j = std::min(n - 2, int(fy));
+  float a = fx - i, b = fy - j;
+  auto at = [&](int ii, int jj) { return v[ii * n + jj]; };
+  return (at(i, j) * (1 - b) + at(i, j + 1) * b) * (1 - a) + (at(i + 1, j) * (1 - b) + at(i + 1, j + 1) * b) * a;
+}
+
+}  // namespace
+
+float ggx_albedo(float roughness, float mu) { return lerp2(tables().E, kN, roughness, mu); }
+float ggx_average_albedo(float roughness) { return lerp1(tables().E_avg, kN, roughness); }
+
+float dielectric_fresnel_average(float eta) {
+  float z = std::sqrt(std::fabs(eta - 1) / (eta + 1)) / 0.9f;
+  return lerp1(tables().F_avg, kF, z);
+}
+
+Color multiscatter_factor(float roughness, float mu, const Color& F_avg) {
+  float E = std::max(1e-4f, ggx_albedo(roughness, mu)), E_avg = ggx_average_albedo(roughness);
+  float missing = (1 - E) / E;
+  Color out;
+  for (int c = 0; c < 3; ++c) {
+    float Fss = F_avg[c];
+    float Fms = Fss * E_avg / std::max(1e-6f, 1 - Fss * (1 - E_avg));
+    out[c] = 1 + Fms * missing;
+  }
+  return out;
+}
+
+float dielectric_specular_albedo(float roughness, float mu, float eta, bool ms) {
+  const Tables& t = tables();
+  float z = std::sqrt(std::fabs(eta - 1) / (eta + 1)) / 0.9f;
+  float fx = clampf(roughness, 0, 1) * (kD - 1), fy = clampf(mu, 0, 1) * (kD - 1), fz = clampf(z, 0, 1) * (kD - 1);
+  int i = std::min(kD - 2, int(fx)), j = std::min(kD - 2, int(fy)), k = std::min(kD - 2, int(fz));
+  float a = fx - i, b = fy - j, c = fz - k;
+  auto at = [&](int ii, int jj, int kk) { return t.D_ss[(ii * kD + jj) * kD + kk]; };
+  float v = 0;
+  for (int di = 0; di < 2; ++di)
+    for (int dj = 0; dj < 2; ++dj)
+      for (int dk = 0; dk < 2; ++dk)
+        v += at(i + di, j + dj, k + dk) * (di ? a : 1 - a) * (dj ? b : 1 - b) * (dk ? c : 1 - c);
+  if (ms) v *= multiscatter_factor(roughness, mu, Color(dielectric_fresnel_average(eta))).x;
+  return clampf(v, 0, 1);
+}
+
+}  // namespace vxpg

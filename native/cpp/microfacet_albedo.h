@@ -1,0 +1,19 @@
+// Directional albedo of our GGX lobes, tabulated once per process by integrating the same
+// distribution the BSDFs sample. Cycles uses such tables for two things we match:
+//  - multiple-scattering energy compensation of GGX (Turquin 2019, Cycles' Multiscatter GGX):
+//    f_ms = f_ss * (1 + F_ms (1 - E(mu_o)) / E(mu_o)), F_ms = F_ss E_avg / (1 - F_ss (1 - E_avg));
+//  - Principled BSDF layering: the diffuse base is attenuated by 1 - (albedo of the specular layer).
+#pragma once
+#include "math.h"
+
+namespace vxpg {
+
+float ggx_albedo(float roughness, float mu);       // E(mu), F = 1, single scattering
+float ggx_average_albedo(float roughness);         // E_avg = 2 int E(mu) mu dmu
+float dielectric_fresnel_average(float eta);       // 2 int F(mu) mu dmu
+// Albedo of a dielectric-Fresnel GGX reflection layer (with multiscatter compensation if ms).
+float dielectric_specular_albedo(float roughness, float mu, float eta, bool ms);
+// The compensation factor applied to a single-scattering lobe (1 when roughness is 0).
+Color multiscatter_factor(float roughness, float mu, const Color& F_avg);
+
+}  // namespace vxpg

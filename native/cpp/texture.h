@@ -1,0 +1,35 @@
+// Image textures: 8-bit images stay 8-bit (a 256-entry table decodes them to scene linear, so a
+// 4K texture costs 64 MB, not 256), float images are stored as float. Lookups follow Blender's
+// Image Texture node: (u, v) in [0, 1]^2 with v = 0 at the bottom row, Closest or Linear
+// interpolation, Repeat / Extend / Clip / Mirror extension.
+#pragma once
+#include <cstdint>
+#include <vector>
+#include "math.h"
+
+namespace vxpg {
+
+enum class TexInterp : uint8_t { Closest = 0, Linear = 1 };
+enum class TexExtend : uint8_t { Repeat = 0, Extend = 1, Clip = 2, Mirror = 3 };
+
+struct Rgba {
+  Vec3 rgb;
+  float a = 1;
+};
+
+struct ImageTexture {
+  int width = 0, height = 0;
+  bool is_float = false;
+  std::vector<uint8_t> u8;   // RGBA, rows bottom-up
+  std::vector<float> f32;    // RGBA, rows bottom-up
+  float lut[256];            // 8-bit colour channel -> scene linear (alpha is always linear)
+
+  Rgba texel(int x, int y) const {
+    size_t i = 4 * (size_t(y) * width + x);
+    if (is_float) return {Vec3(f32[i], f32[i + 1], f32[i + 2]), f32[i + 3]};
+    return {Vec3(lut[u8[i]], lut[u8[i + 1]], lut[u8[i + 2]]), u8[i + 3] * (1.0f / 255)};
+  }
+  Rgba lookup(float u, float v, TexInterp interp, TexExtend ext) const;
+};
+
+}  // namespace vxpg

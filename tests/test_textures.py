@@ -1,0 +1,394 @@
+"""Textures and utility nodes: exact texel values and UV orientation in emission-only renders,
+colour spaces, Mapping / Checker / Gradient against analytic values, and agreement with Cycles
+(image mean and 8x8 block test, same test run) for textured Principled materials, node chains,
+normal maps and alpha (transparent shadows and camera rays)."""
+import bpy
+import numpy as np
+import pytest
+
+from addon import final_render
+from helpers import msb, render_combined, two_sample_block_test
+
+
+def sock(node, identifier, outputs=False):
+    return next(s for s in (node.outputs if outputs else node.inputs) if s.identifier == identifier)
+
+
+def linear_from_srgb(b):
+    x = b / 255.0
+    return np.where(x <= 0.04045, x / 12.92, ((x + 0.055) / 1.055) ** 2.4)
+
+
+def flat_view(scene, size=64):
+    """Orthographic camera looking down at the unit quad [-1, 1]^2 (UV (0,0) bottom-left), box filter
+    inside the pixel, 2 samples: emission-only pixels are exact."""
+    scene.render.resolution_x = scene.render.resolution_y = size
+    scene.render.resolution_percentage = 100
+    cam = msb.camera((0, 0, 5), (0, 0, 0))
+    cam.data.type = 'ORTHO'
+    cam.data.ortho_scale = 2.0
+    cam.rotation_euler = (0, 0, 0)
+    scene.vxpg.filter_type = 'BOX'
+    scene.vxpg.filter_width = 1.0
+    scene.vxpg.max_bounces = 0
+    scene.vxpg.use_guiding = False
+    me = bpy.data.meshes.new("Quad")
+    me.from_pydata([(-1, -1, 0), (1, -1, 0), (1, 1, 0), (-1, 1, 0)], [], [(0, 1, 2, 3)])
+    uv = me.uv_layers.new(name="UVMap")
+    for i, (u, v) in enumerate([(0, 0), (1, 0), (1, 1), (0, 1)]):
+        uv.data[i].uv = (u, v)
+    ob = bpy.data.objects.new("Quad", me)
+    scene.collection.objects.link(ob)
+    return ob
+
+
+def emission_material(name):
+    m = bpy.data.materials.new(name)
+    m.use_nodes = True
+    nt = m.node_tree
+    nt.nodes.clear()
+    out = nt.nodes.new("ShaderNodeOutputMaterial")
+    em = nt.nodes.new("ShaderNodeEmission")
+    nt.links.new(em.outputs[0], out.inputs["Surface"])
+    return m, nt, em
+
+
+def byte_image(name, texels, colorspace='sRGB'):
+    """texels: (h, w, 4) uint8, row 0 = bottom. Packed so the .blend carries it."""
+    h, w = texels.shape[:2]
+    img = bpy.data.images.new(name, w, h, alpha=True)
+    img.colorspace_settings.name = colorspace
+    img.pixels.foreach_set((texels.astype(np.float32) / 255.0).ravel())
+    img.pack()
+    return img
+
+
+def texel_centres(img, tw, th):
+    """Value at the centre pixel of each texel block of an image rendered at th*k x tw*k."""
+    h, w = img.shape[:2]
+    ys = (np.arange(th) + 0.5) * h / th
+    xs = (np.arange(tw) + 0.5) * w / tw
+    return img[ys.astype(int)][:, xs.astype(int)]
+
+
+TEXELS = np.array([[[255, 0, 0, 255], [0, 255, 0, 255], [0, 0, 255, 255], [200, 100, 50, 255]],
+                   [[10, 20, 30, 255], [128, 128, 128, 255], [255, 255, 255, 255], [0, 0, 0, 255]]], dtype=np.uint8)
+
+
+@pytest.mark.parametrize("colorspace", ["sRGB", "Non-Color"])
+def test_image_texture_exact_texels_uv_orientation_and_colour_space(empty_scene, colorspace):
+    scene = empty_scene
+    ob = flat_view(scene, size=64)
+    m, nt, em = emission_material("Tex")
+    tex = nt.nodes.new("ShaderNodeTexImage")
+    tex.image = byte_image("checker4x2", TEXELS, colorspace)
+    tex.interpolation = 'Closest'
+    nt.links.new(tex.outputs["Color"], em.inputs["Color"])
+    em.inputs["Strength"].default_value = 2.0
+    ob.data.materials.append(m)
+    img = render_combined(scene, samples=2)  # rows bottom-up
+    got = texel_centres(img, 4, 2)
+    expect = (linear_from_srgb(TEXELS[..., :3]) if colorspace == "sRGB" else TEXELS[..., :3] / 255.0) * 2.0
+    np.testing.assert_allclose(got, expect, rtol=1e-4, atol=1e-5)
+
+
+def test_float_image_mapping_and_extension(empty_scene):
+    scene = empty_scene
+    ob = flat_view(scene, size=64)
+    m, nt, em = emission_material("FloatTex")
+    img = bpy.data.images.new("hdr", 2, 2, alpha=True, float_buffer=True)
+    px = np.array([[[0.5, 1.5, 3.0, 1], [7.0, 0.25, 0.0, 1]], [[0.0, 0.0, 10.0, 1], [1.0, 1.0, 1.0, 1]]], np.float32)
+    img.pixels.foreach_set(px.ravel())
+    img.pack()
+    tex = nt.nodes.new("ShaderNodeTexImage")
+    tex.image = img
+    tex.interpolation = 'Closest'
+    tex.extension = 'REPEAT'
+    mapping = nt.nodes.new("ShaderNodeMapping")
+    mapping.inputs["Scale"].default_value = (2.0, 2.0, 1.0)  # the 2x2 image repeats twice each way
+    coord = nt.nodes.new("ShaderNodeTexCoord")
+    nt.links.new(coord.outputs["UV"], mapping.inputs["Vector"])
+    nt.links.new(mapping.outputs["Vector"], tex.inputs["Vector"])
+    nt.links.new(tex.outputs["Color"], em.inputs["Color"])
+    ob.data.materials.append(m)
+    got = texel_centres(render_combined(scene, samples=2), 4, 4)
+    expect = np.tile(px[..., :3], (2, 2, 1))
+    np.testing.assert_allclose(got, expect, rtol=1e-5)
+
+
+def test_checker_and_gradient_on_generated_coordinates(empty_scene):
+    scene = empty_scene
+    ob = flat_view(scene, size=64)
+    m, nt, em = emission_material("Proc")
+    checker = nt.nodes.new("ShaderNodeTexChecker")
+    checker.inputs["Scale"].default_value = 4.0
+    checker.inputs["Color1"].default_value = (1, 0, 0, 1)
+    checker.inputs["Color2"].default_value = (0, 0, 1, 1)
+    grad = nt.nodes.new("ShaderNodeTexGradient")  # linear in Generated x: 0 at the left, 1 at the right
+    mix = nt.nodes.new("ShaderNodeMix")
+    mix.data_type = 'RGBA'
+    mix.blend_type = 'MULTIPLY'
+    sock(mix, "Factor_Float").default_value = 1.0
+    nt.links.new(checker.outputs["Color"], sock(mix, "A_Color"))
+    nt.links.new(grad.outputs["Color"], sock(mix, "B_Color"))
+    nt.links.new(sock(mix, "Result_Color", True), em.inputs["Color"])
+    ob.data.materials.append(m)
+    img = render_combined(scene, samples=2)
+    h, w = img.shape[:2]
+    ys, xs = np.mgrid[0:h, 0:w]
+    gx, gy = (xs + 0.5) / w, (ys + 0.5) / h  # Generated = bounds-normalised object coordinates
+    first = ((np.floor(gx * 4).astype(int) % 2) == (np.floor(gy * 4).astype(int) % 2))
+    # Checker in Generated space with z = 0.5 * 4 = 2 (even): first colour where x, y parities match.
+    expect = np.where(first[..., None], [1.0, 0, 0], [0, 0, 1.0]) * gx[..., None]
+    interior = (np.abs((gx * 4) % 1 - 0.5) < 0.4) & (np.abs((gy * 4) % 1 - 0.5) < 0.4)
+    np.testing.assert_allclose(img[interior], expect[interior], atol=0.02)
+
+
+def test_utility_node_chain_exact(empty_scene):
+    """Math, Vector Math, Separate/Combine, Invert, HSV, ColorRamp, Map Range on a UV ramp."""
+    scene = empty_scene
+    ob = flat_view(scene, size=32)
+    m, nt, em = emission_material("Chain")
+    coord = nt.nodes.new("ShaderNodeTexCoord")
+    sep = nt.nodes.new("ShaderNodeSeparateXYZ")
+    nt.links.new(coord.outputs["UV"], sep.inputs[0])
+    mul = nt.nodes.new("ShaderNodeMath")
+    mul.operation = 'MULTIPLY'
+    mul.inputs[1].default_value = 0.5
+    nt.links.new(sep.outputs["X"], mul.inputs[0])
+    ramp = nt.nodes.new("ShaderNodeValToRGB")  # black -> white
+    nt.links.new(sep.outputs["Y"], ramp.inputs["Fac"])
+    comb = nt.nodes.new("ShaderNodeCombineXYZ")
+    nt.links.new(mul.outputs[0], comb.inputs["X"])
+    nt.links.new(sep.outputs["Y"], comb.inputs["Y"])
+    inv = nt.nodes.new("ShaderNodeInvert")
+    nt.links.new(comb.outputs[0], inv.inputs["Color"])
+    mix = nt.nodes.new("ShaderNodeMix")
+    mix.data_type = 'RGBA'
+    mix.blend_type = 'ADD'
+    mix.clamp_result = False
+    sock(mix, "Factor_Float").default_value = 1.0
+    nt.links.new(inv.outputs[0], sock(mix, "A_Color"))
+    nt.links.new(ramp.outputs["Color"], sock(mix, "B_Color"))
+    nt.links.new(sock(mix, "Result_Color", True), em.inputs["Color"])
+    ob.data.materials.append(m)
+    img = render_combined(scene, samples=64)
+    h, w = img.shape[:2]
+    ys, xs = np.mgrid[0:h, 0:w]
+    u, v = (xs + 0.5) / w, (ys + 0.5) / h
+    # Invert(1 - c) of (0.5u, v, 0) plus the ramp's grey v; linear in (u, v), so the filter's
+    # jitter only adds zero-mean noise (~0.002 at 64 samples)
+    expect = np.stack([1 - 0.5 * u + v, 1 - v + v, 1 + v], axis=-1)
+    np.testing.assert_allclose(img, expect, atol=0.01)
+    assert abs(float((img - expect).mean())) < 1e-3
+
+
+# --- against Cycles -----------------------------------------------------------------------------
+
+def lit_room(scene, size=48):
+    scene.render.resolution_x = scene.render.resolution_y = size
+    scene.render.resolution_percentage = 100
+    scene.view_settings.view_transform = 'Standard'
+    p = scene.vxpg
+    p.max_bounces = p.diffuse_bounces = p.glossy_bounces = p.transmission_bounces = 3
+    msb.camera((0, -4.5, 1.6), (0, 0, 0.8), lens=35)
+    msb.light("Area", 'AREA', (0.5, -1.0, 3.0), energy=300.0, size=1.5)
+    return scene
+
+
+def checker_image(name="chk", n=8, colorspace='sRGB'):
+    a = np.zeros((n, n, 4), np.uint8)
+    ys, xs = np.mgrid[0:n, 0:n]
+    on = (xs + ys) % 2 == 0
+    a[on] = [230, 180, 40, 255]
+    a[~on] = [30, 60, 200, 255]
+    return byte_image(name, a, colorspace)
+
+
+def cycles_agreement(build, seeds=4, spp=16, tol=0.02):
+    imgs = {"VXPG": [], "CYCLES": []}
+    for engine in imgs:
+        for s in range(seeds):
+            bpy.ops.wm.read_homefile(use_empty=True)
+            scene = bpy.context.scene
+            build(scene)
+            imgs[engine].append(render_combined(scene, engine, samples=spp, seed=s + 1))
+    v = np.mean([x.reshape(-1, 3).mean(0) for x in imgs["VXPG"]], axis=0)
+    c = np.mean([x.reshape(-1, 3).mean(0) for x in imgs["CYCLES"]], axis=0)
+    assert np.all(np.abs(v / c - 1) < tol), f"VXPG mean {v} vs Cycles {c}"
+    t, crit, m = two_sample_block_test(imgs["VXPG"], imgs["CYCLES"], b=8, alpha=0.01)
+    assert (t > crit).sum() == 0, f"{(t > crit).sum()} of {t.size} blocks differ, worst t {t.max():.1f} > {crit.min():.1f}"
+    return v, c
+
+
+def textured_principled(scene):
+    lit_room(scene)
+    floor_m = msb.material("Floor", "principled", Roughness=0.6)
+    nt = floor_m.node_tree
+    bsdf = nt.nodes["Principled BSDF"]
+    tex = nt.nodes.new("ShaderNodeTexImage")
+    tex.image = checker_image()
+    tex.interpolation = 'Closest'
+    nt.links.new(tex.outputs["Color"], bsdf.inputs["Base Color"])
+    # roughness from the texture's red channel through Math, metallic from a Map Range of it
+    sep = nt.nodes.new("ShaderNodeSeparateColor")
+    nt.links.new(tex.outputs["Color"], sep.inputs[0])
+    mr = nt.nodes.new("ShaderNodeMapRange")
+    mr.inputs["To Min"].default_value = 0.2
+    mr.inputs["To Max"].default_value = 0.9
+    nt.links.new(sep.outputs["Red"], mr.inputs["Value"])
+    nt.links.new(mr.outputs[0], bsdf.inputs["Roughness"])
+    fl = msb.quad("Floor", (-2, -2, 0), (2, -2, 0), (2, 2, 0), (-2, 2, 0), floor_m)
+    uv = fl.data.uv_layers.new(name="UVMap")
+    for i, (a, b) in enumerate([(0, 0), (1, 0), (1, 1), (0, 1)]):
+        uv.data[i].uv = (a, b)
+    wall = msb.material("Wall", "diffuse", color=(0.7, 0.7, 0.7))
+    wn = wall.node_tree
+    grad = wn.nodes.new("ShaderNodeTexGradient")
+    hsv = wn.nodes.new("ShaderNodeHueSaturation")
+    hsv.inputs["Hue"].default_value = 0.3
+    ramp = wn.nodes.new("ShaderNodeValToRGB")
+    ramp.color_ramp.elements[0].color = (0.9, 0.2, 0.1, 1)
+    ramp.color_ramp.elements[1].color = (0.1, 0.8, 0.3, 1)
+    wn.links.new(grad.outputs["Fac"], ramp.inputs["Fac"])
+    wn.links.new(ramp.outputs["Color"], hsv.inputs["Color"])
+    wn.links.new(hsv.outputs["Color"], wn.nodes["Diffuse BSDF"].inputs["Color"])
+    msb.quad("Back", (-2, 2, 0), (2, 2, 0), (2, 2, 3), (-2, 2, 3), wall)
+
+
+def test_textured_principled_and_node_chains_match_cycles():
+    cycles_agreement(textured_principled)
+
+
+def normal_mapped(scene):
+    lit_room(scene)
+    m = msb.material("Bumpy", "principled", color=(0.6, 0.6, 0.6), Roughness=0.4)
+    nt = m.node_tree
+    n = 8
+    a = np.zeros((n, n, 4), np.uint8)
+    ys, xs = np.mgrid[0:n, 0:n]
+    # stripes of tilted normals (tangent space, +-0.5 in x)
+    tilt = np.where(xs % 2 == 0, 0.5, -0.5)
+    nz = np.sqrt(1 - tilt ** 2)
+    a[..., 0] = np.rint((tilt * 0.5 + 0.5) * 255)
+    a[..., 1] = 128
+    a[..., 2] = np.rint((nz * 0.5 + 0.5) * 255)
+    a[..., 3] = 255
+    img = byte_image("nrm", a, 'Non-Color')
+    tex = nt.nodes.new("ShaderNodeTexImage")
+    tex.image = img
+    tex.interpolation = 'Closest'
+    nm = nt.nodes.new("ShaderNodeNormalMap")
+    nt.links.new(tex.outputs["Color"], nm.inputs["Color"])
+    nt.links.new(nm.outputs["Normal"], nt.nodes["Principled BSDF"].inputs["Normal"])
+    fl = msb.quad("Floor", (-2, -2, 0), (2, -2, 0), (2, 2, 0), (-2, 2, 0), m)
+    uv = fl.data.uv_layers.new(name="UVMap")
+    for i, (a_, b_) in enumerate([(0, 0), (1, 0), (1, 1), (0, 1)]):
+        uv.data[i].uv = (a_, b_)
+
+
+def test_normal_map_matches_cycles():
+    cycles_agreement(normal_mapped)
+
+
+def leaf_cards(scene):
+    lit_room(scene)
+    scene.vxpg.max_bounces = 2
+    msb.quad("Floor", (-2, -2, 0), (2, -2, 0), (2, 2, 0), (-2, 2, 0), msb.material("F", color=(0.8, 0.8, 0.8)))
+    leaf = msb.material("Leaf", "principled", color=(0.2, 0.7, 0.1), Roughness=0.5)
+    nt = leaf.node_tree
+    tex = nt.nodes.new("ShaderNodeTexChecker")
+    tex.inputs["Scale"].default_value = 3.0
+    tex.inputs["Color1"].default_value = (1, 1, 1, 1)
+    tex.inputs["Color2"].default_value = (0, 0, 0, 1)
+    nt.links.new(tex.outputs["Fac"], nt.nodes["Principled BSDF"].inputs["Alpha"])
+    # a card between the light and the floor (transparent shadows) and one facing the camera
+    msb.quad("Card", (-0.8, -1.2, 1.5), (0.8, -1.2, 1.5), (0.8, 0.4, 1.5), (-0.8, 0.4, 1.5), leaf)
+    msb.quad("Card2", (-1.5, -0.5, 0.2), (0.0, -0.5, 0.2), (0.0, -0.5, 1.2), (-1.5, -0.5, 1.2), leaf)
+
+
+def test_alpha_transparency_and_shadows_match_cycles():
+    cycles_agreement(leaf_cards)
+
+
+def test_fresnel_layer_weight_mix_matches_cycles():
+    def build(scene):
+        lit_room(scene)
+        msb.quad("Floor", (-2, -2, 0), (2, -2, 0), (2, 2, 0), (-2, 2, 0), msb.material("F", color=(0.5, 0.5, 0.5)))
+        m = bpy.data.materials.new("Coat")
+        m.use_nodes = True
+        nt = m.node_tree
+        nt.nodes.clear()
+        out = nt.nodes.new("ShaderNodeOutputMaterial")
+        d = nt.nodes.new("ShaderNodeBsdfDiffuse")
+        d.inputs["Color"].default_value = (0.8, 0.1, 0.1, 1)
+        gl = nt.nodes.new("ShaderNodeBsdfGlossy")
+        gl.inputs["Roughness"].default_value = 0.2
+        lw = nt.nodes.new("ShaderNodeLayerWeight")
+        lw.inputs["Blend"].default_value = 0.3
+        fr = nt.nodes.new("ShaderNodeFresnel")
+        mx = nt.nodes.new("ShaderNodeMixShader")
+        mathn = nt.nodes.new("ShaderNodeMath")
+        mathn.operation = 'MAXIMUM'
+        nt.links.new(lw.outputs["Facing"], mathn.inputs[0])
+        nt.links.new(fr.outputs[0], mathn.inputs[1])
+        nt.links.new(mathn.outputs[0], mx.inputs[0])
+        nt.links.new(d.outputs[0], mx.inputs[1])
+        nt.links.new(gl.outputs[0], mx.inputs[2])
+        nt.links.new(mx.outputs[0], out.inputs["Surface"])
+        bpy.ops.mesh.primitive_uv_sphere_add(radius=0.8, location=(0, 0, 0.8))
+        sph = bpy.context.active_object
+        sph.data.materials.append(m)
+        sph.data.shade_smooth()
+    cycles_agreement(build)
+
+
+# --- export -------------------------------------------------------------------------------------
+
+def test_each_image_is_exported_once_and_unsupported_nodes_are_reported(empty_scene):
+    scene = empty_scene
+    ob = flat_view(scene, size=16)
+    img = byte_image("shared", TEXELS)
+    mats = []
+    for k in range(3):
+        m, nt, em = emission_material(f"M{k}")
+        tex = nt.nodes.new("ShaderNodeTexImage")
+        tex.image = img
+        nt.links.new(tex.outputs["Color"], em.inputs["Color"])
+        if k == 2:
+            noise = nt.nodes.new("ShaderNodeTexNoise")
+            nt.links.new(noise.outputs["Fac"], em.inputs["Strength"])
+        mats.append(m)
+    for k, m in enumerate(mats):
+        dup = ob.copy()
+        dup.data = ob.data.copy()
+        dup.data.materials.clear()
+        dup.data.materials.append(m)
+        dup.location.x = 3 * (k + 1)
+        scene.collection.objects.link(dup)
+    del final_render.LAST_STATS[:]
+    render_combined(scene, samples=1)
+    st = final_render.LAST_STATS[-1]
+    assert st["images"] == 1, st
+    assert st["image_bytes"] == 4 * 2 * 4  # 8-bit stays 8-bit
+    w = [x for x in st["warnings"] if "'M2'" in x]
+    assert len(w) == 1 and "Noise" in w[0], st["warnings"]
+    assert not any("'M0'" in x or "'M1'" in x for x in st["warnings"])
+
+
+def test_missing_image_renders_magenta_with_a_warning(empty_scene):
+    scene = empty_scene
+    ob = flat_view(scene, size=16)
+    m, nt, em = emission_material("Missing")
+    tex = nt.nodes.new("ShaderNodeTexImage")
+    img = bpy.data.images.new("gone", 4, 4)
+    img.source = 'FILE'
+    img.filepath = "/nonexistent/texture.png"  # e.g. a .blend moved without its textures
+    tex.image = img
+    nt.links.new(tex.outputs["Color"], em.inputs["Color"])
+    ob.data.materials.append(m)
+    del final_render.LAST_STATS[:]
+    img = render_combined(scene, samples=1)
+    warnings = final_render.LAST_STATS[-1]["warnings"]
+    assert any("'gone'" in w and "magenta" in w for w in warnings), warnings
+    np.testing.assert_allclose(img[8, 8], [1.0, 0.0, 1.0], atol=1e-5)
