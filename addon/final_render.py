@@ -89,7 +89,7 @@ class FinalRender:
         width, height = resolution(self.scene)
         check_resolution(width, height, props)
         engine.update_stats("", "Exporting scene")
-        exported = export_depsgraph(self.depsgraph, width, height)
+        exported = export_depsgraph(self.depsgraph, width, height, engine)
         for w in exported.report.warnings:
             engine.report({'WARNING'}, w)
             print(w)

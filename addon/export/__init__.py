@@ -1,5 +1,6 @@
 """Depsgraph -> native scene. One module per kind of data (mesh, materials, lights, world,
 camera); this module walks depsgraph.object_instances once and dispatches."""
+import math
 import time
 
 import numpy as np
@@ -28,7 +29,44 @@ class ExportResult:
         self.stats = stats
 
 
-def walk_instances(depsgraph, report, mesh_id_for, mats, on_light=None, geometry=True):
+MOTION_STEPS = 3  # transform samples over the shutter (Cycles' default: 3 for object motion)
+
+
+def instance_key(inst):
+    """Identity of a depsgraph instance across frame_set() calls (motion blur)."""
+    parent = inst.parent.original.name if inst.is_instance and inst.parent else ""
+    return (inst.object.original.name, parent, tuple(inst.persistent_id) if inst.is_instance else ())
+
+
+def motion_matrices(engine, depsgraph, report):
+    """{instance key: (steps, 4, 4)} over the shutter, or None without motion blur. Uses
+    RenderEngine.frame_set, like Cycles: shutter in frames around (CENTER), after (START) or
+    before (END) the current frame."""
+    scene = depsgraph.scene
+    r = scene.render
+    if engine is None or not r.use_motion_blur or r.motion_blur_shutter <= 0:
+        return None
+    frame, sub = scene.frame_current, scene.frame_subframe
+    start = {'START': 0.0, 'CENTER': -0.5, 'END': -1.0}.get(r.motion_blur_position, -0.5)
+    times = [frame + sub + r.motion_blur_shutter * (start + i / (MOTION_STEPS - 1)) for i in range(MOTION_STEPS)]
+    out = {}
+    try:
+        for k, t in enumerate(times):
+            f = math.floor(t)
+            engine.frame_set(int(f), float(t - f))
+            for inst in depsgraph.object_instances:
+                if inst.object.type == 'LIGHT':
+                    continue
+                cyc = getattr(inst.object.original, "cycles", None)
+                if cyc is not None and not getattr(cyc, "use_motion_blur", True):
+                    continue
+                out.setdefault(instance_key(inst), []).append(np.array(inst.matrix_world, dtype=np.float32))
+    finally:
+        engine.frame_set(frame, sub)
+    return {k: np.stack(v) for k, v in out.items() if len(v) == MOTION_STEPS}
+
+
+def walk_instances(depsgraph, report, mesh_id_for, mats, on_light=None, geometry=True, motion=None):
     """One pass over depsgraph.object_instances. Geometry goes to {(mesh id, material ids):
     ([matrices], [pass indices])} through mesh_id_for(obj, material ids) (which exports or reuses
     a mesh, -1 = nothing to render); lights go to on_light(obj, matrix_world)."""
@@ -52,16 +90,20 @@ def walk_instances(depsgraph, report, mesh_id_for, mats, on_light=None, geometry
         mid = mesh_id_for(obj, slots)
         if mid < 0:
             continue
-        group = inst_groups.setdefault((mid, slots), ([], []))
-        group[0].append(np.array(inst.matrix_world, dtype=np.float32))
+        group = inst_groups.setdefault((mid, slots), ([], [], []))
+        m = np.array(inst.matrix_world, dtype=np.float32)
+        group[0].append(m)
         group[1].append(obj.original.pass_index if obj.original else obj.pass_index)
+        if motion is not None:
+            group[2].append(motion.get(instance_key(inst), np.broadcast_to(m, (MOTION_STEPS, 4, 4))))
     return inst_groups
 
 
 def add_instance_groups(scn, inst_groups):
-    for (mid, slots), (xfs, idx) in inst_groups.items():
+    for (mid, slots), (xfs, idx, motion) in inst_groups.items():
+        mo = np.ascontiguousarray(np.stack(motion), dtype=np.float32) if motion else None
         scn.add_instances(mid, np.ascontiguousarray(np.stack(xfs), dtype=np.float32), list(slots),
-                          np.asarray(idx, dtype=np.int32))
+                          np.asarray(idx, dtype=np.int32), mo)
     return sum(len(v[0]) for v in inst_groups.values())
 
 
@@ -73,9 +115,10 @@ def scene_warnings(scn, report, mats=None):
                     "the image is black")
 
 
-def export_depsgraph(depsgraph, width, height):
+def export_depsgraph(depsgraph, width, height, engine=None):
     t0 = time.perf_counter()
     report = ExportReport()
+    motion = motion_matrices(engine, depsgraph, report)
     scn = core().Scene()
     mats = materials.MaterialTable(scn, report)
     meshes = {}  # evaluated data pointer -> native mesh id (one prototype per mesh)
@@ -93,7 +136,7 @@ def export_depsgraph(depsgraph, width, height):
         nonlocal n_lights
         n_lights += lights.export_light(scn, obj, matrix, report)
 
-    inst_groups = walk_instances(depsgraph, report, mesh_id_for, mats, on_light)
+    inst_groups = walk_instances(depsgraph, report, mesh_id_for, mats, on_light, motion=motion)
     n_inst = add_instance_groups(scn, inst_groups)
     world.export_world(scn, depsgraph.scene, report)
     cam = camera.export_camera(scn, depsgraph, width, height, report)

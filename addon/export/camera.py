@@ -1,4 +1,5 @@
-"""Scene camera -> Blender's own projection matrix (sensor fit, shift, ortho scale included)."""
+"""Scene camera -> Blender's own projection matrix (sensor fit, shift, ortho scale included), plus
+Cycles' panoramic projections and thin-lens depth of field, set up as Cycles' blender/camera.cpp does."""
 import numpy as np
 
 
@@ -7,6 +8,10 @@ def export_camera(scn, depsgraph, width, height, report):
     scn.set_camera(d)
     m = np.array(d["cam_to_world"])
     return {"position": list(m[:3, 3]), "forward": list(-m[:3, 2]), "ortho": d["ortho"]}
+
+
+# Panoramic projections the native camera renders (Cycles' formulas); others fall back to perspective.
+PANORAMAS = ("EQUIRECTANGULAR", "FISHEYE_EQUIDISTANT", "FISHEYE_EQUISOLID")
 
 
 def camera_dict(depsgraph, width, height, report):
@@ -21,13 +26,79 @@ def camera_dict(depsgraph, width, height, report):
                                        scale_x=r.pixel_aspect_x, scale_y=r.pixel_aspect_y)
     data = cam_eval.data
     ortho = data.type == 'ORTHO'
-    if data.type == 'PANO':
-        report.warn("pano", "VXPG: panoramic cameras are not supported yet; rendering as perspective")
     m = cam_eval.matrix_world.normalized()
     d = {"cam_to_world": [list(row) for row in m], "inv_proj": [list(row) for row in proj.inverted()],
          "ortho": ortho, "clip_start": float(data.clip_start), "clip_end": float(data.clip_end),
          "width": int(width), "height": int(height)}
+    if data.type == 'PANO':
+        d.update(_panorama(data, scene, report))
+    elif data.type not in ('PERSP', 'ORTHO'):
+        report.warn("camera_type", f"VXPG: {data.type.lower()} cameras are not supported; rendering as perspective")
+    if data.dof.use_dof:
+        d.update(_depth_of_field(data, cam_eval, depsgraph, report))
     return d
+
+
+def _panorama_type(data):
+    # Blender 4.x+ keeps the panorama settings on the camera; older files had them in data.cycles.
+    t = getattr(data, "panorama_type", None)
+    if t is None:
+        t = getattr(getattr(data, "cycles", None), "panorama_type", None)
+    return t
+
+
+def _panorama(data, scene, report):
+    """Panoramic projection keys, as Cycles' blender/camera.cpp sets them up for its kernel."""
+    ptype = _panorama_type(data)
+    if ptype not in PANORAMAS:
+        report.warn("pano", f"VXPG: panoramic camera type {ptype} is not supported yet; rendering as perspective")
+        return {}
+    r = scene.render
+    # Sensor fitted to the render's aspect like Cycles (used by the equisolid fisheye, in mm).
+    xr = r.resolution_x * r.resolution_percentage / 100.0 * r.pixel_aspect_x
+    yr = r.resolution_y * r.resolution_percentage / 100.0 * r.pixel_aspect_y
+    fit = data.sensor_fit
+    horizontal = fit == 'HORIZONTAL' or (fit == 'AUTO' and xr > yr)
+    size = data.sensor_height if fit == 'VERTICAL' else data.sensor_width
+    sw, sh = (size, size * yr / xr) if horizontal else (size * xr / yr, size)
+    return {"panorama": ptype,
+            "longitude_min": float(data.longitude_min), "longitude_max": float(data.longitude_max),
+            "latitude_min": float(data.latitude_min), "latitude_max": float(data.latitude_max),
+            "fisheye_fov": float(data.fisheye_fov), "fisheye_lens": float(data.fisheye_lens),
+            "sensor_width": float(sw), "sensor_height": float(sh),
+            "shift_x": float(data.shift_x), "shift_y": float(data.shift_y)}
+
+
+def focus_distance(cam_obj, data, depsgraph):
+    """Cycles' blender_camera_focal_distance: the focus object's (or bone's) distance along the
+    camera's view axis, else the Distance setting."""
+    dof = data.dof
+    target = dof.focus_object
+    if target is None:
+        return float(dof.focus_distance)
+    target = target.evaluated_get(depsgraph)
+    tm = target.matrix_world
+    if dof.focus_subtarget and target.pose is not None:
+        bone = target.pose.bones.get(dof.focus_subtarget)
+        if bone is not None:
+            tm = tm @ bone.matrix
+    cm = cam_obj.matrix_world.normalized()
+    view_dir = cm.col[2].to_3d().normalized()
+    return abs(view_dir.dot(cm.col[3].to_3d() - tm.col[3].to_3d()))
+
+
+def _depth_of_field(data, cam_obj, depsgraph, report):
+    """Thin-lens keys with Cycles' aperture: radius lens[mm] * 1e-3 / (2 f-stop) in scene units
+    (orthographic: 1 / (2 f-stop)), blades < 3 meaning a round aperture."""
+    dof = data.dof
+    fstop = max(float(dof.aperture_fstop), 1e-5)
+    size = 1.0 / (2.0 * fstop) if data.type == 'ORTHO' else data.lens * 1e-3 / (2.0 * fstop)
+    focal = focus_distance(cam_obj, data, depsgraph)
+    if focal <= 0:
+        report.warn("dof_focus", "VXPG: depth of field with a focus distance of 0 defocuses the whole image")
+    return {"aperture_size": float(size), "focal_distance": float(focal),
+            "aperture_blades": int(dof.aperture_blades) if dof.aperture_blades >= 3 else 0,
+            "aperture_rotation": float(dof.aperture_rotation), "aperture_ratio": float(dof.aperture_ratio)}
 
 
 def region_camera_dict(region, rv3d, space):

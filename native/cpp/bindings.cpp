@@ -58,18 +58,73 @@ MaterialSide parse_side(const nb::dict& d) {
       nb::dict c = nb::cast<nb::dict>(h);
       Closure cl;
       cl.kind = closure_kind(nb::cast<std::string>(c["kind"]));
-      cl.weight = get_f(c, "weight", 1);
-      cl.base = get_v(c, "base", Vec3(0.8f));
-      cl.metallic = get_f(c, "metallic", 0);
-      cl.roughness = get_f(c, "roughness", 0.5f);
-      cl.ior = get_f(c, "ior", 1.5f);
-      cl.transmission = get_f(c, "transmission", 0);
+      // A parameter is a constant or {"ref": node} (a node of the material's graph).
+      auto param = [&](const char* k, int slot, auto set) {
+        if (!c.contains(k)) return;
+        nb::handle v = c[k];
+        if (nb::isinstance<nb::dict>(v)) cl.ref[slot] = int16_t(nb::cast<int>(nb::cast<nb::dict>(v)["ref"]));
+        else set();
+      };
+      param("weight", kParamWeight, [&] { cl.weight = get_f(c, "weight", 1); });
+      param("base", kParamBase, [&] { cl.base = get_v(c, "base", Vec3(0.8f)); });
+      param("metallic", kParamMetallic, [&] { cl.metallic = get_f(c, "metallic", 0); });
+      param("roughness", kParamRoughness, [&] { cl.roughness = get_f(c, "roughness", 0.5f); });
+      param("ior", kParamIor, [&] { cl.ior = get_f(c, "ior", 1.5f); });
+      param("transmission", kParamTransmission, [&] { cl.transmission = get_f(c, "transmission", 0); });
+      if (c.contains("multiscatter")) cl.multiscatter = nb::cast<bool>(c["multiscatter"]);
       side.closures.push_back(cl);
     }
   }
-  side.emission = get_v(d, "emission", Vec3(0));
+  auto color_or_ref = [&](const char* k, Color* dst, int16_t* ref) {
+    if (!d.contains(k) || d[k].is_none()) return;
+    if (nb::isinstance<nb::dict>(d[k])) *ref = int16_t(nb::cast<int>(nb::cast<nb::dict>(d[k])["ref"]));
+    else *dst = get_v(d, k, Vec3(0));
+  };
+  color_or_ref("emission", &side.emission, &side.emission_ref);
+  color_or_ref("transparency", &side.transparency, &side.transparency_ref);
+  Color unused;
+  color_or_ref("normal", &unused, &side.normal_ref);
   if (!is_finite(side.emission)) side.emission = Vec3(0);
+  if (!is_finite(side.transparency)) side.transparency = Vec3(0);
+  side.transparency = vmin(vmax(side.transparency, Vec3(0)), Vec3(1));
   return side;
+}
+
+GOp graph_op(const std::string& s) {
+  static const char* names[] = {"CONST", "UV", "GENERATED", "OBJECT", "POSITION", "NORMAL", "TRUE_NORMAL", "INCOMING",
+                                "OBJ_NORMAL", "BACKFACING", "GRAY", "AVERAGE", "ALPHA", "CHANNEL", "COMBINE", "IMAGE",
+                                "MAPPING", "MATH", "VECMATH", "MIX", "INVERT", "HSV", "GAMMA", "BRIGHT_CONTRAST", "LUT",
+                                "COLOR_CONVERT", "FRESNEL", "LAYER_WEIGHT", "CHECKER", "GRADIENT", "NORMAL_MAP", "CLAMP",
+                                "MAP_RANGE"};
+  static_assert(sizeof(names) / sizeof(names[0]) == size_t(GOp::Count), "op names out of sync");
+  for (size_t i = 0; i < size_t(GOp::Count); ++i)
+    if (s == names[i]) return GOp(i);
+  throw std::invalid_argument("unknown shader graph op '" + s + "'");
+}
+
+std::shared_ptr<const ShaderGraph> parse_graph(const nb::dict& d) {
+  auto g = std::make_shared<ShaderGraph>();
+  for (nb::handle h : nb::cast<nb::list>(d["nodes"])) {
+    nb::dict nd = nb::cast<nb::dict>(h);
+    GraphNode n;
+    n.op = graph_op(nb::cast<std::string>(nd["op"]));
+    n.mode = get_i(nd, "mode", 0);
+    n.tex = get_i(nd, "tex", -1);
+    if (nd.contains("in")) {
+      std::vector<int> ins = nb::cast<std::vector<int>>(nd["in"]);
+      if (ins.size() > 5) throw std::invalid_argument("shader graph node with more than 5 inputs");
+      for (size_t k = 0; k < ins.size(); ++k) n.in[k] = ins[k];
+    }
+    if (nd.contains("p")) {
+      std::vector<float> ps = nb::cast<std::vector<float>>(nd["p"]);
+      if (ps.size() > 12) throw std::invalid_argument("shader graph node with more than 12 constants");
+      for (size_t k = 0; k < ps.size(); ++k) n.p[k] = ps[k];
+    }
+    g->nodes.push_back(n);
+  }
+  if (d.contains("luts"))
+    for (nb::handle h : nb::cast<nb::list>(d["luts"])) g->luts.push_back(nb::cast<std::vector<float>>(h));
+  return g;
 }
 
 Material parse_material(const nb::dict& d) {
@@ -81,6 +136,7 @@ Material parse_material(const nb::dict& d) {
   else if (es == "FRONT") m.emission_sampling = kEmitFront;
   else if (es == "BACK") m.emission_sampling = kEmitBack;
   else m.emission_sampling = kEmitBoth;  // BOTH and AUTO (sides without emission never contribute)
+  if (d.contains("graph") && !d["graph"].is_none()) m.graph = parse_graph(nb::cast<nb::dict>(d["graph"]));
   return m;
 }
 
@@ -120,6 +176,28 @@ Camera parse_camera(const nb::dict& d) {
   c.clip_end = get_f(d, "clip_end", 1e30f);
   c.width = get_i(d, "width", 0);
   c.height = get_i(d, "height", 0);
+  // Panoramic projection and thin lens: optional keys (the viewport's region cameras have neither).
+  std::string pano = d.contains("panorama") ? nb::cast<std::string>(d["panorama"]) : std::string("NONE");
+  if (pano == "EQUIRECTANGULAR") c.panorama = Panorama::Equirectangular;
+  else if (pano == "FISHEYE_EQUIDISTANT") c.panorama = Panorama::FisheyeEquidistant;
+  else if (pano == "FISHEYE_EQUISOLID") c.panorama = Panorama::FisheyeEquisolid;
+  else if (pano != "NONE") throw std::invalid_argument("unsupported panorama type '" + pano + "'");
+  c.longitude_min = get_f(d, "longitude_min", c.longitude_min);
+  c.longitude_max = get_f(d, "longitude_max", c.longitude_max);
+  c.latitude_min = get_f(d, "latitude_min", c.latitude_min);
+  c.latitude_max = get_f(d, "latitude_max", c.latitude_max);
+  c.fisheye_fov = get_f(d, "fisheye_fov", c.fisheye_fov);
+  c.fisheye_lens = get_f(d, "fisheye_lens", c.fisheye_lens);
+  c.sensor_width = get_f(d, "sensor_width", c.sensor_width);
+  c.sensor_height = get_f(d, "sensor_height", c.sensor_height);
+  c.shift_x = get_f(d, "shift_x", 0);
+  c.shift_y = get_f(d, "shift_y", 0);
+  c.aperture_size = get_f(d, "aperture_size", 0);
+  if (!std::isfinite(c.aperture_size) || c.aperture_size < 0) c.aperture_size = 0;
+  c.focal_distance = get_f(d, "focal_distance", c.focal_distance);
+  c.blades = get_i(d, "aperture_blades", 0);
+  c.blades_rotation = get_f(d, "aperture_rotation", 0);
+  c.aperture_ratio = get_f(d, "aperture_ratio", 1);
   return c;
 }
 
@@ -225,6 +303,25 @@ Bsdf test_bsdf(const nb::dict& side, const Vec3& wo) {
   return b;
 }
 
+void mesh_texture_inputs(Mesh& mesh, const nb::object& uv_layers, const nb::object& tangents, const nb::object& texspace) {
+  auto layers = [](const nb::object& o, std::vector<std::pair<int, std::vector<float>>>* out) {
+    if (o.is_none()) return;
+    for (nb::handle h : nb::cast<nb::list>(o)) {
+      nb::tuple t = nb::cast<nb::tuple>(h);
+      auto a = nb::cast<Arr<float>>(t[1]);
+      out->emplace_back(nb::cast<int>(t[0]), std::vector<float>(a.data(), a.data() + a.size()));
+    }
+  };
+  layers(uv_layers, &mesh.uv_layers);
+  layers(tangents, &mesh.tangents);
+  if (!texspace.is_none()) {
+    std::vector<float> ts = nb::cast<std::vector<float>>(texspace);
+    if (ts.size() != 6) throw std::invalid_argument("texspace must be (loc x, y, z, size x, y, z)");
+    mesh.texspace_loc = Vec3(ts[0], ts[1], ts[2]);
+    mesh.texspace_size = Vec3(ts[3], ts[4], ts[5]);
+  }
+}
+
 Mesh mesh_from_arrays(const Arr<float>& P, const Arr<uint32_t>& tri, const nb::object& N, const nb::object& Nc,
                       const nb::object& uv, const nb::object& slot) {
   if (P.ndim() != 2 || P.shape(1) != 3) throw std::invalid_argument("positions must be (n, 3) float32");
@@ -260,22 +357,51 @@ NB_MODULE(_core, m) {
       .def("set_dynamic", &Scene::set_dynamic)
       .def_prop_ro("dynamic", &Scene::dynamic)
       .def("add_mesh",
-           [](Scene& s, Arr<float> P, Arr<uint32_t> tri, nb::object N, nb::object Nc, nb::object uv, nb::object slot) {
+           [](Scene& s, Arr<float> P, Arr<uint32_t> tri, nb::object N, nb::object Nc, nb::object uv, nb::object slot,
+              nb::object uv_layers, nb::object tangents, nb::object texspace) {
              Mesh mesh = mesh_from_arrays(P, tri, N, Nc, uv, slot);
+             mesh_texture_inputs(mesh, uv_layers, tangents, texspace);
              nb::gil_scoped_release nogil;
              return s.add_mesh(std::move(mesh));
            },
            "positions"_a, "triangles"_a, "normals"_a = nb::none(), "corner_normals"_a = nb::none(),
-           "uvs"_a = nb::none(), "material_slots"_a = nb::none())
+           "uvs"_a = nb::none(), "material_slots"_a = nb::none(), "uv_layers"_a = nb::none(),
+           "tangents"_a = nb::none(), "texspace"_a = nb::none())
       .def("replace_mesh",
            [](Scene& s, int id, Arr<float> P, Arr<uint32_t> tri, nb::object N, nb::object Nc, nb::object uv,
-              nb::object slot) {
+              nb::object slot, nb::object uv_layers, nb::object tangents, nb::object texspace) {
              Mesh mesh = mesh_from_arrays(P, tri, N, Nc, uv, slot);
+             mesh_texture_inputs(mesh, uv_layers, tangents, texspace);
              nb::gil_scoped_release nogil;
              s.replace_mesh(id, std::move(mesh));
            },
            "mesh"_a, "positions"_a, "triangles"_a, "normals"_a = nb::none(), "corner_normals"_a = nb::none(),
-           "uvs"_a = nb::none(), "material_slots"_a = nb::none())
+           "uvs"_a = nb::none(), "material_slots"_a = nb::none(), "uv_layers"_a = nb::none(),
+           "tangents"_a = nb::none(), "texspace"_a = nb::none())
+      .def("add_image",
+           [](Scene& s, nb::ndarray<nb::c_contig, nb::device::cpu> px, std::vector<float> lut) {
+             if (px.ndim() != 3 || px.shape(2) != 4) throw std::invalid_argument("image pixels must be (h, w, 4)");
+             auto img = std::make_unique<ImageTexture>();
+             img->height = int(px.shape(0));
+             img->width = int(px.shape(1));
+             size_t n = size_t(img->width) * img->height * 4;
+             if (px.dtype() == nb::dtype<uint8_t>()) {
+               if (lut.size() != 256) throw std::invalid_argument("8-bit images need a 256-entry decode table");
+               const uint8_t* p = static_cast<const uint8_t*>(px.data());
+               img->u8.assign(p, p + n);
+               for (int i = 0; i < 256; ++i) img->lut[i] = lut[i];
+             } else if (px.dtype() == nb::dtype<float>()) {
+               const float* p = static_cast<const float*>(px.data());
+               img->is_float = true;
+               img->f32.assign(p, p + n);
+               for (float& v : img->f32) if (!std::isfinite(v)) v = 0;  // a NaN texel must not poison the film
+             } else {
+               throw std::invalid_argument("image pixels must be uint8 or float32");
+             }
+             return s.add_image(std::move(img));
+           },
+           "pixels"_a, "lut"_a = std::vector<float>())
+      .def_prop_ro("num_images", [](const Scene& s) { return s.images().size(); })
       .def("remove_mesh", &Scene::remove_mesh)
       .def("clear_instances", &Scene::clear_instances)
       .def("clear_lights", &Scene::clear_lights)
@@ -290,13 +416,25 @@ NB_MODULE(_core, m) {
            },
            "mesh"_a, "transform"_a, "materials"_a, "object_index"_a = 0)
       .def("add_instances",
-           [](Scene& s, int mesh, Arr<float> xfs, std::vector<int32_t> mats, Arr<int32_t> object_index) {
+           [](Scene& s, int mesh, Arr<float> xfs, std::vector<int32_t> mats, Arr<int32_t> object_index, nb::object motion) {
              if (xfs.ndim() != 3 || xfs.shape(1) != 4 || xfs.shape(2) != 4) throw std::invalid_argument("transforms must be (k, 4, 4)");
              size_t k = xfs.shape(0);
              if (object_index.size() != k) throw std::invalid_argument("object_index must have one entry per transform");
-             for (size_t i = 0; i < k; ++i) s.add_instance(mesh, xfs.data() + 16 * i, mats, object_index.data()[i]);
+             const float* mo = nullptr;
+             int steps = 0;
+             Arr<float> ma;
+             if (!motion.is_none()) {  // (k, steps, 4, 4) transforms over the shutter
+               ma = nb::cast<Arr<float>>(motion);
+               if (ma.ndim() != 4 || ma.shape(0) != k || ma.shape(2) != 4 || ma.shape(3) != 4)
+                 throw std::invalid_argument("motion must be (k, steps, 4, 4)");
+               mo = ma.data();
+               steps = int(ma.shape(1));
+             }
+             for (size_t i = 0; i < k; ++i)
+               s.add_instance(mesh, xfs.data() + 16 * i, mats, object_index.data()[i], mo ? mo + 16 * steps * i : nullptr, steps);
            },
-           "mesh"_a, "transforms"_a, "materials"_a, "object_index"_a)
+           "mesh"_a, "transforms"_a, "materials"_a, "object_index"_a, "motion"_a = nb::none())
+      .def_prop_ro("has_motion", &Scene::has_motion)
       .def("add_material", [](Scene& s, nb::dict d) { return s.add_material(parse_material(d)); })
       .def("add_light", [](Scene& s, nb::dict d) { s.add_light(parse_light(d)); })
       .def("set_world", [](Scene& s, std::vector<float> c) {
@@ -304,6 +442,39 @@ NB_MODULE(_core, m) {
         Vec3 L(c[0], c[1], c[2]);
         s.set_world(is_finite(L) ? vmax(L, Vec3(0)) : Vec3(0));
       })
+      // HDRI world: pixels (h, w, 3|4) float32, rows bottom-up (Blender's Image.pixels layout),
+      // linear; rotation: 3x3 world->map (orthogonal); strength multiplies the texels.
+      .def("set_world_texture",
+           [](Scene& s, Arr<float> px, std::vector<std::vector<float>> rot, float strength, const std::string& interp) {
+             if (px.ndim() != 3 || (px.shape(2) != 3 && px.shape(2) != 4))
+               throw std::invalid_argument("world texture pixels must be (h, w, 3 or 4) float32");
+             float R[9];
+             if (rot.size() != 3) throw std::invalid_argument("world texture rotation must be 3x3");
+             for (int r = 0; r < 3; ++r) {
+               if (rot[r].size() != 3) throw std::invalid_argument("world texture rotation must be 3x3");
+               for (int c = 0; c < 3; ++c) R[3 * r + c] = rot[r][c];
+             }
+             for (int a = 0; a < 3; ++a)  // R R^T = I (sampling relies on a measure-preserving map)
+               for (int b = 0; b < 3; ++b) {
+                 float d = R[3 * a] * R[3 * b] + R[3 * a + 1] * R[3 * b + 1] + R[3 * a + 2] * R[3 * b + 2];
+                 if (!(std::fabs(d - (a == b ? 1.0f : 0.0f)) < 1e-3f))
+                   throw std::invalid_argument("world texture rotation must be orthogonal");
+               }
+             EnvMap::Interp ip;
+             if (interp == "Linear") ip = EnvMap::Interp::Linear;
+             else if (interp == "Closest") ip = EnvMap::Interp::Closest;
+             else throw std::invalid_argument("world texture interpolation must be 'Linear' or 'Closest', not '" + interp + "'");
+             if (!std::isfinite(strength) || strength < 0) strength = 0;
+             int h = int(px.shape(0)), w = int(px.shape(1)), ch = int(px.shape(2));
+             std::shared_ptr<const EnvMap> env;
+             {
+               nb::gil_scoped_release nogil;  // building the distribution of a large map takes a while
+               env = std::make_shared<EnvMap>(px.data(), w, h, ch, R, ip);
+             }
+             s.set_world_texture(std::move(env), Color(strength));
+           },
+           "pixels"_a, "rotation"_a, "strength"_a, "interpolation"_a = "Linear")
+      .def_prop_ro("has_world_texture", [](const Scene& s) { return s.world_texture() != nullptr; })
       .def("set_camera", [](Scene& s, nb::dict d) { s.set_camera(parse_camera(d)); })
       .def("commit", [](Scene& s) { nb::gil_scoped_release nogil; s.commit(); })
       .def_prop_ro("num_triangles", &Scene::num_triangles)
@@ -364,6 +535,22 @@ NB_MODULE(_core, m) {
           out[i] = acc;
         }
         return make_array<float>({n}, out);
+      })
+      // Radiance an escaped ray in direction wi (unit) sees: every infinite light, the world texture.
+      .def("world_emitted", [](const Scene& s, Arr<float> wi) {
+        size_t n = wi.shape(0);
+        std::vector<float> out(3 * n, 0.0f);
+        for (size_t i = 0; i < n; ++i) {
+          Vec3 d(wi.data()[3 * i], wi.data()[3 * i + 1], wi.data()[3 * i + 2]);
+          Color c(0);
+          for (int li : s.infinite_lights()) c += infinite_emitted(s.lights()[li], d);
+          for (int k = 0; k < 3; ++k) out[3 * i + k] = c[k];
+        }
+        return make_array<float>({n, 3}, out);
+      })
+      // Light selection probability of the world light (-1 without one: a black world).
+      .def_prop_ro("world_light_pmf", [](const Scene& s) {
+        return s.world_light() >= 0 ? s.light_sampler().pmf(s.world_light()) : -1.0f;
       });
 
   nb::class_<Renderer>(m, "Renderer")

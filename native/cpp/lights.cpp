@@ -80,11 +80,16 @@ bool sample_light(const Light& l, const Vec3& p, Vec2 u, LightSample* s) {
       return true;
     }
     case LightType::World:
+      s->dist = kInf;
+      s->delta = false;
+      if (l.env) {
+        if (!l.env->sample(u, &s->wi, &s->pdf)) return false;
+        s->Le = l.L * l.env->eval(s->wi);
+        return !is_black(s->Le);
+      }
       s->wi = sample_uniform_sphere(u);
       s->pdf = kUniformSpherePdf;
-      s->dist = kInf;
       s->Le = l.L;
-      s->delta = false;
       return true;
     case LightType::Rect:
     case LightType::Ellipse:
@@ -139,7 +144,7 @@ float light_pdf(const Light& l, const Vec3& p, const Vec3& wi, float t) {
       if (l.delta()) return 0;
       return dot(wi, l.n) >= l.cos_spread ? uniform_cone_pdf(l.cos_spread) : 0;
     case LightType::World:
-      return kUniformSpherePdf;
+      return l.env ? l.env->pdf(wi) : kUniformSpherePdf;
     case LightType::Rect:
     case LightType::Ellipse:
     case LightType::Triangle: {
@@ -201,7 +206,7 @@ Color light_emitted(const Light& l, const Vec3& o, const Vec3& d, float t) {
 }
 
 Color infinite_emitted(const Light& l, const Vec3& d) {
-  if (l.type == LightType::World) return l.L;
+  if (l.type == LightType::World) return l.env ? l.L * l.env->eval(d) : l.L;
   if (l.type == LightType::Sun && !l.delta() && dot(d, l.n) >= l.cos_spread) return l.L;
   return Color(0);
 }

@@ -3,6 +3,7 @@
 // and returns the solid-angle pdf for MIS when a BSDF ray reaches it.
 #pragma once
 #include <vector>
+#include "envmap.h"
 #include "math.h"
 #include "sampling.h"
 
@@ -23,6 +24,9 @@ struct Light {
   int sides = 1;    // triangle: emission sampling sides mask (1 front, 2 back)
   float power = 0;  // importance for light selection
   bool visible_camera = true;  // Blender's object ray visibility for camera rays
+  // World: an HDRI (owned by the Scene) whose radiance is L * env->eval(d) and which is sampled
+  // by its own importance; nullptr: the constant colour L, sampled uniformly.
+  const EnvMap* env = nullptr;
   bool delta() const {
     return ((type == LightType::Point || type == LightType::Spot) && radius <= 0) ||
            (type == LightType::Sun && cos_spread >= 1.0f);

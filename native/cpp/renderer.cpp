@@ -81,14 +81,20 @@ void Renderer::render_tile(int pass, int tile, uint64_t* invalid) {
     for (int x = x0; x < x1; ++x) {
       size_t pix = size_t(y) * W + x;
       Rng rng(settings_.seed, pix, uint64_t(pass));
+      // Motion blur: one shutter time per camera sample, shared by all rays of its path (drawn
+      // only for scenes with motion so that static renders keep their random streams).
+      if (scene_->has_motion()) Scene::set_thread_time(rng.uniform());
       float fx = x + 0.5f + filter_.sample(rng.uniform());
       float fy = y + 0.5f + filter_.sample(rng.uniform());
       Vec3 o, d;
       float tmin, tmax;
-      cam.generate_ray(fx, fy, &o, &d, &tmin, &tmax);
+      // The lens sample is drawn only with depth of field, so pinhole renders keep their streams.
+      bool has_ray = cam.has_dof() ? cam.generate_ray(fx, fy, Vec2{rng.uniform(), rng.uniform()}, &o, &d, &tmin, &tmax)
+                                   : cam.generate_ray(fx, fy, &o, &d, &tmin, &tmax);
       PathAux aux;
       GuideContext gc{guide_.get(), pix, tile};
-      PathResult r = trace_path(*scene_, settings_, o, d, tmin, tmax, rng, &aux, gc);
+      // No ray (outside a fisheye's circle): opaque black like Cycles, which skips the path.
+      PathResult r = has_ray ? trace_path(*scene_, settings_, o, d, tmin, tmax, rng, &aux, gc) : PathResult{};
       if (!is_finite(r.L) || !std::isfinite(r.alpha)) {  // never let a NaN reach the film
         r.L = Color(0);
         ++*invalid;

@@ -67,6 +67,13 @@ void Scene::sanitize(Mesh& m) {
   if (!m.Nc.empty() && m.Nc.size() != 9 * m.num_tris) m.Nc.clear();
   if (!m.uv.empty() && m.uv.size() != 6 * m.num_tris) m.uv.clear();
   if (!m.slot.empty() && m.slot.size() != m.num_tris) m.slot.clear();
+  for (auto& l : m.uv_layers)
+    if (l.second.size() != 6 * m.num_tris) l.second.clear();
+  for (auto& l : m.tangents)
+    if (l.second.size() != 12 * m.num_tris) l.second.clear();
+  for (int a = 0; a < 3; ++a)
+    if (!std::isfinite(m.texspace_size[a]) || m.texspace_size[a] == 0) m.texspace_size[a] = 1;
+  if (!is_finite(m.texspace_loc)) m.texspace_loc = Vec3(0);
   m.P.push_back(0);  // Embree reads vertices with 16-byte loads
 }
 
@@ -119,11 +126,32 @@ void Scene::clear_lights() {
 void Scene::set_material(int id, Material&& m) {
   check_editable();
   if (id < 0 || id >= int(materials_.size())) throw std::runtime_error("set_material: invalid material id");
+  if (m.graph) m.graph->validate(images_.size());
   materials_[id] = std::move(m);
   lights_dirty_ = true;  // emission may have changed
 }
 
-int Scene::add_instance(int mesh, const float* m4, std::vector<int32_t> materials, int object_index) {
+namespace {
+thread_local float tls_ray_time = 0.5f;
+}
+
+void Scene::set_thread_time(float t) { tls_ray_time = t; }
+float Scene::thread_time() { return tls_ray_time; }
+
+Xform Instance::at_time(float t, Xform* normal_matrix) const {
+  // Piecewise-linear between steps, as Embree interpolates instance transforms.
+  int n = int(motion.size());
+  float f = clampf(t, 0, 1) * (n - 1);
+  int i = std::min(n - 2, int(f));
+  float a = f - i;
+  Xform r;
+  for (int k = 0; k < 12; ++k) r.m[k] = motion[i].m[k] * (1 - a) + motion[i + 1].m[k] * a;
+  if (normal_matrix) *normal_matrix = r.normal_matrix();
+  return r;
+}
+
+int Scene::add_instance(int mesh, const float* m4, std::vector<int32_t> materials, int object_index,
+                        const float* motion, int steps) {
   check_editable();
   if (mesh < 0 || mesh >= int(meshes_.size())) throw std::runtime_error("add_instance: invalid mesh id");
   Instance in;
@@ -133,12 +161,37 @@ int Scene::add_instance(int mesh, const float* m4, std::vector<int32_t> material
     if (!std::isfinite(v)) throw std::runtime_error("add_instance: non-finite transform");
   in.nxf = in.xf.normal_matrix();
   {
+    // Affine inverse: the 3x3 inverse is the transpose of the normal matrix.
+    const float* n = in.nxf.m;
+    float* r = in.inv.m;
+    r[0] = n[0]; r[1] = n[4]; r[2] = n[8];
+    r[4] = n[1]; r[5] = n[5]; r[6] = n[9];
+    r[8] = n[2]; r[9] = n[6]; r[10] = n[10];
+    Vec3 t(in.xf.m[3], in.xf.m[7], in.xf.m[11]);
+    Vec3 it = in.inv.vector(t);
+    r[3] = -it.x; r[7] = -it.y; r[11] = -it.z;
+  }
+  {
     const float* a = in.xf.m;
     float det = a[0] * (a[5] * a[10] - a[6] * a[9]) - a[1] * (a[4] * a[10] - a[6] * a[8]) + a[2] * (a[4] * a[9] - a[5] * a[8]);
     in.winding = det < 0 ? -1.0f : 1.0f;  // mirrored objects keep their outside as the front
   }
   in.materials = std::move(materials);
   in.object_index = object_index;
+  if (motion && steps >= 2) {
+    bool moves = false;
+    for (int st = 0; st < steps; ++st) {
+      Xform x;
+      for (int k = 0; k < 12; ++k) {
+        x.m[k] = motion[16 * st + k];
+        if (!std::isfinite(x.m[k])) throw std::runtime_error("add_instance: non-finite motion transform");
+        moves |= x.m[k] != in.xf.m[k];
+      }
+      in.motion.push_back(x);
+    }
+    if (!moves) in.motion.clear();  // static over the shutter: keep the fast path
+    has_motion_ |= !in.motion.empty();
+  }
   meshes_[mesh]->users++;
   top_dirty_ = lights_dirty_ = true;
   instances_.push_back(std::move(in));
@@ -147,8 +200,24 @@ int Scene::add_instance(int mesh, const float* m4, std::vector<int32_t> material
 
 int Scene::add_material(Material&& m) {
   check_editable();
+  if (m.graph) m.graph->validate(images_.size());
   materials_.push_back(std::move(m));
+  lights_dirty_ = true;
   return int(materials_.size()) - 1;
+}
+
+int Scene::add_image(std::unique_ptr<ImageTexture> img) {
+  check_editable();
+  images_.push_back(std::move(img));
+  return int(images_.size()) - 1;
+}
+
+void Scene::set_world_texture(std::shared_ptr<const EnvMap> env, const Color& strength) {
+  check_editable();
+  if (!env) throw std::invalid_argument("set_world_texture: no environment map");
+  world_env_ = std::move(env);
+  world_ = strength;
+  lights_dirty_ = true;
 }
 
 void Scene::add_light(const Light& l) {
@@ -240,7 +309,13 @@ void Scene::build_dynamic() {
     }
     RTCGeometry g = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_INSTANCE);
     rtcSetGeometryInstancedScene(g, m.proto);
-    rtcSetGeometryTransform(g, 0, RTC_FORMAT_FLOAT3X4_ROW_MAJOR, in.xf.m);
+    if (in.motion.empty()) {
+      rtcSetGeometryTransform(g, 0, RTC_FORMAT_FLOAT3X4_ROW_MAJOR, in.xf.m);
+    } else {
+      rtcSetGeometryTimeStepCount(g, unsigned(in.motion.size()));
+      for (size_t st = 0; st < in.motion.size(); ++st)
+        rtcSetGeometryTransform(g, unsigned(st), RTC_FORMAT_FLOAT3X4_ROW_MAJOR, in.motion[st].m);
+    }
     rtcCommitGeometry(g);
     unsigned gid = rtcAttachGeometry(top_, g);
     rtcReleaseGeometry(g);
@@ -264,7 +339,7 @@ void Scene::build_static() {
     Mesh& m = *meshes_[in.mesh];
     if (m.num_tris == 0) continue;
     unsigned gid;
-    if (m.users == 1) {
+    if (m.users == 1 && in.motion.empty()) {
       in.flattened = true;
       in.Pw.resize(m.P.size());
       for (size_t i = 0; i < m.num_verts; ++i) {
@@ -286,17 +361,24 @@ void Scene::build_static() {
       }
       RTCGeometry g = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_INSTANCE);
       rtcSetGeometryInstancedScene(g, m.proto);
-      float xf34[12];
-      for (int k = 0; k < 12; ++k) xf34[k] = in.xf.m[k];
-      rtcSetGeometryTransform(g, 0, RTC_FORMAT_FLOAT3X4_ROW_MAJOR, xf34);
+      if (in.motion.empty()) {
+        rtcSetGeometryTransform(g, 0, RTC_FORMAT_FLOAT3X4_ROW_MAJOR, in.xf.m);
+      } else {
+        rtcSetGeometryTimeStepCount(g, unsigned(in.motion.size()));
+        for (size_t st = 0; st < in.motion.size(); ++st)
+          rtcSetGeometryTransform(g, unsigned(st), RTC_FORMAT_FLOAT3X4_ROW_MAJOR, in.motion[st].m);
+      }
       rtcCommitGeometry(g);
       gid = rtcAttachGeometry(top_, g);
       rtcReleaseGeometry(g);
       RTCBounds b;
       rtcGetSceneBounds(m.proto, &b);
-      for (int c = 0; c < 8; ++c) {
-        Vec3 q = in.xf.point(Vec3(c & 1 ? b.upper_x : b.lower_x, c & 2 ? b.upper_y : b.lower_y, c & 4 ? b.upper_z : b.lower_z));
-        if (is_finite(q)) { bmin_ = vmin(bmin_, q); bmax_ = vmax(bmax_, q); }
+      for (size_t st = 0; st < std::max<size_t>(1, in.motion.size()); ++st) {
+        const Xform& x = in.motion.empty() ? in.xf : in.motion[st];
+        for (int c = 0; c < 8; ++c) {
+          Vec3 q = x.point(Vec3(c & 1 ? b.upper_x : b.lower_x, c & 2 ? b.upper_y : b.lower_y, c & 4 ? b.upper_z : b.lower_z));
+          if (is_finite(q)) { bmin_ = vmin(bmin_, q); bmax_ = vmax(bmax_, q); }
+        }
       }
     }
     if (geom_to_inst_.size() <= gid) geom_to_inst_.resize(gid + 1, -1);
@@ -328,21 +410,28 @@ void Scene::build_lights() {
     }
   }
   world_light_ = -1;
-  if (!is_black(world_)) {
+  world_env_used_ = world_env_;
+  const EnvMap* env = world_env_used_.get();
+  if (!is_black(world_) && !(env && env->black())) {
     Light w;
     w.type = LightType::World;
-    w.L = world_;
-    w.power = std::max(0.0f, luminance(world_)) * kPi * 4 * kPi * radius * radius;
+    w.L = world_;  // with a texture: its strength
+    w.env = env;
+    Color avg = env ? world_ * env->average() : world_;  // average radiance over the sphere
+    w.power = std::max(0.0f, luminance(avg)) * kPi * 4 * kPi * radius * radius;
     world_light_ = int(lights_.size());
     lights_.push_back(w);
   }
+  has_transparency_ = false;
+  for (const Material& mat : materials_) has_transparency_ |= mat.transparent();
   for (auto& in : instances_) {
     const Mesh& m = *meshes_[in.mesh];
     in.tri_light.clear();
+    if (!in.motion.empty()) continue;  // a moving emitter is found by BSDF rays only (lights are static)
     bool any = false;
     for (int32_t mid : in.materials) {
       const Material& mat = material(mid);
-      if (mat.emissive() && mat.emission_sampling != kEmitNone) any = true;
+      if (mat.emissive() && !mat.textured_emission() && mat.emission_sampling != kEmitNone) any = true;
     }
     if (!any) continue;
     in.tri_light.assign(m.num_tris, -1);
@@ -350,7 +439,8 @@ void Scene::build_lights() {
       int slot = m.slot.empty() ? 0 : m.slot[t];
       int mid = (slot >= 0 && slot < int(in.materials.size())) ? in.materials[slot] : 0;
       const Material& mat = material(mid);
-      if (!mat.emissive() || mat.emission_sampling == kEmitNone) continue;
+      // Textured emission is found by BSDF rays only (a constant light would not match it).
+      if (!mat.emissive() || mat.textured_emission() || mat.emission_sampling == kEmitNone) continue;
       const uint32_t* v = &m.tri[3 * t];
       auto P = [&](uint32_t i) { return in.xf.point(Vec3(m.P[3 * i], m.P[3 * i + 1], m.P[3 * i + 2])); };
       Vec3 p0 = P(v[0]), p1 = P(v[1]), p2 = P(v[2]);
@@ -396,7 +486,7 @@ bool Scene::intersect(const Vec3& o, const Vec3& d, float tmin, float tmax, Hit*
   rh.ray.tfar = tmax;
   rh.ray.mask = 0xFFFFFFFFu;
   rh.ray.flags = 0;
-  rh.ray.time = 0;
+  rh.ray.time = tls_ray_time;
   rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
   rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
   rtcIntersect1(top_, &rh, nullptr);
@@ -418,7 +508,7 @@ bool Scene::occluded(const Vec3& o, const Vec3& d, float tmin, float tmax) const
   r.tfar = tmax;
   r.mask = 0xFFFFFFFFu;
   r.flags = 0;
-  r.time = 0;
+  r.time = tls_ray_time;
   rtcOccluded1(top_, &r, nullptr);
   return r.tfar < 0;
 }
@@ -441,9 +531,14 @@ SurfacePoint Scene::surface(const Hit& h, const Vec3& ray_d) const {
   const Instance& in = instances_[h.inst];
   const Mesh& m = *meshes_[in.mesh];
   const uint32_t* v = &m.tri[3 * h.prim];
+  Xform xf_t, nxf_t;
+  const bool moving = !in.motion.empty();
+  if (moving) xf_t = in.at_time(tls_ray_time, &nxf_t);
+  const Xform& xf = moving ? xf_t : in.xf;
+  const Xform& nxf = moving ? nxf_t : in.nxf;
   auto P = [&](uint32_t i) {
     if (in.flattened) return Vec3(in.Pw[3 * i], in.Pw[3 * i + 1], in.Pw[3 * i + 2]);
-    return in.xf.point(Vec3(m.P[3 * i], m.P[3 * i + 1], m.P[3 * i + 2]));
+    return xf.point(Vec3(m.P[3 * i], m.P[3 * i + 1], m.P[3 * i + 2]));
   };
   Vec3 p0 = P(v[0]), p1 = P(v[1]), p2 = P(v[2]);
   float b1 = h.u, b2 = h.v, b0 = 1 - b1 - b2;
@@ -456,10 +551,10 @@ SurfacePoint Scene::surface(const Hit& h, const Vec3& ray_d) const {
   if (!m.Nc.empty()) {
     const float* n = &m.Nc[9 * h.prim];
     ns = Vec3(n[0], n[1], n[2]) * b0 + Vec3(n[3], n[4], n[5]) * b1 + Vec3(n[6], n[7], n[8]) * b2;
-    ns = normalize(in.nxf.vector(ns));
+    ns = normalize(nxf.vector(ns));
   } else if (!m.N.empty()) {
     auto N = [&](uint32_t i) { return Vec3(m.N[3 * i], m.N[3 * i + 1], m.N[3 * i + 2]); };
-    ns = normalize(in.nxf.vector(N(v[0]) * b0 + N(v[1]) * b1 + N(v[2]) * b2));
+    ns = normalize(nxf.vector(N(v[0]) * b0 + N(v[1]) * b1 + N(v[2]) * b2));
   }
   if (!is_finite(ns) || dot(ns, ns) < 0.5f) ns = sp.ng;
   if (dot(ns, sp.ng) < 0) ns = -ns;
@@ -468,7 +563,67 @@ SurfacePoint Scene::surface(const Hit& h, const Vec3& ray_d) const {
   sp.material = (slot >= 0 && slot < int(in.materials.size())) ? in.materials[slot] : 0;
   sp.object_index = in.object_index;
   sp.light = in.tri_light.empty() ? -1 : in.tri_light[h.prim];
+  sp.inst = h.inst;
+  sp.prim = h.prim;
+  sp.b1 = b1;
+  sp.b2 = b2;
   return sp;
 }
+
+void Scene::shade_context(const SurfacePoint& sp, const Vec3& wo, ShadeContext* ctx) const {
+  const Instance& in = instances_[sp.inst];
+  const Mesh& m = *meshes_[in.mesh];
+  ctx->P = sp.p;
+  ctx->I = wo;
+  ctx->backfacing = dot(wo, sp.ng) < 0;  // Cycles flips both normals towards the viewer
+  ctx->N = ctx->backfacing ? -sp.ns : sp.ns;
+  ctx->Ng = ctx->backfacing ? -sp.ng : sp.ng;
+  {  // object space from the mesh's own vertices: exact for moving instances too
+    const uint32_t* v = &m.tri[3 * size_t(sp.prim)];
+    auto Po = [&](uint32_t i) { return Vec3(m.P[3 * i], m.P[3 * i + 1], m.P[3 * i + 2]); };
+    float b0 = 1 - sp.b1 - sp.b2;
+    ctx->Pobj = Po(v[0]) * b0 + Po(v[1]) * sp.b1 + Po(v[2]) * sp.b2;
+  }
+  // World -> object for normals is the transpose of the object -> world 3x3.
+  const float* a = in.xf.m;
+  Vec3 n = ctx->N;
+  Vec3 no(a[0] * n.x + a[4] * n.y + a[8] * n.z, a[1] * n.x + a[5] * n.y + a[9] * n.z, a[2] * n.x + a[6] * n.y + a[10] * n.z);
+  ctx->Nobj = normalize(no);
+  Vec3 lo = m.texspace_loc - m.texspace_size;
+  ctx->gen = (ctx->Pobj - lo) / (m.texspace_size * 2.0f);
+  ctx->mesh = &m;
+  ctx->inst = &in;
+  ctx->prim = sp.prim;
+  ctx->b1 = sp.b1;
+  ctx->b2 = sp.b2;
+  ctx->b0 = 1 - sp.b1 - sp.b2;
+}
+
+Vec3 ShadeContext::uv(int layer) const {
+  for (const auto& l : mesh->uv_layers) {
+    if (l.first != layer || l.second.empty()) continue;
+    const float* t = &l.second[6 * size_t(prim)];
+    return Vec3(t[0] * b0 + t[2] * b1 + t[4] * b2, t[1] * b0 + t[3] * b1 + t[5] * b2, 0);
+  }
+  return Vec3(0);
+}
+
+bool ShadeContext::tangent(int layer, Vec3* T, float* sign) const {
+  for (const auto& l : mesh->tangents) {
+    if (l.first != layer || l.second.empty()) continue;
+    const float* t = &l.second[12 * size_t(prim)];
+    Vec3 to = Vec3(t[0], t[1], t[2]) * b0 + Vec3(t[4], t[5], t[6]) * b1 + Vec3(t[8], t[9], t[10]) * b2;
+    Vec3 tw = inst->xf.vector(to);
+    // Orthogonalise against the shading normal (interpolated tangents drift off it).
+    tw = tw - N * dot(N, tw);
+    if (!(dot(tw, tw) > 0)) return false;
+    *T = normalize(tw);
+    *sign = t[3] < 0 ? -1.0f : 1.0f;
+    return true;
+  }
+  return false;
+}
+
+Vec3 ShadeContext::object_normal_to_world(const Vec3& n) const { return normalize(inst->nxf.vector(n)); }
 
 }  // namespace vxpg

@@ -23,6 +23,11 @@ struct Mesh {
   std::vector<float> Nc;       // per-corner normals (9 per triangle) or empty
   std::vector<float> uv;       // per-corner UVs (6 per triangle) or empty
   std::vector<int32_t> slot;   // material slot per triangle or empty (= slot 0)
+  // Texture inputs, exported only for meshes whose materials read them: per UV layer (scene-wide
+  // layer id, see Scene::uv_layer_id) 6 floats per triangle, and MikkTSpace tangents (xyz +
+  // bitangent sign per corner, 12 floats per triangle). Texture space for Generated coordinates.
+  std::vector<std::pair<int, std::vector<float>>> uv_layers, tangents;
+  Vec3 texspace_loc{0}, texspace_size{1};
   size_t num_verts = 0, num_tris = 0;
   size_t bad_verts = 0, bad_tris = 0;  // non-finite vertices, triangles made degenerate
   int users = 0;
@@ -31,13 +36,17 @@ struct Mesh {
 
 struct Instance {
   int mesh = -1;
-  Xform xf, nxf;               // object to world, normal matrix
+  Xform xf, nxf, inv;          // object to world, normal matrix, world to object
   float winding = 1;           // -1 for mirroring transforms (negative determinant)
   std::vector<int32_t> materials;  // slot -> material id
   int object_index = 0;        // Blender pass_index
   std::vector<float> Pw;       // world-space positions when flattened
   bool flattened = false;
   std::vector<int32_t> tri_light;  // per triangle: index into lights or -1 (emissive meshes)
+  // Motion blur: object -> world at evenly spaced shutter times (empty = static). Moving
+  // instances always use the two-level BVH (Embree interpolates the transform per ray time).
+  std::vector<Xform> motion;
+  Xform at_time(float t, Xform* normal_matrix) const;
 };
 
 struct Hit {
@@ -53,6 +62,9 @@ struct SurfacePoint {
   int object_index = 0;
   int light = -1;  // light index if this triangle is a sampled emitter
   float area = 0;
+  int inst = -1;   // hit record, for texture coordinates (Scene::shade_context)
+  uint32_t prim = 0;
+  float b1 = 0, b2 = 0;
 };
 
 class Scene {
@@ -75,10 +87,24 @@ class Scene {
   // Bumped whenever geometry or transforms change (guide geometry caches key on it).
   uint64_t geometry_version() const { return geometry_version_; }
   std::atomic<int> active_renders{0};
-  int add_instance(int mesh, const float* m4x4_rowmajor, std::vector<int32_t> materials, int object_index);
+  // motion: optional 4x4 row-major matrices at `steps` shutter times (steps >= 2).
+  int add_instance(int mesh, const float* m4x4_rowmajor, std::vector<int32_t> materials, int object_index,
+                   const float* motion = nullptr, int steps = 0);
+  bool has_motion() const { return has_motion_; }
+  // Ray time in [0, 1] over the shutter for the calling thread's rays (set per camera sample).
+  static void set_thread_time(float t);
+  static float thread_time();
   int add_material(Material&& m);
+  int add_image(std::unique_ptr<ImageTexture> img);
+  const std::vector<std::unique_ptr<ImageTexture>>& images() const { return images_; }
+  bool has_transparency() const { return has_transparency_; }
+  // Inputs of a material graph at a surface point seen from wo.
+  void shade_context(const SurfacePoint& sp, const Vec3& wo, ShadeContext* ctx) const;
   void add_light(const Light& l);
-  void set_world(const Color& L) { check_editable(); world_ = L; lights_dirty_ = true; }
+  // The world: a constant colour, or an environment map times strength (replaces the colour).
+  void set_world(const Color& L) { check_editable(); world_ = L; world_env_.reset(); lights_dirty_ = true; }
+  void set_world_texture(std::shared_ptr<const EnvMap> env, const Color& strength);
+  const EnvMap* world_texture() const { return world_env_.get(); }
   void set_camera(const Camera& c) { check_editable(); camera_ = c; }
   void commit();  // builds BVHs, emissive-triangle lights and the light sampler (dynamic: what changed)
 
@@ -118,10 +144,16 @@ class Scene {
   std::vector<Instance> instances_;
   std::vector<int> geom_to_inst_;
   std::vector<Material> materials_;
+  std::vector<std::unique_ptr<ImageTexture>> images_;
+  bool has_transparency_ = false;
+  bool has_motion_ = false;
   std::vector<Light> user_lights_, lights_;
   std::vector<int> analytic_, infinite_;
   LightSampler sampler_;
   Color world_{0};
+  // world_env_ is what the next commit uses; world_env_used_ is what lights_ points to, kept
+  // alive until the next build_lights so an uncommitted edit never leaves a dangling pointer.
+  std::shared_ptr<const EnvMap> world_env_, world_env_used_;
   int world_light_ = -1;
   Camera camera_;
   Vec3 bmin_{kInf}, bmax_{-kInf};

@@ -10,14 +10,50 @@ inline Vec3 offset_ray_origin(const Vec3& p, const Vec3& ng, const Vec3& w) {
   return p + ng * (dot(w, ng) > 0 ? scale : -scale);
 }
 
-// The BSDF of a surface point seen from direction wo (pointing away from the surface).
-inline void surface_bsdf(const Scene& scene, const SurfacePoint& sp, const Vec3& wo, Bsdf* b, bool* front_out = nullptr) {
+// A surface point's material evaluated for direction wo: BSDF, emission towards wo and
+// pass-through transparency. Textured materials run their node graph here, once per hit.
+struct Shaded {
+  Color emission{0}, transparency{0};
+  bool front = true;
+};
+
+inline void shade_surface(const Scene& scene, const SurfacePoint& sp, const Vec3& wo, Bsdf* b, Shaded* out) {
   bool front = dot(wo, sp.ng) >= 0;
   const Material& mat = scene.material(sp.material);
-  b->frame = Frame(sp.ns);
+  const MaterialSide& side = front ? mat.front : mat.back;
+  out->front = front;
   b->ng = sp.ng;
-  build_bsdf(front ? mat.front : mat.back, std::fabs(dot(wo, sp.ns)), b);
-  if (front_out) *front_out = front;
+  if (!mat.needs_graph() || sp.inst < 0) {  // inst < 0: a stored point without its hit record
+    b->frame = Frame(sp.ns);
+    build_bsdf(side, std::fabs(dot(wo, sp.ns)), b);
+    out->emission = side.emission;
+    out->transparency = side.transparency;
+    return;
+  }
+  Rgba vals[ShaderGraph::kMaxNodes];
+  ShadeContext ctx;
+  scene.shade_context(sp, wo, &ctx);
+  mat.graph->eval(ctx, scene.images(), vals);
+  ShadedSide ss;
+  shade_side(side, vals, &ss);
+  Vec3 ns = sp.ns;
+  if (ss.has_normal) {
+    // Graph normals face the viewer (like Cycles' N); the BSDF frame keeps the winding side.
+    Vec3 n = normalize(ss.normal);
+    if (ctx.backfacing) n = -n;
+    if (dot(n, sp.ng) > 1e-4f) ns = n;
+  }
+  b->frame = Frame(ns);
+  build_bsdf(ss.closures, ss.n, std::fabs(dot(wo, ns)), b);
+  out->emission = ss.emission;
+  out->transparency = ss.transparency;
+}
+
+// The BSDF of a surface point seen from direction wo (pointing away from the surface).
+inline void surface_bsdf(const Scene& scene, const SurfacePoint& sp, const Vec3& wo, Bsdf* b, bool* front_out = nullptr) {
+  Shaded sh;
+  shade_surface(scene, sp, wo, b, &sh);
+  if (front_out) *front_out = sh.front;
 }
 
 // MIS weight of emission from light `li` reached by a BSDF ray from p (pdf bsdf_pdf).
@@ -54,9 +90,42 @@ inline Color emission_along_ray(const Scene& scene, const Vec3& o, const Vec3& d
 }
 
 // Radiance a surface emits towards the origin of a ray with direction d (side by winding).
-inline const Color& surface_emission(const Scene& scene, const SurfacePoint& sp, const Vec3& d) {
+inline Color surface_emission(const Scene& scene, const SurfacePoint& sp, const Vec3& d) {
   const Material& m = scene.material(sp.material);
-  return dot(-d, sp.ng) >= 0 ? m.front.emission : m.back.emission;
+  if (!m.textured_emission()) return dot(-d, sp.ng) >= 0 ? m.front.emission : m.back.emission;
+  Bsdf b;
+  Shaded sh;
+  shade_surface(scene, sp, -d, &b, &sh);
+  return sh.emission;
+}
+
+// Pass-through transparency of the surface at sp for a ray with direction d.
+inline Color surface_transparency(const Scene& scene, const SurfacePoint& sp, const Vec3& d) {
+  const Material& m = scene.material(sp.material);
+  if (!m.transparent()) return Color(0);
+  Bsdf b;
+  Shaded sh;
+  shade_surface(scene, sp, -d, &b, &sh);
+  return sh.transparency;
+}
+
+// Visibility of a shadow ray: 0 or 1, or the product of the transparencies it passes through
+// (leaf cards) when the scene has transparent materials (Cycles' transparent shadows).
+constexpr int kMaxTransparentHits = 32;
+inline Color shadow_transmittance(const Scene& scene, Vec3 o, const Vec3& d, float tfar) {
+  if (!scene.has_transparency()) return scene.occluded(o, d, 0, tfar) ? Color(0) : Color(1);
+  Color T(1);
+  for (int i = 0; i < kMaxTransparentHits; ++i) {
+    Hit h;
+    if (!scene.intersect(o, d, 0, tfar, &h)) return T;
+    SurfacePoint sp = scene.surface(h, d);
+    T *= surface_transparency(scene, sp, d);
+    if (is_black(T)) return T;
+    o = offset_ray_origin(sp.p, sp.ng, d);
+    tfar = tfar >= kInf ? kInf : tfar - h.t;
+    if (!(tfar > 0)) return T;
+  }
+  return Color(0);
 }
 
 // Light sample with MIS at a surface point (the path tracer's NEE).
@@ -74,10 +143,11 @@ inline Color direct_light_nee(const Scene& scene, const SurfacePoint& sp, const 
   if (is_black(f)) return Color(0);
   Vec3 so = offset_ray_origin(sp.p, sp.ng, ls.wi);
   float tfar = ls.dist >= kInf ? kInf : ls.dist * (1 - 1e-4f);
-  if (scene.occluded(so, ls.wi, 0, tfar)) return Color(0);
+  Color vis = shadow_transmittance(scene, so, ls.wi, tfar);
+  if (is_black(vis)) return Color(0);
   float lpdf = pmf * ls.pdf;
   float w = ls.delta ? 1.0f : power_heuristic(lpdf, bpdf);
-  return f * ls.Le * (w / lpdf);
+  return f * vis * ls.Le * (w / lpdf);
 }
 
 // Reflected direct light at a surface point towards wo, by MIS of one light sample and one BSDF
@@ -90,15 +160,32 @@ inline Color direct_light_mis(const Scene& scene, const SurfacePoint& sp, const 
   Vec2 u2{rng.uniform(), rng.uniform()};
   if (!bsdf.sample(wo, u_lobe, u2, &bs)) return L;
   bool singular = (bs.flags & kLobeSingular) != 0;
-  auto w = [&](int li, float t) { return emitter_mis(scene, li, sp.p, bs.wi, t, bs.pdf, singular); };
+  // The BSDF ray's emission, through transparent surfaces as the path tracer would pass them
+  // (deterministically weighted here), with MIS distances from sp.
   Vec3 o = offset_ray_origin(sp.p, sp.ng, bs.wi);
-  Hit h;
-  bool hit = scene.intersect(o, bs.wi, 0, kInf, &h);
-  Color Le = emission_along_ray(scene, o, bs.wi, 0, hit ? h.t : kInf, false, true, w);
-  if (hit) {
+  Color Le(0), T(1);
+  float t_acc = 0;
+  for (int i = 0; i <= kMaxTransparentHits; ++i) {
+    auto w = [&](int li, float t) { return emitter_mis(scene, li, sp.p, bs.wi, t + t_acc, bs.pdf, singular); };
+    Hit h;
+    bool hit = scene.intersect(o, bs.wi, 0, kInf, &h);
+    Le += T * emission_along_ray(scene, o, bs.wi, 0, hit ? h.t : kInf, false, true, w);
+    if (!hit) break;
     SurfacePoint s2 = scene.surface(h, bs.wi);
-    const Color& e = surface_emission(scene, s2, bs.wi);
-    if (!is_black(e)) Le += e * w(s2.light, h.t);
+    Bsdf b2;
+    Shaded sh;
+    const Material& m2 = scene.material(s2.material);
+    if (!m2.textured_emission() && !m2.transparent()) {
+      const Color& e = dot(-bs.wi, s2.ng) >= 0 ? m2.front.emission : m2.back.emission;
+      if (!is_black(e)) Le += T * e * w(s2.light, h.t);
+      break;
+    }
+    shade_surface(scene, s2, -bs.wi, &b2, &sh);
+    if (!is_black(sh.emission)) Le += T * sh.emission * w(s2.light, h.t);
+    T *= sh.transparency;
+    if (is_black(T)) break;
+    t_acc += h.t;
+    o = offset_ray_origin(s2.p, s2.ng, bs.wi);
   }
   return L + bs.weight * Le;
 }
