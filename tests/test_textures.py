@@ -392,3 +392,29 @@ def test_missing_image_renders_magenta_with_a_warning(empty_scene):
     warnings = final_render.LAST_STATS[-1]["warnings"]
     assert any("'gone'" in w and "magenta" in w for w in warnings), warnings
     np.testing.assert_allclose(img[8, 8], [1.0, 0.0, 1.0], atol=1e-5)
+
+
+def bumped(scene):
+    lit_room(scene)
+    m = msb.material("Bumped", "diffuse", color=(0.7, 0.7, 0.7))
+    nt = m.node_tree
+    coord = nt.nodes.new("ShaderNodeTexCoord")
+    sep = nt.nodes.new("ShaderNodeSeparateXYZ")
+    nt.links.new(coord.outputs["Object"], sep.inputs[0])
+    scale = nt.nodes.new("ShaderNodeMath")
+    scale.operation = 'MULTIPLY'
+    scale.inputs[1].default_value = 6.0
+    nt.links.new(sep.outputs["X"], scale.inputs[0])
+    sine = nt.nodes.new("ShaderNodeMath")
+    sine.operation = 'SINE'
+    nt.links.new(scale.outputs[0], sine.inputs[0])
+    bump = nt.nodes.new("ShaderNodeBump")
+    bump.inputs["Distance"].default_value = 0.1
+    nt.links.new(sine.outputs[0], bump.inputs["Height"])
+    nt.links.new(bump.outputs["Normal"], nt.nodes["Diffuse BSDF"].inputs["Normal"])
+    msb.quad("Floor", (-2, -2, 0), (2, -2, 0), (2, 2, 0), (-2, 2, 0), m)
+
+
+def test_bump_matches_cycles():
+    """A smooth sine height field (slopes up to 0.6): the finite-difference gradient is exact."""
+    cycles_agreement(bumped)

@@ -285,8 +285,143 @@ def studio():
     save(scene, "studio", max_bounces=8)
 
 
+def packed_image(name, pixels, colorspace='sRGB', is_float=False):
+    """An image packed into the .blend from an (h, w, 4) array (row 0 = bottom)."""
+    import numpy as np
+    h, w = pixels.shape[:2]
+    img = bpy.data.images.new(name, w, h, alpha=True, float_buffer=is_float)
+    img.colorspace_settings.name = 'Linear Rec.709' if is_float else colorspace
+    img.pixels.foreach_set(np.ascontiguousarray(pixels, dtype=np.float32).ravel())
+    img.pack()
+    return img
+
+
+def sky_hdri(w=512, h=256, sun_dir=(0.55, 0.35, 0.45), sun=800.0):
+    """Equirectangular sky: gradient above the horizon, dim ground, a small hot sun disc."""
+    import numpy as np
+    v = (np.arange(h) + 0.5) / h
+    u = (np.arange(w) + 0.5) / w
+    theta = (1 - v) * math.pi  # Cycles: v = 1 at +Z
+    phi = -2 * math.pi * u + math.pi
+    st, ct = np.sin(theta)[:, None], np.cos(theta)[:, None]
+    d = np.stack([st * np.cos(phi)[None, :], st * np.sin(phi)[None, :], np.broadcast_to(ct, (h, w))], -1)
+    up = np.clip(d[..., 2], 0, 1)
+    sky = np.where(d[..., 2:3] > 0, (1 - up[..., None]) * np.array([0.9, 0.95, 1.0]) + up[..., None] *
+                   np.array([0.25, 0.45, 0.9]), np.array([0.12, 0.1, 0.08]))
+    s = np.array(sun_dir) / np.linalg.norm(sun_dir)
+    disc = (d @ s) > math.cos(math.radians(2.0))
+    sky = sky * 1.5 + disc[..., None] * sun * np.array([1.0, 0.92, 0.8])
+    return np.concatenate([sky, np.ones((h, w, 1))], -1)
+
+
+def planks(n=256):
+    import numpy as np
+    y, x = np.mgrid[0:n, 0:n] / n
+    board = np.floor(x * 6)
+    grain = 0.5 + 0.5 * np.sin((y * 40 + board * 7.3 + 3 * np.sin(x * 25)) * 1.0)
+    base = np.array([0.55, 0.35, 0.18])
+    col = base[None, None] * (0.75 + 0.25 * grain[..., None]) * (0.85 + 0.15 * ((board % 3) / 2)[..., None])
+    gap = (x * 6) % 1 < 0.03
+    col[gap] *= 0.3
+    return np.concatenate([col, np.ones((n, n, 1))], -1)
+
+
+def interior():
+    """Room lit by an HDRI sky through a window; textured floor, glass, metal, a leaf card with
+    alpha, depth of field focused on the glass sphere (issue 4's showcase scene)."""
+    import numpy as np
+    scene = reset()
+    w = scene.world
+    nt = w.node_tree
+    bg = nt.nodes["Background"]
+    env = nt.nodes.new("ShaderNodeTexEnvironment")
+    env.image = packed_image("Sky", sky_hdri(), is_float=True)
+    mapping = nt.nodes.new("ShaderNodeMapping")
+    mapping.inputs["Rotation"].default_value = (0, 0, math.radians(20))
+    coord = nt.nodes.new("ShaderNodeTexCoord")
+    nt.links.new(coord.outputs["Generated"], mapping.inputs["Vector"])
+    nt.links.new(mapping.outputs["Vector"], env.inputs["Vector"])
+    nt.links.new(env.outputs["Color"], bg.inputs["Color"])
+    bg.inputs["Strength"].default_value = 1.0
+    # Room 6 x 5 x 3 with a window in the +X wall.
+    wall = material("Plaster", "diffuse", color=(0.75, 0.72, 0.68))
+    wn = wall.node_tree
+    grad = wn.nodes.new("ShaderNodeTexGradient")
+    ramp = wn.nodes.new("ShaderNodeValToRGB")
+    ramp.color_ramp.elements[0].color = (0.78, 0.74, 0.68, 1)
+    ramp.color_ramp.elements[1].color = (0.62, 0.66, 0.72, 1)
+    wn.links.new(grad.outputs["Fac"], ramp.inputs["Fac"])
+    wn.links.new(ramp.outputs["Color"], wn.nodes["Diffuse BSDF"].inputs["Color"])
+    floor = material("Planks", "principled", color=(0.5, 0.35, 0.2), Roughness=0.45)
+    fn = floor.node_tree
+    tex = fn.nodes.new("ShaderNodeTexImage")
+    tex.image = packed_image("Planks", planks())
+    fmap = fn.nodes.new("ShaderNodeMapping")
+    fmap.inputs["Scale"].default_value = (2.0, 2.0, 1.0)
+    fco = fn.nodes.new("ShaderNodeTexCoord")
+    fn.links.new(fco.outputs["UV"], fmap.inputs["Vector"])
+    fn.links.new(fmap.outputs["Vector"], tex.inputs["Vector"])
+    fn.links.new(tex.outputs["Color"], fn.nodes["Principled BSDF"].inputs["Base Color"])
+    sep = fn.nodes.new("ShaderNodeSeparateColor")
+    mr = fn.nodes.new("ShaderNodeMapRange")
+    mr.inputs["To Min"].default_value = 0.6
+    mr.inputs["To Max"].default_value = 0.25
+    fn.links.new(tex.outputs["Color"], sep.inputs[0])
+    fn.links.new(sep.outputs["Red"], mr.inputs["Value"])
+    fn.links.new(mr.outputs[0], fn.nodes["Principled BSDF"].inputs["Roughness"])
+    fl = quad("Floor", (-3, -2.5, 0), (3, -2.5, 0), (3, 2.5, 0), (-3, 2.5, 0), floor)
+    uv = fl.data.uv_layers.new(name="UVMap")
+    for i, (a, b) in enumerate([(0, 0), (1.2, 0), (1.2, 1), (0, 1)]):
+        uv.data[i].uv = (a, b)
+    quad("Ceiling", (-3, -2.5, 3), (-3, 2.5, 3), (3, 2.5, 3), (3, -2.5, 3), wall)
+    quad("WallBack", (-3, 2.5, 0), (3, 2.5, 0), (3, 2.5, 3), (-3, 2.5, 3), wall)
+    quad("WallFront", (-3, -2.5, 0), (-3, -2.5, 3), (3, -2.5, 3), (3, -2.5, 0), wall)
+    quad("WallLeft", (-3, -2.5, 0), (-3, 2.5, 0), (-3, 2.5, 3), (-3, -2.5, 3), wall)
+    # +X wall with a 2 x 1.4 window (y in [-1, 1], z in [0.9, 2.3])
+    X = 3.0
+    quad("WinBelow", (X, -2.5, 0), (X, -2.5, 0.9), (X, 2.5, 0.9), (X, 2.5, 0), wall)
+    quad("WinAbove", (X, -2.5, 2.3), (X, -2.5, 3), (X, 2.5, 3), (X, 2.5, 2.3), wall)
+    quad("WinLeft", (X, -2.5, 0.9), (X, -2.5, 2.3), (X, -1, 2.3), (X, -1, 0.9), wall)
+    quad("WinRight", (X, 1, 0.9), (X, 1, 2.3), (X, 2.5, 2.3), (X, 2.5, 0.9), wall)
+    # Table, glass sphere, metal cube, a leaf card with alpha.
+    wood = material("TableWood", "principled", color=(0.3, 0.18, 0.1), Roughness=0.35)
+    box("Table", (-0.8, -0.6, 0.7), (0.8, 0.6, 0.78), wood)
+    for i, (x, y) in enumerate([(-0.7, -0.5), (0.7, -0.5), (-0.7, 0.5), (0.7, 0.5)]):
+        box(f"Leg{i}", (x - 0.04, y - 0.04, 0), (x + 0.04, y + 0.04, 0.7), wood)
+    glass = material("Glass", "glass", color=(0.95, 0.98, 1.0), ior=1.45)
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=48, ring_count=24, radius=0.22, location=(0.1, 0.0, 1.0))
+    sphere = bpy.context.active_object
+    sphere.name = "GlassBall"
+    sphere.data.materials.append(glass)
+    sphere.data.shade_smooth()
+    steel = material("Steel", "principled", color=(0.9, 0.9, 0.92), Metallic=1.0, Roughness=0.3)
+    box("Cube", (-0.6, -0.35, 0.78), (-0.32, -0.07, 1.06), steel, rot_z=0.5, pivot=(-0.46, -0.21))
+    leaf = material("Leaf", "principled", color=(0.2, 0.5, 0.12), Roughness=0.5)
+    ln = leaf.node_tree
+    n = 64
+    yy, xx = np.mgrid[0:n, 0:n] / n
+    shape = ((xx - 0.5) ** 2 / 0.16 + (yy - 0.5) ** 2 / 0.05) < 1  # an ellipse
+    leaf_px = np.zeros((n, n, 4))
+    leaf_px[..., 0], leaf_px[..., 1], leaf_px[..., 2] = 0.2, 0.55, 0.1
+    leaf_px[..., 3] = shape
+    lt = ln.nodes.new("ShaderNodeTexImage")
+    lt.image = packed_image("LeafAlpha", leaf_px)
+    ln.links.new(lt.outputs["Color"], ln.nodes["Principled BSDF"].inputs["Base Color"])
+    ln.links.new(lt.outputs["Alpha"], ln.nodes["Principled BSDF"].inputs["Alpha"])
+    card = quad("LeafCard", (2.0, -0.8, 1.4), (2.0, 0.8, 1.4), (2.0, 0.8, 2.2), (2.0, -0.8, 2.2), leaf)
+    cuv = card.data.uv_layers.new(name="UVMap")
+    for i, (a, b) in enumerate([(0, 0), (1, 0), (1, 1), (0, 1)]):
+        cuv.data[i].uv = (a, b)
+    cam = camera((-2.5, -1.8, 1.5), (0.1, 0.0, 1.0), lens=35)
+    cam.data.dof.use_dof = True
+    cam.data.dof.focus_object = sphere
+    cam.data.dof.aperture_fstop = 2.0
+    scene.render.resolution_x, scene.render.resolution_y = 480, 270
+    save(scene, "interior", samples=64, max_bounces=8)
+
+
 SCENES = {"cornell_box": cornell_box, "door_ajar": door_ajar, "glossy_spheres": glossy_spheres,
-          "instances": instances, "studio": studio}
+          "instances": instances, "studio": studio, "interior": interior}
 
 
 def main(argv):

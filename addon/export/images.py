@@ -6,12 +6,13 @@
 
 Pixels are read with one `Image.pixels.foreach_get` into a preallocated array (never per-pixel
 Python). Float images (EXR, HDR, float generated images) hold scene-linear data in Blender already
-(Blender linearises float buffers when it loads them, and Cycles uses them unchanged), so they are
-returned as they are. Byte images are converted by their colour space: 'sRGB' with the exact sRGB
+(Blender linearises a float file by its colour space when it loads it; Cycles renders the same
+values, tests/test_world.py), so they are returned as they are. Byte images are converted by their colour space: 'sRGB' with the exact sRGB
 EOTF, data and linear Rec.709 spaces unchanged; any other space is approximated (by the sRGB curve
 for display / log encodings, unchanged for other linear gamuts) with one warning per image.
-An image that cannot be read (missing external file, empty buffer) becomes a 1x1 magenta texel,
-Cycles' missing-texture colour, with a warning.
+Alpha is returned as stored (straight), 1 for alpha mode None. An image that cannot be read
+(missing external file, empty buffer) becomes a 1x1 magenta texel, Cycles' missing-texture
+colour, with a warning.
 """
 import os
 
@@ -35,14 +36,13 @@ def srgb_to_linear(c):
 _SRGB_LUT = srgb_to_linear(np.arange(256) / 255.0)
 
 
-def _decode_bytes_srgb(rgb):
-    """In place: rgb (float32 view, values k / 255) -> sRGB EOTF through the lookup table."""
-    idx = np.empty(rgb.shape, dtype=np.uint8)
-    np.multiply(rgb, 255.0, out=rgb)
-    np.add(rgb, 0.5, out=rgb)
-    np.clip(rgb, 0, 255, out=rgb)
-    idx[...] = rgb  # truncation of x + 0.5: rounding
-    np.take(_SRGB_LUT, idx, out=rgb)
+def _decode_bytes_srgb(px):
+    """RGBA float32 (values k / 255) -> RGB through the sRGB EOTF table, alpha kept."""
+    idx = np.multiply(px, 255.0, dtype=np.float32)
+    idx += 0.5  # in [0.5, 255.5]: byte pixels are within [0, 1]
+    out = _SRGB_LUT[idx.astype(np.uint8)]  # truncating x + 0.5 rounds
+    out[..., 3] = px[..., 3]
+    return out
 
 
 def _is_linear_name(name):
@@ -74,8 +74,11 @@ def _describe_source(image):
 def image_pixels(image, report):
     """Scene-linear float32 RGBA (h, w, 4), rows bottom-up. Never raises for unreadable images."""
     try:
-        w, h = (int(x) for x in image.size)  # loads the buffer if needed
-    except Exception as e:  # a broken data-block
+        w, h = (int(x) for x in image.size)
+        if w == 0 or h == 0:  # not loaded yet: reading pixels loads it
+            image.pixels[0:4]
+            w, h = (int(x) for x in image.size)
+    except Exception as e:  # a broken data-block or unreadable file
         return _missing(report, image, f"cannot be read ({e})")
     if w <= 0 or h <= 0 or not image.has_data:
         return _missing(report, image, f"has no pixels ({_describe_source(image)})")
@@ -103,6 +106,8 @@ def image_pixels(image, report):
         px = out
     if not np.isfinite(px).all():  # the check is cheap, the repair is not
         np.nan_to_num(px, copy=False, nan=0.0, posinf=0.0, neginf=0.0)
+    if image.alpha_mode == 'NONE':  # Blender's "None": the alpha channel is ignored
+        px[..., 3] = 1.0
     if image.is_float:
         return px  # Blender's float buffers are scene linear already
     cs = image.colorspace_settings
@@ -116,8 +121,7 @@ def image_pixels(image, report):
                     f"{'Linear Rec.709 (no gamut conversion)' if linear else 'sRGB'}")
         if linear:
             return px
-    _decode_bytes_srgb(px[..., :3])
-    return px
+    return _decode_bytes_srgb(px)
 
 
 def _key(image):

@@ -362,11 +362,16 @@ class GraphBuilder:
             return self.node("NORMAL_MAP", [f(node, 'Strength'), self.value(node, 'Color', kind='color')],
                              mode=space, p=p, kind='vector')
         if t == 'ShaderNodeBump':
-            self.note(f"Bump '{node.name}' is ignored (its Normal input passes through)")
             n = self.socket(node, 'Normal')
-            if n.is_linked:
-                return self.socket_value(n, 'vector')
-            return self.node("NORMAL", kind='vector')
+            normal = self.socket_value(n, 'vector') if n.is_linked else None
+            height = self.socket(node, 'Height')
+            if not height.is_linked:
+                return normal if normal is not None else self.node("NORMAL", kind='vector')
+            h = self.socket_value(height, 'float')
+            if is_const(h):
+                return normal if normal is not None else self.node("NORMAL", kind='vector')
+            return self.node("BUMP", [h, f(node, 'Strength'), f(node, 'Distance'), normal],
+                             mode=1 if node.invert else 0, kind='vector')
         if t == 'ShaderNodeClamp':
             return self.node("CLAMP", [f(node, 'Value'), f(node, 'Min'), f(node, 'Max')],
                              mode=0 if node.clamp_type == 'MINMAX' else 1, kind='float')

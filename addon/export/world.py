@@ -9,7 +9,8 @@ Translated node set-ups (anything else keeps a warning and a constant colour):
   the lookup direction (a negative one mirrors it); location and non-uniform scale are ignored
   with a warning.
   Sky Texture: approximated by the world's viewport colour (a constant), with a warning: the sky
-  models are not evaluated here and Blender has no headless bake for a world inside a render.
+  models are not evaluated here, and Python cannot bake a world without a render (which an
+  export running inside a render cannot start).
   Environment Texture, Mirror Ball projection: approximated by the image's average colour.
 """
 import math

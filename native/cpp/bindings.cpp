@@ -95,7 +95,7 @@ GOp graph_op(const std::string& s) {
                                 "OBJ_NORMAL", "BACKFACING", "GRAY", "AVERAGE", "ALPHA", "CHANNEL", "COMBINE", "IMAGE",
                                 "MAPPING", "MATH", "VECMATH", "MIX", "INVERT", "HSV", "GAMMA", "BRIGHT_CONTRAST", "LUT",
                                 "COLOR_CONVERT", "FRESNEL", "LAYER_WEIGHT", "CHECKER", "GRADIENT", "NORMAL_MAP", "CLAMP",
-                                "MAP_RANGE"};
+                                "MAP_RANGE", "BUMP"};
   static_assert(sizeof(names) / sizeof(names[0]) == size_t(GOp::Count), "op names out of sync");
   for (size_t i = 0; i < size_t(GOp::Count); ++i)
     if (s == names[i]) return GOp(i);

@@ -593,6 +593,7 @@ void Scene::shade_context(const SurfacePoint& sp, const Vec3& wo, ShadeContext* 
   ctx->gen = (ctx->Pobj - lo) / (m.texspace_size * 2.0f);
   ctx->mesh = &m;
   ctx->inst = &in;
+  ctx->bump_eps = 2e-5f * length(bmax_ - bmin_) + 1e-7f;
   ctx->prim = sp.prim;
   ctx->b1 = sp.b1;
   ctx->b2 = sp.b2;
@@ -625,5 +626,25 @@ bool ShadeContext::tangent(int layer, Vec3* T, float* sign) const {
 }
 
 Vec3 ShadeContext::object_normal_to_world(const Vec3& n) const { return normalize(inst->nxf.vector(n)); }
+
+void ShadeContext::shifted(const Vec3& dP, ShadeContext* out) const {
+  *out = *this;
+  out->P = P + dP;
+  // Barycentric change for dP: least squares in the triangle's (world-space) edge basis.
+  const uint32_t* v = &mesh->tri[3 * size_t(prim)];
+  auto Pw = [&](uint32_t i) { return inst->xf.point(Vec3(mesh->P[3 * i], mesh->P[3 * i + 1], mesh->P[3 * i + 2])); };
+  Vec3 p0 = Pw(v[0]), e1 = Pw(v[1]) - p0, e2 = Pw(v[2]) - p0;
+  float a11 = dot(e1, e1), a12 = dot(e1, e2), a22 = dot(e2, e2), r1 = dot(e1, dP), r2 = dot(e2, dP);
+  float det = a11 * a22 - a12 * a12;
+  if (!(std::fabs(det) > 0)) return;
+  float db1 = (r1 * a22 - r2 * a12) / det, db2 = (a11 * r2 - a12 * r1) / det;
+  out->b1 = b1 + db1;
+  out->b2 = b2 + db2;
+  out->b0 = 1 - out->b1 - out->b2;
+  auto Po = [&](uint32_t i) { return Vec3(mesh->P[3 * i], mesh->P[3 * i + 1], mesh->P[3 * i + 2]); };
+  out->Pobj = Po(v[0]) * out->b0 + Po(v[1]) * out->b1 + Po(v[2]) * out->b2;
+  Vec3 lo = mesh->texspace_loc - mesh->texspace_size;
+  out->gen = (out->Pobj - lo) / (mesh->texspace_size * 2.0f);
+}
 
 }  // namespace vxpg

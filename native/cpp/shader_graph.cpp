@@ -335,10 +335,10 @@ void ShaderGraph::validate(size_t num_images) const {
   }
 }
 
-void ShaderGraph::eval(const ShadeContext& ctx, const std::vector<std::unique_ptr<ImageTexture>>& images,
-                       Rgba* out) const {
+void ShaderGraph::eval_upto(const ShadeContext& ctx, const std::vector<std::unique_ptr<ImageTexture>>& images,
+                            Rgba* out, size_t end) const {
   const Rgba zero{Vec3(0), 1};
-  for (size_t i = 0; i < nodes.size(); ++i) {
+  for (size_t i = 0; i < end; ++i) {
     const GraphNode& n = nodes[i];
     auto in = [&](int k) -> const Rgba& { return n.in[k] >= 0 ? out[n.in[k]] : zero; };
     auto f = [&](int k) { return in(k).rgb.x; };
@@ -501,6 +501,33 @@ void ShaderGraph::eval(const ShadeContext& ctx, const std::vector<std::unique_pt
         float res = tmin + t * (tmax - tmin);
         if (n.p[0] != 0 && n.mode < 2) res = tmax > tmin ? clampf(res, tmin, tmax) : clampf(res, tmax, tmin);
         r.rgb = Vec3(res);
+        break;
+      }
+      case GOp::Bump: {
+        // Cycles' bump: perturb N by the surface gradient of the height, here from finite
+        // differences along the tangent plane (no ray differentials: smooth heights match).
+        Vec3 N = n.in[3] >= 0 && dot(v(3), v(3)) > 0 ? normalize(v(3)) : ctx.N;
+        int hi = n.in[0];
+        if (hi < 0) { r.rgb = N; break; }
+        float hc = out[hi].rgb.x, eps = ctx.bump_eps;
+        Frame fr(N);
+        Vec3 dPdx = fr.s * eps, dPdy = fr.t * eps;
+        ShadeContext cx, cy;
+        ctx.shifted(dPdx, &cx);
+        ctx.shifted(dPdy, &cy);
+        Rgba tmp[kMaxNodes];
+        eval_upto(cx, images, tmp, size_t(hi) + 1);
+        float hx = tmp[hi].rgb.x;
+        eval_upto(cy, images, tmp, size_t(hi) + 1);
+        float hy = tmp[hi].rgb.x;
+        Vec3 Rx = cross(dPdy, N), Ry = cross(N, dPdx);
+        float det = dot(dPdx, Rx);
+        Vec3 surfgrad = Rx * (hx - hc) + Ry * (hy - hc);
+        float dist = f(2) * (n.mode & 1 ? -1.0f : 1.0f), strength = std::max(f(1), 0.0f);
+        Vec3 No = std::fabs(det) * N - surfgrad * (dist * (det < 0 ? -1.0f : 1.0f));
+        No = dot(No, No) > 0 ? normalize(No) : N;
+        No = No * strength + N * (1 - strength);
+        r.rgb = dot(No, No) > 0 ? normalize(No) : N;
         break;
       }
       case GOp::Count: break;

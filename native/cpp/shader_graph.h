@@ -27,13 +27,17 @@ struct ShadeContext {
   Vec3 uv(int layer) const;                             // (u, v, 0); (0, 0, 0) if the mesh lacks it
   bool tangent(int layer, Vec3* T, float* sign) const;  // world-space MikkTSpace tangent
   Vec3 object_normal_to_world(const Vec3& n) const;
+  // Bump mapping: this context moved by dP along the surface (P, barycentrics and the
+  // coordinates derived from them); bump_eps is the finite-difference step.
+  void shifted(const Vec3& dP, ShadeContext* out) const;
+  float bump_eps = 1e-4f;
 };
 
 enum class GOp : uint8_t {
   Const, UV, Generated, Object, Position, Normal, TrueNormal, Incoming, ObjNormal, Backfacing,
   Gray, Average, Alpha, Channel, Combine, Image, Mapping, Math, VecMath, Mix, Invert, HSV, Gamma,
   BrightContrast, Lut, ColorConvert, Fresnel, LayerWeight, Checker, Gradient, NormalMap, Clamp, MapRange,
-  Count
+  Bump, Count
 };
 
 struct GraphNode {
@@ -49,7 +53,12 @@ struct ShaderGraph {
   std::vector<std::vector<float>> luts;  // ColorRamp: 4 floats/entry; RGB Curves: 3 floats/entry
   static constexpr int kMaxNodes = 256;
   // Evaluates every node; out must hold nodes.size() values.
-  void eval(const ShadeContext& ctx, const std::vector<std::unique_ptr<ImageTexture>>& images, Rgba* out) const;
+  void eval(const ShadeContext& ctx, const std::vector<std::unique_ptr<ImageTexture>>& images, Rgba* out) const {
+    eval_upto(ctx, images, out, nodes.size());
+  }
+  // Nodes [0, end) only (a Bump node re-evaluates its height input at shifted points).
+  void eval_upto(const ShadeContext& ctx, const std::vector<std::unique_ptr<ImageTexture>>& images, Rgba* out,
+                 size_t end) const;
   // Throws std::invalid_argument on an out-of-order input, unknown op or missing image/LUT.
   void validate(size_t num_images) const;
 };
