@@ -6,28 +6,22 @@ in scene-linear. Pixels are read with one foreach_get (no per-pixel Python).
 """
 import numpy as np
 
-# Colour spaces whose values are used as they are (data or already scene-linear Rec.709).
-_LINEAR = {"Non-Color", "Linear Rec.709", "Linear", "Raw", "Linear CIE-XYZ E", "Linear CIE-XYZ D65", "Generic Data",
-           "Linear Rec.709 (sRGB)", "Utility - Linear - sRGB", "scene_linear"}
-_SRGB = {"sRGB", "sRGB IEC 61966-2-1", "Utility - sRGB - Texture"}
+from .images import _LINEAR_EXACT, _SRGB_EXACT, _is_linear_name, srgb_to_linear
 
-
-def srgb_to_linear(x):
-    """The sRGB EOTF (IEC 61966-2-1), which is Blender's sRGB colour space."""
-    x = np.asarray(x, dtype=np.float64)
-    return np.where(x <= 0.04045, x / 12.92, ((x + 0.055) / 1.055) ** 2.4)
 
 
 def decode_table(colorspace):
-    """(256-entry byte -> linear table, approximated?) for an 8-bit image in this colour space."""
+    """(256-entry byte -> linear table, approximated?) for an 8-bit image in this colour space,
+    with the same colour-space rules as images.py (HDRI worlds)."""
     codes = np.arange(256) / 255.0
-    if colorspace in _LINEAR:
+    if colorspace in _LINEAR_EXACT:
         return codes.astype(np.float32), False
-    if colorspace in _SRGB:
-        return srgb_to_linear(codes).astype(np.float32), False
-    # Display / log spaces (Filmic Log, AgX Log, Display P3, ...) need Blender's OCIO, which the
-    # Python API does not expose: decode as sRGB and say so.
-    return srgb_to_linear(codes).astype(np.float32), True
+    if colorspace in _SRGB_EXACT:
+        return srgb_to_linear(codes), False
+    # Other gamuts / display / log spaces need Blender's OCIO, which its Python API does not expose.
+    if _is_linear_name(colorspace):
+        return codes.astype(np.float32), True
+    return srgb_to_linear(codes), True
 
 
 class TextureTable:
@@ -76,10 +70,7 @@ class TextureTable:
             if image.alpha_mode == 'NONE':
                 px[..., 3] = 1.0
         cs = image.colorspace_settings.name
-        if image.is_float:
-            if cs not in _LINEAR:
-                self._report.warn(("image-cs", image.name), f"VXPG: float image '{image.name}' in colour space "
-                                  f"'{cs}' is used as scene-linear")
+        if image.is_float:  # Blender linearised it by its colour space when loading it
             arr = np.ascontiguousarray(px, dtype=np.float32)
             tid = self._scn.add_image(arr)
             self.bytes += arr.nbytes
@@ -87,7 +78,7 @@ class TextureTable:
         lut, approx = decode_table(cs)
         if approx:
             self._report.warn(("image-cs", image.name), f"VXPG: image '{image.name}': colour space '{cs}' is "
-                              "approximated as sRGB")
+                              "approximated")
         arr = np.ascontiguousarray(np.rint(np.clip(px, 0.0, 1.0) * 255.0), dtype=np.uint8)
         tid = self._scn.add_image(arr, lut.tolist())
         self.bytes += arr.nbytes
