@@ -1,5 +1,5 @@
 # VXPG — two commands do all set-up on a fresh Debian 12 machine:
-#   make demo   # builds everything, renders sample_blends/door_ajar.blend to build/demo/door_ajar.{exr,png}
+#   make demo   # builds everything, renders sample_blends/{door_ajar,interior}.blend to build/demo/*.{exr,png}
 #   make test   # builds everything, runs the tests under Blender 5.3 (Python 3.13) and 4.5 LTS (Python 3.11)
 SHELL := /bin/bash
 ROOT := $(CURDIR)
@@ -70,6 +70,7 @@ build/.installed311: $(WHEEL311)
 
 demo: build/.installed313
 	$(V313)/bin/python tools/vxpg_render.py sample_blends/door_ajar.blend --out build/demo/door_ajar.exr
+	$(V313)/bin/python tools/vxpg_render.py sample_blends/interior.blend --out build/demo/interior.exr
 
 render: build/.installed313
 	$(V313)/bin/python tools/vxpg_render.py $(BLEND) --out $(OUT) $(ARGS)

@@ -62,13 +62,24 @@ class _Translator:
                  "transmission": val("Transmission Weight", "Transmission"), "multiscatter": ms}
             em = g.mul(col("Emission Color", "Emission"), val("Emission Strength"))
             s = _side([c], em, normal=self.normal(node))
-            for name, default in (("Coat Weight", 0.0), ("Sheen Weight", 0.0), ("Anisotropic", 0.0)):
+            for name, default in (("Sheen Weight", 0.0), ("Anisotropic", 0.0), ("Subsurface Weight", 0.0),
+                                  ("Thin Film Thickness", 0.0)):
                 sock = node.inputs.get(name)
                 if sock is not None and (sock.is_linked or abs(float(sock.default_value) - default) > 1e-6):
-                    g.note(f"Principled '{node.name}': {name.split()[0].lower()} is not rendered yet")
-            tint = node.inputs.get("Specular Tint")
-            if tint is not None and (tint.is_linked or tuple(tint.default_value)[:3] != (1.0, 1.0, 1.0)):
-                g.note(f"Principled '{node.name}': specular tint is not rendered yet")
+                    g.note(f"Principled '{node.name}': {name.rsplit(' ', 1)[0].lower()} is not rendered yet")
+            level = node.inputs.get("Specular IOR Level") or node.inputs.get("IOR Level")
+            if level is not None and (level.is_linked or abs(float(level.default_value) - 0.5) > 1e-6):
+                g.note(f"Principled '{node.name}': Specular IOR Level is rendered at 0.5")
+            if "Specular Tint" in node.inputs:
+                c["specular_tint"] = col("Specular Tint")
+            if "Coat Weight" in node.inputs:
+                cw = val("Coat Weight")
+                if not (is_const(cw) and cw <= 0):
+                    c.update(coat_weight=cw, coat_roughness=val("Coat Roughness"), coat_ior=val("Coat IOR"),
+                             coat_tint=col("Coat Tint"))
+                    cn = node.inputs.get("Coat Normal")
+                    if cn is not None and cn.is_linked:
+                        g.note(f"Principled '{node.name}': the coat uses the base normal")
             alpha = val("Alpha")
             if not (is_const(alpha) and alpha >= 1.0):  # Cycles: mix with a Transparent BSDF by alpha
                 alpha = g.clamp01(alpha)
@@ -134,7 +145,7 @@ def _resolve(g, side):
 
     closures = [{k: v(x) for k, x in c.items()} for c in side["closures"]]
     for c in closures:
-        for k in ("base",):
+        for k in ("base", "specular_tint", "coat_tint"):
             if k in c and not isinstance(c[k], dict):
                 c[k] = tuple(c[k]) if isinstance(c[k], (tuple, list)) else (c[k],) * 3
     out = {"closures": closures}

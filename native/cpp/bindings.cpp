@@ -72,6 +72,11 @@ MaterialSide parse_side(const nb::dict& d) {
       param("ior", kParamIor, [&] { cl.ior = get_f(c, "ior", 1.5f); });
       param("transmission", kParamTransmission, [&] { cl.transmission = get_f(c, "transmission", 0); });
       if (c.contains("multiscatter")) cl.multiscatter = nb::cast<bool>(c["multiscatter"]);
+      param("specular_tint", kParamSpecularTint, [&] { cl.specular_tint = get_v(c, "specular_tint", Vec3(1)); });
+      param("coat_weight", kParamCoatWeight, [&] { cl.coat_weight = get_f(c, "coat_weight", 0); });
+      param("coat_roughness", kParamCoatRoughness, [&] { cl.coat_roughness = get_f(c, "coat_roughness", 0.03f); });
+      param("coat_ior", kParamCoatIor, [&] { cl.coat_ior = get_f(c, "coat_ior", 1.5f); });
+      param("coat_tint", kParamCoatTint, [&] { cl.coat_tint = get_v(c, "coat_tint", Vec3(1)); });
       side.closures.push_back(cl);
     }
   }

@@ -22,7 +22,7 @@ Color microfacet_reflection_eval(const Lobe& l, Vec3 wo, Vec3 wi, float* pdf) {
   Color F;
   if (l.kind == LobeKind::Conductor) F = fresnel_schlick(l.color, cos_om);
   else if (l.kind == LobeKind::Glossy) F = l.color;
-  else F = l.color * fresnel_dielectric(cos_om, l.eta);
+  else F = tinted_fresnel(l.color, cos_om, l.eta);
   *pdf = g.D_visible(wo, wm) / (4 * std::fabs(cos_om));
   return F * l.energy * (D * G / (4 * wo.z));
 }
@@ -102,7 +102,7 @@ bool lobe_sample(const Lobe& l, const Vec3& wo_in, float u_c, Vec2 u, Vec3* wi, 
         Vec3 w(-wo_u.x, -wo_u.y, wo_u.z);
         Color F = l.kind == LobeKind::Conductor ? fresnel_schlick(l.color, wo_u.z)
                   : l.kind == LobeKind::Glossy   ? l.color
-                                                 : l.color * fresnel_dielectric(wo_u.z, l.eta);
+                                                 : tinted_fresnel(l.color, wo_u.z, l.eta);
         *wi = Vec3(w.x, w.y, w.z * s);
         *f_cos = F * l.energy;
         *pdf = 1;

@@ -14,6 +14,7 @@ namespace vxpg {
 enum class ClosureKind : uint8_t { Principled, Diffuse, Glossy, Glass };
 
 enum ClosureParam : int { kParamBase, kParamWeight, kParamRoughness, kParamMetallic, kParamIor, kParamTransmission,
+                          kParamSpecularTint, kParamCoatWeight, kParamCoatRoughness, kParamCoatIor, kParamCoatTint,
                           kNumClosureParams };
 
 struct Closure {
@@ -22,7 +23,11 @@ struct Closure {
   Color base{0.8f};
   float metallic = 0, roughness = 0.5f, ior = 1.5f, transmission = 0;
   bool multiscatter = true;  // Cycles' Multiscatter GGX (the default) vs plain GGX
-  int16_t ref[kNumClosureParams] = {-1, -1, -1, -1, -1, -1};  // graph node per parameter or -1
+  // Principled: dielectric specular tint (scales F0), and the clear coat layer on top.
+  Color specular_tint{1};
+  float coat_weight = 0, coat_roughness = 0.03f, coat_ior = 1.5f;
+  Color coat_tint{1};
+  int16_t ref[kNumClosureParams] = {-1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1};  // graph node per parameter or -1
 };
 
 struct MaterialSide {
@@ -73,6 +78,11 @@ inline void shade_side(const MaterialSide& side, const Rgba* vals, ShadedSide* o
       fl(kParamMetallic, &c.metallic);
       fl(kParamIor, &c.ior);
       fl(kParamTransmission, &c.transmission);
+      fl(kParamCoatWeight, &c.coat_weight);
+      fl(kParamCoatRoughness, &c.coat_roughness);
+      fl(kParamCoatIor, &c.coat_ior);
+      if (c.ref[kParamSpecularTint] >= 0) c.specular_tint = vmax(vals[c.ref[kParamSpecularTint]].rgb, Color(0));
+      if (c.ref[kParamCoatTint] >= 0) c.coat_tint = vmax(vals[c.ref[kParamCoatTint]].rgb, Color(0));
       c.roughness = clampf(c.roughness, 0, 1);
       if (!std::isfinite(c.weight)) c.weight = 0;
     }
@@ -118,28 +128,46 @@ inline void build_bsdf(const Closure* closures, int n, float cos_o, Bsdf* b) {
       case ClosureKind::Principled: {
         float m = clampf(c.metallic, 0, 1), t = clampf(c.transmission, 0, 1);
         float eta = std::max(c.ior, 1.0001f);
+        // Clear coat (Cycles' order: coat on top): a dielectric GGX layer whose albedo, and tint
+        // absorption along the refracted path, attenuate everything below it.
+        Color below(1);
+        float cw = clampf(c.coat_weight, 0, 1);
+        if (cw > 0) {
+          float ce = std::max(c.coat_ior, 1.0001f), cr = clampf(c.coat_roughness, 0, 1);
+          Lobe coat{LobeKind::CoatReflection, Color(1), roughness_to_alpha(cr), ce};
+          coat.energy = Color(c.weight * cw) *
+                        (c.multiscatter ? multiscatter_factor(cr, cos_o, Color(dielectric_fresnel_average(ce))) : Color(1));
+          b->add(coat, c.weight * cw * fresnel_dielectric(cos_o, ce) + 1e-4f);
+          below = Color(1 - cw * dielectric_specular_albedo(cr, cos_o, ce, c.multiscatter));
+          if (!(c.coat_tint.x == 1 && c.coat_tint.y == 1 && c.coat_tint.z == 1)) {
+            float cos_t = safe_sqrt(1 - (1 - cos_o * cos_o) / (ce * ce));
+            float depth = 1 / std::max(cos_t, 1e-4f);
+            for (int k = 0; k < 3; ++k) below[k] *= 1 - cw + cw * std::pow(std::max(c.coat_tint[k], 0.0f), depth);
+          }
+        }
         if (m > 0) {
           // Schlick F0 = base colour; the closure weight scales the lobe through energy.
           Lobe l{LobeKind::Conductor, c.base, alpha, 1};
           Color F_avg = c.base + (Color(1) - c.base) * (1.0f / 21);
-          l.energy = Color(c.weight * m) * (c.multiscatter ? multiscatter_factor(c.roughness, cos_o, F_avg) : Color(1));
-          b->add(l, luminance(l.color) * c.weight * m + 1e-4f);
+          l.energy = below * (c.weight * m) * (c.multiscatter ? multiscatter_factor(c.roughness, cos_o, F_avg) : Color(1));
+          b->add(l, luminance(l.color * l.energy) + 1e-4f);
         }
         float wd = c.weight * (1 - m);
         if (wd * t > 0) {
-          Lobe l{LobeKind::Dielectric, c.base * (wd * t), alpha, eta};
+          Lobe l{LobeKind::Dielectric, c.base * below * (wd * t), alpha, eta};
           b->add(l, luminance(l.color) + 1e-4f);
         }
         float wop = wd * (1 - t);
         if (wop > 0) {
-          // Cycles' Principled layering: a dielectric specular layer over a Lambert base that is
-          // attenuated by the layer's directional albedo (energy conserving, not reciprocal).
-          float F = fresnel_dielectric(cos_o, eta);
-          Lobe spec{LobeKind::CoatReflection, Color(wop), alpha, eta};
-          if (c.multiscatter) spec.energy = multiscatter_factor(c.roughness, cos_o, Color(dielectric_fresnel_average(eta)));
-          b->add(spec, wop * F + 1e-4f);
-          float E = dielectric_specular_albedo(c.roughness, cos_o, eta, c.multiscatter);
-          Lobe diff{LobeKind::Lambert, c.base * (wop * (1 - E)), 1, eta};
+          // Cycles' Principled layering: a dielectric specular layer (F0 tinted by Specular Tint)
+          // over a Lambert base attenuated by the layer's directional albedo.
+          Color tint = vmax(c.specular_tint, Color(0));
+          Lobe spec{LobeKind::CoatReflection, tint, alpha, eta};
+          spec.energy = below * wop *
+                        (c.multiscatter ? multiscatter_factor(c.roughness, cos_o, Color(dielectric_fresnel_average(eta))) : Color(1));
+          b->add(spec, wop * luminance(below) * max_comp(tinted_fresnel(tint, cos_o, eta)) + 1e-4f);
+          Color E = tinted_specular_albedo(tint, c.roughness, cos_o, eta, c.multiscatter);
+          Lobe diff{LobeKind::Lambert, c.base * below * (wop * (1 - max_comp(E))), 1, eta};
           b->add(diff, luminance(diff.color) + 1e-4f);
         }
         break;

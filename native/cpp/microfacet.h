@@ -77,6 +77,15 @@ inline float fresnel_dielectric(float cos_i, float eta) {
   return (r_parl * r_parl + r_perp * r_perp) / 2;
 }
 
+// Cycles' generalized Schlick for a dielectric with F0 scaled by tint (exponent = -ior):
+// F = F0t + (1 - F0t) (F(cos) - F0) / (1 - F0); tint = 1 gives the plain dielectric Fresnel.
+inline Color tinted_fresnel(const Color& tint, float cos_i, float eta) {
+  float F0 = sqr((eta - 1) / (eta + 1)), F = fresnel_dielectric(cos_i, eta);
+  float s = F0 < 1 ? (F - F0) / (1 - F0) : 1;
+  Color F0t = tint * F0;
+  return F0t + (Color(1) - F0t) * s;
+}
+
 inline Color fresnel_schlick(const Color& f0, float cos_i) {
   float m = clampf(1 - std::fabs(cos_i), 0, 1);
   float m5 = (m * m) * (m * m) * m;

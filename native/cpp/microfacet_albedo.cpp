@@ -136,4 +136,18 @@ float dielectric_specular_albedo(float roughness, float mu, float eta, bool ms) 
   return clampf(v, 0, 1);
 }
 
+Color tinted_specular_albedo(const Color& tint, float roughness, float mu, float eta, bool ms) {
+  float Ed = dielectric_specular_albedo(roughness, mu, eta, ms);
+  if (tint.x == 1 && tint.y == 1 && tint.z == 1) return Color(Ed);
+  float E1 = ggx_albedo(roughness, mu);
+  if (ms) E1 = 1;  // full compensation with F = 1 restores all energy
+  float F0 = sqr((eta - 1) / (eta + 1));
+  Color out;
+  for (int k = 0; k < 3; ++k) {
+    float F0t = tint[k] * F0;
+    out[k] = clampf(F0t * E1 + (1 - F0t) * (Ed - F0 * E1) / std::max(1e-6f, 1 - F0), 0, 1);
+  }
+  return out;
+}
+
 }  // namespace vxpg

@@ -13,6 +13,9 @@ float ggx_average_albedo(float roughness);         // E_avg = 2 int E(mu) mu dmu
 float dielectric_fresnel_average(float eta);       // 2 int F(mu) mu dmu
 // Albedo of a dielectric-Fresnel GGX reflection layer (with multiscatter compensation if ms).
 float dielectric_specular_albedo(float roughness, float mu, float eta, bool ms);
+// Albedo of the Principled specular layer with F0 tinted (tinted_fresnel), per channel:
+// E_t = F0t E1 + (1 - F0t) (E_d - F0 E1) / (1 - F0), E1 = albedo with F = 1, E_d = dielectric albedo.
+Color tinted_specular_albedo(const Color& tint, float roughness, float mu, float eta, bool ms);
 // The compensation factor applied to a single-scattering lobe (1 when roughness is 0).
 Color multiscatter_factor(float roughness, float mu, const Color& F_avg);
 
