@@ -328,3 +328,31 @@ def test_hundred_edits_while_rendering_no_deadlock_memory_stable(handler_session
     assert growth < 40 * 2 ** 20, f"RSS grew by {growth / 2**20:.1f} MB over 100 edits"
     if os.environ.get("VXPG_VERBOSE"):
         print(f"100 edits: {elapsed:.2f} s, RSS growth {growth / 2**20:.1f} MB")
+
+
+def test_texture_and_image_edits_in_the_viewport(handler_session):
+    """A material gaining an image texture re-exports the meshes that now need UVs (only those),
+    and painting into the image updates the viewport."""
+    import numpy as np
+    scene = open_sample("cornell_box")
+    s = handler_session(scene, 32, 32)
+    s.wait(samples=1)
+    obj = first_mesh(scene)
+    mat = obj.material_slots[0].material
+    nt = mat.node_tree
+    node = next(n for n in nt.nodes if n.bl_idname in ('ShaderNodeBsdfPrincipled', 'ShaderNodeBsdfDiffuse'))
+    img = bpy.data.images.new("paint", 4, 4)
+    img.pixels.foreach_set(np.tile([1.0, 0.0, 0.0, 1.0], 16).astype(np.float32))
+    tex = nt.nodes.new("ShaderNodeTexImage")
+    tex.image = img
+    nt.links.new(tex.outputs["Color"], node.inputs[0])
+    c0 = counts(s)
+    edit()
+    users = sum(1 for o in scene.objects if o.type == 'MESH' and any(sl.material == mat for sl in o.material_slots))
+    assert 1 <= delta(c0, counts(s), "meshes") <= users  # UVs for this material's meshes only
+    red = s.wait(samples=2).pixels[..., :3].reshape(-1, 3).sum(0)
+    img.pixels.foreach_set(np.tile([0.0, 0.0, 1.0, 1.0], 16).astype(np.float32))
+    img.update_tag()  # what texture painting does; it reaches the depsgraph as an Image update
+    edit()
+    blue = s.wait(samples=2).pixels[..., :3].reshape(-1, 3).sum(0)
+    assert blue[2] / blue[0] > 1.2 * red[2] / red[0], (red, blue)

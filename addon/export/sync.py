@@ -15,6 +15,7 @@ import bpy
 
 from ..native import core
 from . import ExportReport, add_instance_groups, lights, materials, mesh, scene_warnings, walk_instances, world
+from .images import ImageCache
 
 # Data-blocks whose geometry is what an object renders (an update on them is a geometry edit).
 _GEOMETRY_DATA = (bpy.types.Mesh, bpy.types.Curve, bpy.types.MetaBall)
@@ -56,6 +57,7 @@ class SceneSync:
         self.scn = core().Scene()
         self.scn.set_dynamic(True)
         self.mats = materials.MaterialTable(self.scn, self.report)
+        self.world_images = ImageCache(self.report)  # an HDRI is converted once, not per world edit
         self._meshes, self._free = {}, []
         self._sync_instances(depsgraph, dirty=set())
         self._sync_lights(depsgraph)
@@ -100,6 +102,12 @@ class SceneSync:
             elif isinstance(idb, bpy.types.Light):
                 lights_dirty = True
             elif isinstance(idb, bpy.types.World):
+                world_dirty = True
+            elif isinstance(idb, bpy.types.Image):
+                # Pixels edited (painting, reload): convert it again wherever it is used.
+                self.world_images.clear()
+                self.mats.images.forget(idb)
+                dirty_mats.extend(m.evaluated_get(depsgraph) for m in bpy.data.materials if m.node_tree)
                 world_dirty = True
             elif isinstance(idb, bpy.types.NodeTree):
                 # A material's or world's own tree comes with that data-block's update; a node
@@ -187,5 +195,5 @@ class SceneSync:
         self.counts["lights"] += 1
 
     def _sync_world(self, depsgraph):
-        world.export_world(self.scn, depsgraph.scene, self.report)
+        world.export_world(self.scn, depsgraph.scene, self.report, self.world_images)
         self.counts["worlds"] += 1

@@ -35,8 +35,16 @@ class TextureTable:
         self._ids = {}
         self.bytes = 0  # native texel memory, for the export statistics
 
+    @staticmethod
+    def _key(image):
+        return image.original.as_pointer() if image.original else image.as_pointer()
+
+    def forget(self, image):
+        """The next use of this image exports it again (its pixels changed)."""
+        self._ids.pop(self._key(image), None)
+
     def index(self, image, owner):
-        key = (image.original.as_pointer() if image.original else image.as_pointer())
+        key = self._key(image)
         tid = self._ids.get(key)
         if tid is None:
             tid = self._ids[key] = self._export(image, owner)
