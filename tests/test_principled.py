@@ -18,6 +18,9 @@ CASES = {
                                                               "Coat IOR": 1.5}),
     "coat_tinted_half": dict(Roughness=0.5, _color=(0.3, 0.3, 0.3), **{"Coat Weight": 0.5, "Coat Roughness": 0.3,
                                                                        "Coat Tint": (0.3, 0.6, 1.0, 1.0)}),
+    "metal_anisotropic": dict(Roughness=0.4, Metallic=1.0, _color=(0.9, 0.9, 0.9), Anisotropic=0.9),
+    "metal_anisotropic_rotated": dict(Roughness=0.4, Metallic=1.0, _color=(0.9, 0.9, 0.9), Anisotropic=0.9,
+                                      **{"Anisotropic Rotation": 0.25}),
 }
 
 

@@ -209,6 +209,12 @@ BSDF_CASES = {
     "metal_r0.4": (side(closure("principled", base=(0.9, 0.6, 0.3), roughness=0.4, metallic=1.0)), sph(45, 60)),
     "glass_r0.3_outside": (side(closure("glass", base=(1, 1, 1), roughness=0.3, ior=1.5)), sph(35, 15)),
     "glass_r0.3_inside": (side(closure("glass", base=(1, 1, 1), roughness=0.3, ior=1.5)), sph(150, 15)),
+    # anisotropic GGX (tangent = the frame's x axis in these hooks)
+    "metal_aniso_0.8": (side(closure("principled", base=(0.9, 0.6, 0.3), roughness=0.5, metallic=1.0,
+                                     anisotropic=0.8)), sph(50, 30)),
+    "glossy_aniso_0.5": (side(closure("glossy", base=BASE, roughness=0.4, anisotropic=0.5)), sph(35, 70)),
+    "plastic_aniso_coat": (side(closure("principled", base=BASE, roughness=0.5, anisotropic=0.9, coat_weight=1.0,
+                                        coat_roughness=0.2)), sph(60, -40)),
     "mix_diffuse_glossy": (side(closure("diffuse", weight=0.5, base=BASE),
                                 closure("glossy", weight=0.5, base=(0.9, 0.9, 0.9), roughness=0.4)), sph(50, -20)),
 }

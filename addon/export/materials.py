@@ -34,6 +34,24 @@ class _Translator:
         return {"closures": a["closures"] + b["closures"], "emission": g.add(a["emission"], b["emission"]),
                 "transparency": g.add(a["transparency"], b["transparency"]), "normal": a["normal"] or b["normal"]}
 
+    def anisotropy(self, c, node, amount, rotation):
+        """Anisotropic roughness along the Tangent input (default: radial around the object's Z,
+        which needs the graph's shading context, so a graph is always created)."""
+        if amount not in node.inputs:
+            return
+        a = self.g.value(node, amount, kind='float')
+        if is_const(a) and a <= 0:
+            if is_const(a) and a < 0:
+                self.g.note(f"'{node.name}': negative anisotropy is rendered as 0")
+            return
+        c["anisotropic"] = a
+        c["aniso_rotation"] = self.g.value(node, rotation, kind='float') if rotation in node.inputs else 0.0
+        t = node.inputs.get("Tangent")
+        if t is not None and t.is_linked:
+            c["tangent"] = self.g.socket_value(t, 'vector')
+        else:
+            self.g.ref(0.0)  # non-empty graph: evaluated with a shading context
+
     def normal(self, node):
         s = node.inputs.get("Normal")
         if s is not None and s.is_linked:
@@ -62,8 +80,8 @@ class _Translator:
                  "transmission": val("Transmission Weight", "Transmission"), "multiscatter": ms}
             em = g.mul(col("Emission Color", "Emission"), val("Emission Strength"))
             s = _side([c], em, normal=self.normal(node))
-            for name, default in (("Sheen Weight", 0.0), ("Anisotropic", 0.0), ("Subsurface Weight", 0.0),
-                                  ("Thin Film Thickness", 0.0)):
+            self.anisotropy(c, node, "Anisotropic", "Anisotropic Rotation")
+            for name, default in (("Sheen Weight", 0.0), ("Subsurface Weight", 0.0), ("Thin Film Thickness", 0.0)):
                 sock = node.inputs.get(name)
                 if sock is not None and (sock.is_linked or abs(float(sock.default_value) - default) > 1e-6):
                     g.note(f"Principled '{node.name}': {name.rsplit(' ', 1)[0].lower()} is not rendered yet")
@@ -89,8 +107,10 @@ class _Translator:
             s = _side([{"kind": "diffuse", "weight": 1.0, "base": col("Color")}], normal=self.normal(node))
             return s, s
         if t in ('ShaderNodeBsdfAnisotropic', 'ShaderNodeBsdfGlossy'):
-            s = _side([{"kind": "glossy", "weight": 1.0, "base": col("Color"), "roughness": val("Roughness"),
-                        "multiscatter": ms}], normal=self.normal(node))
+            c = {"kind": "glossy", "weight": 1.0, "base": col("Color"), "roughness": val("Roughness"),
+                 "multiscatter": ms}
+            self.anisotropy(c, node, "Anisotropy", "Rotation")
+            s = _side([c], normal=self.normal(node))
             return s, s
         if t == 'ShaderNodeBsdfMetallic':
             s = _side([{"kind": "principled", "weight": 1.0, "base": col("Base Color"), "metallic": 1.0,

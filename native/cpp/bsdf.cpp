@@ -17,7 +17,7 @@ Color microfacet_reflection_eval(const Lobe& l, Vec3 wo, Vec3 wi, float* pdf) {
   Vec3 wm = wo + wi;
   if (dot(wm, wm) == 0) return Color(0);
   wm = normalize(wm);
-  GGX g{std::max(l.alpha, kSingularAlpha)};
+  GGX g(std::max(l.alpha, kSingularAlpha), std::max(l.ay(), kSingularAlpha));
   float D = g.D(wm), G = g.G(wo, wi), cos_om = dot(wo, wm);
   Color F;
   if (l.kind == LobeKind::Conductor) F = fresnel_schlick(l.color, cos_om);
@@ -38,7 +38,7 @@ Color dielectric_eval(const Lobe& l, const Vec3& wo, const Vec3& wi, float* pdf)
   wm = normalize(wm);
   if (wm.z < 0) wm = -wm;
   if (dot(wm, wi) * cos_i < 0 || dot(wm, wo) * cos_o < 0) return Color(0);
-  GGX g{l.alpha};
+  GGX g(l.alpha, l.ay());
   float F = fresnel_dielectric(dot(wo, wm), l.eta);
   float D = g.D(wm), G = g.G(wo, wi);
   if (reflect) {
@@ -109,7 +109,7 @@ bool lobe_sample(const Lobe& l, const Vec3& wo_in, float u_c, Vec2 u, Vec3* wi, 
         *flags |= kLobeSingular;
         return true;
       }
-      GGX g{l.alpha};
+      GGX g(l.alpha, l.ay());
       Vec3 wm = g.sample_wm(wo_u, u);
       Vec3 w = reflect(wo_u, wm);
       if (w.z <= 0) return false;
@@ -137,7 +137,7 @@ bool lobe_sample(const Lobe& l, const Vec3& wo_in, float u_c, Vec2 u, Vec3* wi, 
         *eta_out = etap;
         return true;
       }
-      GGX g{l.alpha};
+      GGX g(l.alpha, l.ay());
       Vec3 wm = g.sample_wm(wo, u);  // always in the upper hemisphere
       float R = fresnel_dielectric(dot(wo, wm), l.eta);
       Vec3 w;

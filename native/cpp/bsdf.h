@@ -31,8 +31,10 @@ struct Lobe {
   float eta = 1.5f;
   float sel = 0;  // selection probability (normalised by Bsdf::finalize)
   Color energy{1};  // microfacet reflection: multiple-scattering compensation (microfacet_albedo.h)
+  float alpha_y = -1;  // anisotropic roughness along the frame's t (-1: isotropic, = alpha)
+  float ay() const { return alpha_y < 0 ? alpha : alpha_y; }
   bool singular() const {
-    return kind != LobeKind::Lambert && kind != LobeKind::CoatedDiffuse && alpha < kSingularAlpha;
+    return kind != LobeKind::Lambert && kind != LobeKind::CoatedDiffuse && std::max(alpha, ay()) < kSingularAlpha;
   }
 };
 

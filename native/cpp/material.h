@@ -15,7 +15,7 @@ enum class ClosureKind : uint8_t { Principled, Diffuse, Glossy, Glass };
 
 enum ClosureParam : int { kParamBase, kParamWeight, kParamRoughness, kParamMetallic, kParamIor, kParamTransmission,
                           kParamSpecularTint, kParamCoatWeight, kParamCoatRoughness, kParamCoatIor, kParamCoatTint,
-                          kNumClosureParams };
+                          kParamAnisotropic, kParamAnisoRotation, kParamTangent, kNumClosureParams };
 
 struct Closure {
   ClosureKind kind = ClosureKind::Diffuse;
@@ -27,7 +27,10 @@ struct Closure {
   Color specular_tint{1};
   float coat_weight = 0, coat_roughness = 0.03f, coat_ior = 1.5f;
   Color coat_tint{1};
-  int16_t ref[kNumClosureParams] = {-1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1};  // graph node per parameter or -1
+  // Anisotropy (Principled, Glossy): along the tangent (ref[kParamTangent], or Blender's default
+  // radial tangent around the object's Z), rotated by aniso_rotation turns.
+  float anisotropic = 0, aniso_rotation = 0;
+  int16_t ref[kNumClosureParams] = {-1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1};  // graph node or -1
 };
 
 struct MaterialSide {
@@ -81,6 +84,8 @@ inline void shade_side(const MaterialSide& side, const Rgba* vals, ShadedSide* o
       fl(kParamCoatWeight, &c.coat_weight);
       fl(kParamCoatRoughness, &c.coat_roughness);
       fl(kParamCoatIor, &c.coat_ior);
+      fl(kParamAnisotropic, &c.anisotropic);
+      fl(kParamAnisoRotation, &c.aniso_rotation);
       if (c.ref[kParamSpecularTint] >= 0) c.specular_tint = vmax(vals[c.ref[kParamSpecularTint]].rgb, Color(0));
       if (c.ref[kParamCoatTint] >= 0) c.coat_tint = vmax(vals[c.ref[kParamCoatTint]].rgb, Color(0));
       c.roughness = clampf(c.roughness, 0, 1);
@@ -107,7 +112,13 @@ inline void build_bsdf(const Closure* closures, int n, float cos_o, Bsdf* b) {
   for (int ci = 0; ci < n; ++ci) {
     const Closure& c = closures[ci];
     if (!(c.weight > 0)) continue;
-    float alpha = roughness_to_alpha(c.roughness);
+    float alpha = roughness_to_alpha(c.roughness), alpha_y = -1;
+    if (c.anisotropic > 0 && (c.kind == ClosureKind::Principled || c.kind == ClosureKind::Glossy)) {
+      // Cycles: aspect = sqrt(1 - 0.9 anisotropic), alpha_x = r^2 / aspect, alpha_y = r^2 aspect
+      float aspect = std::sqrt(1 - 0.9f * clampf(c.anisotropic, 0, 1));
+      alpha_y = alpha * aspect;
+      alpha = alpha / aspect;
+    }
     switch (c.kind) {
       case ClosureKind::Diffuse: {
         Lobe l{LobeKind::Lambert, c.base * c.weight, 1, 1};
@@ -116,6 +127,7 @@ inline void build_bsdf(const Closure* closures, int n, float cos_o, Bsdf* b) {
       }
       case ClosureKind::Glossy: {
         Lobe l{LobeKind::Glossy, c.base * c.weight, alpha, 1};
+        l.alpha_y = alpha_y;
         if (c.multiscatter) l.energy = multiscatter_factor(c.roughness, cos_o, Color(1));
         b->add(l, luminance(l.color) + 1e-4f);
         break;
@@ -148,6 +160,7 @@ inline void build_bsdf(const Closure* closures, int n, float cos_o, Bsdf* b) {
         if (m > 0) {
           // Schlick F0 = base colour; the closure weight scales the lobe through energy.
           Lobe l{LobeKind::Conductor, c.base, alpha, 1};
+          l.alpha_y = alpha_y;
           Color F_avg = c.base + (Color(1) - c.base) * (1.0f / 21);
           l.energy = below * (c.weight * m) * (c.multiscatter ? multiscatter_factor(c.roughness, cos_o, F_avg) : Color(1));
           b->add(l, luminance(l.color * l.energy) + 1e-4f);
@@ -163,6 +176,7 @@ inline void build_bsdf(const Closure* closures, int n, float cos_o, Bsdf* b) {
           // over a Lambert base attenuated by the layer's directional albedo.
           Color tint = vmax(c.specular_tint, Color(0));
           Lobe spec{LobeKind::CoatReflection, tint, alpha, eta};
+          spec.alpha_y = alpha_y;
           spec.energy = below * wop *
                         (c.multiscatter ? multiscatter_factor(c.roughness, cos_o, Color(dielectric_fresnel_average(eta))) : Color(1));
           b->add(spec, wop * luminance(below) * max_comp(tinted_fresnel(tint, cos_o, eta)) + 1e-4f);

@@ -11,20 +11,21 @@ constexpr float kSingularAlpha = 1e-4f;
 // Blender's convention: alpha = roughness^2, clamped so rough lobes stay numerically stable.
 inline float roughness_to_alpha(float r) { return std::max(sqr(clampf(r, 0.0f, 1.0f)), 0.0f); }
 
+// alpha_x along the shading frame's s (the tangent), alpha_y along t; isotropic when equal.
 struct GGX {
-  float alpha;
+  float ax, ay;
+  explicit GGX(float a) : ax(a), ay(a) {}
+  GGX(float x, float y) : ax(x), ay(y) {}
   float D(const Vec3& wm) const {
-    float c2 = wm.z * wm.z;
-    if (c2 <= 0) return 0;
-    float a2 = alpha * alpha;
-    float t = c2 * (a2 - 1) + 1;
-    return a2 / (kPi * t * t);
+    if (wm.z <= 0) return 0;
+    float t = sqr(wm.x / ax) + sqr(wm.y / ay) + wm.z * wm.z;
+    return 1 / (kPi * ax * ay * t * t);
   }
   float lambda(const Vec3& w) const {
     float c2 = w.z * w.z;
     if (c2 <= 0) return 0;
-    float t2 = std::max(0.0f, 1 - c2) / c2;
-    return (std::sqrt(1 + alpha * alpha * t2) - 1) / 2;
+    float a2t2 = (sqr(ax * w.x) + sqr(ay * w.y)) / c2;
+    return (std::sqrt(1 + a2t2) - 1) / 2;
   }
   float G1(const Vec3& w) const { return 1 / (1 + lambda(w)); }
   float G(const Vec3& wo, const Vec3& wi) const { return 1 / (1 + lambda(wo) + lambda(wi)); }
@@ -34,9 +35,9 @@ struct GGX {
     if (cz == 0) return 0;
     return G1(w) / cz * D(wm) * std::fabs(dot(w, wm));
   }
-  // Sample a visible normal for w in the upper hemisphere.
+  // Sample a visible normal for w in the upper hemisphere (Heitz 2018, stretched space).
   Vec3 sample_wm(Vec3 w, Vec2 u) const {
-    Vec3 wh = normalize(Vec3(alpha * w.x, alpha * w.y, w.z));
+    Vec3 wh = normalize(Vec3(ax * w.x, ay * w.y, w.z));
     if (wh.z < 0) wh = -wh;
     Vec3 t1 = (wh.z < 0.99999f) ? normalize(cross(Vec3(0, 0, 1), wh)) : Vec3(1, 0, 0);
     Vec3 t2 = cross(wh, t1);
@@ -46,7 +47,7 @@ struct GGX {
     p.y = (1 - s) * h + s * p.y;
     float pz = safe_sqrt(1 - p.x * p.x - p.y * p.y);
     Vec3 nh = t1 * p.x + t2 * p.y + wh * pz;
-    return normalize(Vec3(alpha * nh.x, alpha * nh.y, std::max(1e-6f, nh.z)));
+    return normalize(Vec3(ax * nh.x, ay * nh.y, std::max(1e-6f, nh.z)));
   }
 };
 

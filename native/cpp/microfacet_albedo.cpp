@@ -27,7 +27,7 @@ inline float eta_at(int k) {  // Cycles' parametrisation z = sqrt(|eta - 1| / (e
 float albedo(float rough, float mu, float eta, bool fresnel) {
   float alpha = roughness_to_alpha(rough);
   if (alpha < kSingularAlpha) return fresnel ? fresnel_dielectric(mu, eta) : 1.0f;
-  GGX g{alpha};
+  GGX g(alpha);
   Vec3 wo(safe_sqrt(1 - mu * mu), 0, mu);
   double sum = 0;
   for (int a = 0; a < kSamples; ++a)

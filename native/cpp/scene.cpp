@@ -627,6 +627,11 @@ bool ShadeContext::tangent(int layer, Vec3* T, float* sign) const {
 
 Vec3 ShadeContext::object_normal_to_world(const Vec3& n) const { return normalize(inst->nxf.vector(n)); }
 
+Vec3 ShadeContext::radial_tangent() const {
+  Vec3 to(-(gen.y - 0.5f), gen.x - 0.5f, 0);
+  return inst->xf.vector(to);
+}
+
 void ShadeContext::shifted(const Vec3& dP, ShadeContext* out) const {
   *out = *this;
   out->P = P + dP;

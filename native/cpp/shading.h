@@ -44,6 +44,22 @@ inline void shade_surface(const Scene& scene, const SurfacePoint& sp, const Vec3
     if (dot(n, sp.ng) > 1e-4f) ns = n;
   }
   b->frame = Frame(ns);
+  // Anisotropic closures orient the frame: s along the (rotated) tangent, projected onto ns.
+  for (int i = 0; i < ss.n; ++i) {
+    const Closure& c = ss.closures[i];
+    if (!(c.anisotropic > 0) || (c.kind != ClosureKind::Principled && c.kind != ClosureKind::Glossy)) continue;
+    Vec3 T = c.ref[kParamTangent] >= 0 ? vals[c.ref[kParamTangent]].rgb : ctx.radial_tangent();
+    T = T - ns * dot(ns, T);
+    if (dot(T, T) > 1e-12f) {
+      T = normalize(T);
+      float phi = 2 * kPi * c.aniso_rotation;
+      if (phi != 0) T = normalize(T * std::cos(phi) + cross(ns, T) * std::sin(phi));
+      b->frame.n = ns;
+      b->frame.s = T;
+      b->frame.t = cross(ns, T);
+    }
+    break;
+  }
   build_bsdf(ss.closures, ss.n, std::fabs(dot(wo, ns)), b);
   out->emission = ss.emission;
   out->transparency = ss.transparency;
