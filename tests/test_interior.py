@@ -18,3 +18,21 @@ def test_interior_matches_cycles():
     assert np.all(np.abs(v / c - 1) < 0.015), f"VXPG mean {v} vs Cycles {c}"
     t, crit, m = two_sample_block_test(imgs["VXPG"], imgs["CYCLES"], b=8, alpha=0.01)
     assert (t > crit).sum() == 0, f"{(t > crit).sum()} of {t.size} blocks differ, worst t {t.max():.1f}"
+
+
+def test_guiding_stays_unbiased_with_textures_alpha_hdri_and_dof():
+    """Guided vs unguided VXPG on the showcase scene (same samples budget, independent seeds)."""
+    imgs = {True: [], False: []}
+    for guided in imgs:
+        for s in range(4):
+            scene = open_sample("interior")
+            scene.render.resolution_x, scene.render.resolution_y = 96, 54
+            scene.vxpg.use_guiding = guided
+            scene.vxpg.guiding_second_bounce = guided  # exercise both guided vertices
+            imgs[guided].append(render_combined(scene, samples=32, seed=100 + s))
+    g = np.array([x.mean() for x in imgs[True]])
+    u = np.array([x.mean() for x in imgs[False]])
+    se = np.sqrt(g.var(ddof=1) / g.size + u.var(ddof=1) / u.size)
+    assert abs(g.mean() - u.mean()) < 4 * se + 1e-4, (g.mean(), u.mean(), se)
+    t, crit, m = two_sample_block_test(imgs[True], imgs[False], b=8, alpha=0.01)
+    assert (t > crit).sum() == 0, f"{(t > crit).sum()} of {t.size} blocks differ, worst t {t.max():.1f}"
