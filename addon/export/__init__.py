@@ -138,7 +138,7 @@ def export_depsgraph(depsgraph, width, height, engine=None):
 
     inst_groups = walk_instances(depsgraph, report, mesh_id_for, mats, on_light, motion=motion)
     n_inst = add_instance_groups(scn, inst_groups)
-    world.export_world(scn, depsgraph.scene, report)
+    world.export_world(scn, depsgraph.scene, report, bake=True)
     cam = camera.export_camera(scn, depsgraph, width, height, report)
     t_export = time.perf_counter() - t0
     scn.commit()

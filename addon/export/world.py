@@ -14,6 +14,7 @@ Translated node set-ups (anything else keeps a warning and a constant colour):
   Environment Texture, Mirror Ball projection: approximated by the image's average colour.
 """
 import math
+import subprocess
 
 import numpy as np
 
@@ -125,8 +126,24 @@ def _export_environment(scn, env, strength, report, images, wname):
     scn.set_world_texture(np.ascontiguousarray(px, dtype=np.float32), R.tolist(), float(strength), interp)
 
 
-def export_world(scn, scene, report, images=None):
-    """images: the export's ImageCache (a private one when not given)."""
+def _bake(scn, w, report, what):
+    """Bake the whole world through Cycles (world_bake.py); False if that failed."""
+    from .world_bake import BAKE_SIZE, bake_world
+    try:
+        px = bake_world(w)
+    except (RuntimeError, OSError, subprocess.SubprocessError) as e:
+        report.warn("world-bake", f"VXPG: world '{w.name}': baking {what} failed ({e}); approximating it")
+        return False
+    scn.set_world_texture(np.ascontiguousarray(px), np.eye(3).tolist(), 1.0, 'Linear')
+    report.warn("world-baked", f"VXPG: world '{w.name}': {what} was baked through Cycles to a "
+                f"{BAKE_SIZE[0]}x{BAKE_SIZE[1]} environment map")
+    return True
+
+
+def export_world(scn, scene, report, images=None, bake=False):
+    """images: the export's ImageCache (a private one when not given). bake: world shaders that
+    are not translated (Sky Texture, other nodes) are baked through Cycles (final renders; the
+    viewport approximates them instead, a bake takes seconds)."""
     if images is None:
         images = ImageCache(report)
     w = scene.world
@@ -155,15 +172,19 @@ def export_world(scn, scene, report, images=None):
                         return
                     if cnode.bl_idname == 'ShaderNodeRGB':
                         base = tuple(csock.default_value)[:3]
+                    elif bake and _bake(scn, w, report, f"'{cnode.name}' ({cnode.bl_idname})"):
+                        return
                     elif cnode.bl_idname == 'ShaderNodeTexSky':
                         report.warn("world", f"VXPG: world '{w.name}': Sky Texture is approximated by the world's "
-                                    "viewport colour (a constant background); bake the sky to an HDRI for "
-                                    "accurate lighting")
+                                    "viewport colour (a constant background) in the viewport; final renders "
+                                    "bake it")
                         base = tuple(w.color)[:3]
                     else:
                         report.warn("world", f"VXPG: world '{w.name}': '{cnode.name}' on the Background colour is "
                                     "not supported; using its unconnected colour")
                 color = tuple(x * strength for x in base)
+            elif bake and _bake(scn, w, report, f"the '{node.name}' shader"):
+                return
             else:
                 report.warn("world", f"VXPG: world '{w.name}': node '{node.name}' is not supported; "
                             "using the world viewport colour")
