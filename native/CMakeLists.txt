@@ -32,7 +32,7 @@ if(VXPG_NOSTRIP)
 endif()
 nanobind_add_module(_core NB_STATIC NOMINSIZE ${VXPG_STRIP_OPT}
   cpp/guiding/box_sampler.cpp cpp/guiding/guide.cpp
-  cpp/bindings.cpp cpp/bsdf.cpp cpp/envmap.cpp cpp/lights.cpp cpp/scene.cpp cpp/integrator.cpp cpp/interactive.cpp cpp/renderer.cpp cpp/selfcheck.cpp cpp/shader_graph.cpp cpp/texture.cpp cpp/microfacet_albedo.cpp)
+  cpp/bindings.cpp cpp/bsdf.cpp cpp/envmap.cpp cpp/lights.cpp cpp/scene.cpp cpp/integrator.cpp cpp/interactive.cpp cpp/renderer.cpp cpp/selfcheck.cpp cpp/shader_graph.cpp cpp/procedural.cpp cpp/texture.cpp cpp/microfacet_albedo.cpp)
 target_link_libraries(_core PRIVATE embree4 Threads::Threads ${CMAKE_DL_LIBS})
 # -fno-math-errno: sqrtf becomes one instruction instead of a libm call (errno is never read).
 target_compile_options(_core PRIVATE -Wall -Wextra -Wno-unused-parameter -fno-math-errno)

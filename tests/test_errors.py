@@ -228,7 +228,7 @@ def test_unsupported_shader_node_warns_once_per_material(empty_scene):
     scene = lit_box_scene(empty_scene, size=24)
     noisy = msb.material("Noisy", "principled", color=(0.5, 0.2, 0.1))
     nt = noisy.node_tree
-    noise = nt.nodes.new("ShaderNodeTexNoise")
+    noise = nt.nodes.new("ShaderNodeTexMagic")
     nt.links.new(noise.outputs["Color"], nt.nodes["Principled BSDF"].inputs["Base Color"])
     toon = bpy.data.materials.new("Toony")
     toon.use_nodes = True
@@ -250,7 +250,7 @@ def test_unsupported_shader_node_warns_once_per_material(empty_scene):
     toon_w = [w for w in warnings if "'Toony'" in w]
     assert len(noisy_w) == 1, warnings
     assert len(toon_w) == 1, warnings
-    assert "ShaderNodeTexNoise" in noisy_w[0] or "Noise" in noisy_w[0]
+    assert "ShaderNodeTexMagic" in noisy_w[0] or "Magic" in noisy_w[0]
     assert "ShaderNodeBsdfToon" in toon_w[0] or "Toon" in toon_w[0]
     assert not any("'White'" in w for w in warnings)
 

@@ -44,3 +44,22 @@ def test_principled_matches_cycles(case):
         sph.data.shade_smooth()
 
     cycles_agreement(build, tol=0.02)
+
+
+@pytest.mark.parametrize("axis", ["X", "Y"])
+def test_anisotropic_with_tangent_node_matches_cycles(axis):
+    def build(scene):
+        import bpy
+        lit_room(scene)
+        msb.quad("Floor", (-2, -2, 0), (2, -2, 0), (2, 2, 0), (-2, 2, 0), msb.material("F", "diffuse", color=(0.4,) * 3))
+        m = msb.material("P", "principled", color=(0.9, 0.9, 0.9), Roughness=0.4, Metallic=1.0, Anisotropic=0.9)
+        nt = m.node_tree
+        tan = nt.nodes.new("ShaderNodeTangent")
+        tan.direction_type = 'RADIAL'
+        tan.axis = axis
+        nt.links.new(tan.outputs["Tangent"], nt.nodes["Principled BSDF"].inputs["Tangent"])
+        bpy.ops.mesh.primitive_uv_sphere_add(segments=48, ring_count=24, radius=0.8, location=(0, 0, 0.8))
+        sph = bpy.context.active_object
+        sph.data.materials.append(m)
+        sph.data.shade_smooth()
+    cycles_agreement(build, tol=0.02)

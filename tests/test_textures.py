@@ -356,7 +356,7 @@ def test_each_image_is_exported_once_and_unsupported_nodes_are_reported(empty_sc
         tex.image = img
         nt.links.new(tex.outputs["Color"], em.inputs["Color"])
         if k == 2:
-            noise = nt.nodes.new("ShaderNodeTexNoise")
+            noise = nt.nodes.new("ShaderNodeTexMagic")
             nt.links.new(noise.outputs["Fac"], em.inputs["Strength"])
         mats.append(m)
     for k, m in enumerate(mats):
@@ -372,7 +372,7 @@ def test_each_image_is_exported_once_and_unsupported_nodes_are_reported(empty_sc
     assert st["images"] == 1, st
     assert st["image_bytes"] == 4 * 2 * 4  # 8-bit stays 8-bit
     w = [x for x in st["warnings"] if "'M2'" in x]
-    assert len(w) == 1 and "Noise" in w[0], st["warnings"]
+    assert len(w) == 1 and "Magic" in w[0], st["warnings"]
     assert not any("'M0'" in x or "'M1'" in x for x in st["warnings"])
 
 

@@ -24,9 +24,25 @@ MAP_RANGE = ["LINEAR", "STEPPED", "SMOOTHSTEP", "SMOOTHERSTEP"]
 RAMP_SIZE = 1024
 
 # Procedural textures not evaluated natively yet: replaced by their mean value (with a warning).
-APPROXIMATED_TEXTURES = {"ShaderNodeTexNoise", "ShaderNodeTexVoronoi", "ShaderNodeTexWave", "ShaderNodeTexMagic",
-                         "ShaderNodeTexMusgrave", "ShaderNodeTexBrick", "ShaderNodeTexWhiteNoise",
+APPROXIMATED_TEXTURES = {"ShaderNodeTexMagic", "ShaderNodeTexMusgrave", "ShaderNodeTexBrick",
                          "ShaderNodeTexGabor", "ShaderNodeTexPointDensity", "ShaderNodeTexIES", "ShaderNodeTexSky"}
+# Native procedural textures (native/cpp/procedural.h): option names in the native enums' order.
+NOISE_TYPES = ["FBM", "MULTIFRACTAL", "HYBRID_MULTIFRACTAL", "RIDGED_MULTIFRACTAL", "HETERO_TERRAIN"]
+VORONOI_FEATURES = ["F1", "F2", "SMOOTH_F1", "DISTANCE_TO_EDGE", "N_SPHERE_RADIUS"]
+VORONOI_METRICS = ["EUCLIDEAN", "MANHATTAN", "CHEBYCHEV", "MINKOWSKI"]
+WAVE_BANDS = ["X", "Y", "Z", "DIAGONAL"]
+WAVE_RINGS = ["X", "Y", "Z", "SPHERICAL"]
+WAVE_PROFILES = ["SIN", "SAW", "TRI"]
+DIMENSIONS = {"1D": 1, "2D": 2, "3D": 3, "4D": 4}
+
+
+def _legacy_voronoi_hash():
+    """Blender 4's Cycles hashed Voronoi cells by their float corner; Blender 5 uses an integer hash."""
+    try:
+        import bpy
+        return bpy.app.version < (5, 0, 0)
+    except ImportError:
+        return False
 
 
 class Unsupported(Exception):
@@ -361,6 +377,13 @@ class GraphBuilder:
                 p = [float(self.textures.uv_layer_id(node.uv_map or ""))]
             return self.node("NORMAL_MAP", [f(node, 'Strength'), self.value(node, 'Color', kind='color')],
                              mode=space, p=p, kind='vector')
+        if t == 'ShaderNodeTangent':
+            if node.direction_type == 'UV_MAP':
+                self.tangent_names.add(node.uv_map or "")
+                self.uv_names.add(node.uv_map or "")
+                return self.node("TANGENT", mode=1, p=[float(self.textures.uv_layer_id(node.uv_map or ""))],
+                                 kind='vector')
+            return self.node("TANGENT", mode=0, p=[float("XYZ".index(node.axis))], kind='vector')
         if t == 'ShaderNodeBump':
             n = self.socket(node, 'Normal')
             normal = self.socket_value(n, 'vector') if n.is_linked else None
@@ -383,10 +406,128 @@ class GraphBuilder:
             st = float(steps.default_value) if steps is not None else 4.0
             return self.node("MAP_RANGE", ins, mode=MAP_RANGE.index(node.interpolation_type),
                              p=[1.0 if node.clamp else 0.0, st], kind='float')
+        if t == 'ShaderNodeTexNoise':
+            return self._noise(node, oname)
+        if t == 'ShaderNodeTexWhiteNoise':
+            return self._white_noise(node, oname)
+        if t == 'ShaderNodeTexVoronoi':
+            return self._voronoi(node, oname)
+        if t == 'ShaderNodeTexWave':
+            return self._wave(node, oname)
         if t in APPROXIMATED_TEXTURES:
             self.note(f"{node.bl_label} texture '{node.name}' ({t}) is not evaluated yet; using its mean value 0.5")
             return 0.5 if out.type == 'VALUE' else (0.5, 0.5, 0.5)
         raise Unsupported(f"input node '{node.name}' ({t}) is not supported")
+
+    # -- procedural textures (native/cpp/procedural.h) ------------------------------------------
+    def pack3(self, a, b=0.0, c=0.0):
+        """Three floats in one value (x, y, z): a constant stays a constant."""
+        if is_const(a) and is_const(b) and is_const(c):
+            return (float(a), float(b), float(c))
+        return self.node("COMBINE", [a, b, c], kind='vector')
+
+    def _opt(self, node, name, *names):
+        s = None
+        for n in (name,) + names:
+            s = node.inputs.get(n)
+            if s is not None:
+                break
+        if s is None:
+            return 0.0
+        return self.socket_value(s, 'float')
+
+    def _check_mapping(self, node):
+        tm = getattr(node, "texture_mapping", None)
+        if tm is None:
+            return
+        ident = (tuple(tm.translation) == (0.0, 0.0, 0.0) and tuple(tm.rotation) == (0.0, 0.0, 0.0) and
+                 tuple(tm.scale) == (1.0, 1.0, 1.0) and not tm.use_min and not tm.use_max and
+                 (tm.mapping_x, tm.mapping_y, tm.mapping_z) == ('X', 'Y', 'Z'))
+        if not ident:
+            self.note(f"{node.bl_label} texture '{node.name}': its texture mapping (node properties) is ignored")
+
+    def _tex_vector(self, node, dims, default):
+        """A procedural texture's Vector input (unused in 1D, where Blender 5 hides the socket)."""
+        if dims == 1:
+            return (0.0, 0.0, 0.0)
+        return self.vector_input(node, 'Vector', default)
+
+    def _proc_outputs(self, node, r, oname, alpha_names):
+        """Procedural nodes hold a colour/vector in RGB and a float output in alpha."""
+        if oname in alpha_names:
+            return self.node("ALPHA", [r], kind='float')
+        return r
+
+    def _noise(self, node, oname):
+        key = ("noise", node.name)
+        if key not in self._cache:
+            self._check_mapping(node)
+            dims = DIMENSIONS.get(getattr(node, "noise_dimensions", "3D"), 3)
+            ntype = getattr(node, "noise_type", "FBM")
+            if ntype not in NOISE_TYPES:
+                self.note(f"Noise texture '{node.name}': type {ntype} is rendered as fBM")
+                ntype = "FBM"
+            normalize = bool(getattr(node, "normalize", True))
+            color = node.outputs["Color"].is_linked
+            vec = self._tex_vector(node, dims, self.generated)
+            f = self._opt
+            ins = [vec, self.pack3(f(node, 'W'), f(node, 'Scale'), f(node, 'Detail')),
+                   self.pack3(f(node, 'Roughness'), f(node, 'Lacunarity'), f(node, 'Distortion')),
+                   self.pack3(f(node, 'Offset'), f(node, 'Gain'))]
+            mode = dims | (NOISE_TYPES.index(ntype) << 4) | (int(normalize) << 8) | (int(color) << 9)
+            self._cache[key] = self.node("NOISE_TEX", ins, mode=mode, kind='color').i
+        return self._proc_outputs(node, Ref(self._cache[key], 'color'), oname, ('Fac',))
+
+    def _white_noise(self, node, oname):
+        key = ("white_noise", node.name)
+        if key not in self._cache:
+            dims = DIMENSIONS.get(getattr(node, "noise_dimensions", "3D"), 3)
+            color = node.outputs["Color"].is_linked
+            vec = self._tex_vector(node, dims, lambda: (0.0, 0.0, 0.0))
+            mode = dims | (int(color) << 3)
+            self._cache[key] = self.node("WHITE_NOISE", [vec, self._opt(node, 'W')], mode=mode, kind='color').i
+        return self._proc_outputs(node, Ref(self._cache[key], 'color'), oname, ('Value',))
+
+    def _voronoi(self, node, oname):
+        pos = oname in ('Position', 'W')
+        key = ("voronoi", node.name, pos)
+        if key not in self._cache:
+            self._check_mapping(node)
+            dims = DIMENSIONS.get(getattr(node, "voronoi_dimensions", "3D"), 3)
+            feature = getattr(node, "feature", "F1")
+            metric = getattr(node, "distance", "EUCLIDEAN")
+            if feature not in VORONOI_FEATURES:
+                self.note(f"Voronoi texture '{node.name}': feature {feature} is rendered as F1")
+                feature = "F1"
+            if metric not in VORONOI_METRICS:
+                self.note(f"Voronoi texture '{node.name}': metric {metric} is rendered Euclidean")
+                metric = "EUCLIDEAN"
+            normalize = bool(getattr(node, "normalize", False))
+            vec = self._tex_vector(node, dims, self.generated)
+            f = self._opt
+            ins = [vec, self.pack3(f(node, 'W'), f(node, 'Scale'), f(node, 'Detail')),
+                   self.pack3(f(node, 'Roughness'), f(node, 'Lacunarity'), f(node, 'Smoothness')),
+                   self.pack3(f(node, 'Exponent'), f(node, 'Randomness'))]
+            mode = (dims | (VORONOI_FEATURES.index(feature) << 3) | (VORONOI_METRICS.index(metric) << 6) |
+                    (int(normalize) << 8) | (int(pos) << 9) | (int(_legacy_voronoi_hash()) << 10))
+            self._cache[key] = self.node("VORONOI", ins, mode=mode, kind='vector' if pos else 'color').i
+        return self._proc_outputs(node, Ref(self._cache[key], 'vector' if pos else 'color'), oname,
+                                  ('Distance', 'W', 'Radius'))
+
+    def _wave(self, node, oname):
+        key = ("wave", node.name)
+        if key not in self._cache:
+            self._check_mapping(node)
+            wtype = 0 if node.wave_type == 'BANDS' else 1
+            mode = (wtype | (WAVE_BANDS.index(node.bands_direction) << 2) |
+                    (WAVE_RINGS.index(node.rings_direction) << 4) | (WAVE_PROFILES.index(node.wave_profile) << 6))
+            vec = self.vector_input(node, 'Vector', self.generated)
+            f = self._opt
+            ins = [vec, self.pack3(f(node, 'Scale'), f(node, 'Distortion'), f(node, 'Detail')),
+                   self.pack3(f(node, 'Detail Scale'), f(node, 'Detail Roughness'), f(node, 'Phase Offset'))]
+            self._cache[key] = self.node("WAVE", ins, mode=mode, kind='color').i
+        r = Ref(self._cache[key], 'color')
+        return Ref(r.i, 'float') if oname == 'Fac' else r
 
     def _normal_input(self, node):
         s = node.inputs.get('Normal')

@@ -77,6 +77,9 @@ MaterialSide parse_side(const nb::dict& d) {
       param("coat_roughness", kParamCoatRoughness, [&] { cl.coat_roughness = get_f(c, "coat_roughness", 0.03f); });
       param("coat_ior", kParamCoatIor, [&] { cl.coat_ior = get_f(c, "coat_ior", 1.5f); });
       param("coat_tint", kParamCoatTint, [&] { cl.coat_tint = get_v(c, "coat_tint", Vec3(1)); });
+      param("anisotropic", kParamAnisotropic, [&] { cl.anisotropic = get_f(c, "anisotropic", 0); });
+      param("aniso_rotation", kParamAnisoRotation, [&] { cl.aniso_rotation = get_f(c, "aniso_rotation", 0); });
+      param("tangent", kParamTangent, [] {});  // only a graph reference means anything
       side.closures.push_back(cl);
     }
   }
@@ -100,7 +103,8 @@ GOp graph_op(const std::string& s) {
                                 "OBJ_NORMAL", "BACKFACING", "GRAY", "AVERAGE", "ALPHA", "CHANNEL", "COMBINE", "IMAGE",
                                 "MAPPING", "MATH", "VECMATH", "MIX", "INVERT", "HSV", "GAMMA", "BRIGHT_CONTRAST", "LUT",
                                 "COLOR_CONVERT", "FRESNEL", "LAYER_WEIGHT", "CHECKER", "GRADIENT", "NORMAL_MAP", "CLAMP",
-                                "MAP_RANGE", "BUMP"};
+                                "MAP_RANGE", "BUMP", "NOISE_TEX", "WHITE_NOISE", "VORONOI", "WAVE",
+                                "TANGENT"};
   static_assert(sizeof(names) / sizeof(names[0]) == size_t(GOp::Count), "op names out of sync");
   for (size_t i = 0; i < size_t(GOp::Count); ++i)
     if (s == names[i]) return GOp(i);

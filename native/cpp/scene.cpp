@@ -627,8 +627,12 @@ bool ShadeContext::tangent(int layer, Vec3* T, float* sign) const {
 
 Vec3 ShadeContext::object_normal_to_world(const Vec3& n) const { return normalize(inst->nxf.vector(n)); }
 
-Vec3 ShadeContext::radial_tangent() const {
-  Vec3 to(-(gen.y - 0.5f), gen.x - 0.5f, 0);
+Vec3 ShadeContext::radial_tangent(int axis) const {
+  // Blender's radial tangent: the centred Generated coordinate rotated a quarter turn about the axis.
+  Vec3 g = gen - Vec3(0.5f), to;
+  if (axis == 0) to = Vec3(0, -g.z, g.y);
+  else if (axis == 1) to = Vec3(-g.z, 0, g.x);
+  else to = Vec3(-g.y, g.x, 0);
   return inst->xf.vector(to);
 }
 

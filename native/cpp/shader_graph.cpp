@@ -1,5 +1,7 @@
 #include "shader_graph.h"
 
+#include "procedural.h"
+
 #include <stdexcept>
 #include <string>
 
@@ -528,6 +530,78 @@ void ShaderGraph::eval_upto(const ShadeContext& ctx, const std::vector<std::uniq
         No = dot(No, No) > 0 ? normalize(No) : N;
         No = No * strength + N * (1 - strength);
         r.rgb = dot(No, No) > 0 ? normalize(No) : N;
+        break;
+      }
+      case GOp::NoiseTex: {
+        // in: vector, (W, Scale, Detail), (Roughness, Lacunarity, Distortion), (Offset, Gain, -)
+        proc::NoiseParams np;
+        np.dims = n.mode & 7;
+        np.type = (n.mode >> 4) & 7;
+        np.normalize = (n.mode >> 8) & 1;
+        bool want_color = (n.mode >> 9) & 1;
+        Vec3 a = v(1), b = v(2), c = v(3);
+        np.scale = a.y, np.detail = a.z, np.roughness = b.x, np.lacunarity = b.y, np.distortion = b.z;
+        np.offset = c.x, np.gain = c.y;
+        Vec3 col;
+        float fac = proc::noise_texture(np, v(0), a.x, want_color ? &col : nullptr);
+        r.rgb = want_color ? col : Vec3(fac);
+        r.a = fac;  // the Fac output
+        break;
+      }
+      case GOp::WhiteNoise: {
+        bool want_color = (n.mode >> 3) & 1;
+        Vec3 col;
+        float val = proc::white_noise(n.mode & 7, v(0), f(1), want_color ? &col : nullptr);
+        r.rgb = want_color ? col : Vec3(val);
+        r.a = val;  // the Value output
+        break;
+      }
+      case GOp::Voronoi: {
+        // in: vector, (W, Scale, Detail), (Roughness, Lacunarity, Smoothness), (Exponent, Randomness, -)
+        proc::VoronoiParams vp;
+        vp.dims = n.mode & 7;
+        vp.feature = (n.mode >> 3) & 7;
+        vp.metric = (n.mode >> 6) & 3;
+        vp.normalize = (n.mode >> 8) & 1;
+        vp.int_hash = !((n.mode >> 10) & 1);
+        Vec3 a = v(1), b = v(2), c = v(3);
+        vp.scale = a.y, vp.detail = a.z, vp.roughness = b.x, vp.lacunarity = b.y, vp.smoothness = b.z;
+        vp.exponent = c.x, vp.randomness = c.y;
+        proc::VoronoiResult res = proc::voronoi_texture(vp, v(0), a.x);
+        if ((n.mode >> 9) & 1) {  // Position (rgb) and W (alpha)
+          r.rgb = res.position;
+          r.a = res.w;
+        } else {  // Color (rgb) and Distance or Radius (alpha)
+          r.rgb = res.color;
+          r.a = vp.feature == proc::VF_N_SPHERE_RADIUS ? res.radius : res.distance;
+        }
+        break;
+      }
+      case GOp::Wave: {
+        // in: vector, (Scale, Distortion, Detail), (Detail Scale, Detail Roughness, Phase Offset)
+        proc::WaveParams wp;
+        wp.type = n.mode & 3;
+        wp.bands_dir = (n.mode >> 2) & 3;
+        wp.rings_dir = (n.mode >> 4) & 3;
+        wp.profile = (n.mode >> 6) & 3;
+        Vec3 a = v(1), b = v(2);
+        wp.scale = a.x, wp.distortion = a.y, wp.detail = a.z;
+        wp.detail_scale = b.x, wp.detail_roughness = b.y, wp.phase = b.z;
+        float w = proc::wave_texture(wp, v(0));
+        r.rgb = Vec3(w);
+        r.a = w;
+        break;
+      }
+      case GOp::Tangent: {  // Tangent node: radial (axis p0) or a UV map's tangent (layer p0)
+        Vec3 T;
+        float sign;
+        if (n.mode == 1) {
+          if (!ctx.tangent(int(n.p[0]), &T, &sign)) T = Vec3(0);
+        } else {
+          T = ctx.radial_tangent(int(n.p[0]));
+          T = cross(ctx.N, cross(T, ctx.N));  // onto the tangent plane, like Blender
+        }
+        r.rgb = dot(T, T) > 0 ? normalize(T) : Vec3(0);
         break;
       }
       case GOp::Count: break;

@@ -27,6 +27,8 @@ struct ShadeContext {
   Vec3 uv(int layer) const;                             // (u, v, 0); (0, 0, 0) if the mesh lacks it
   bool tangent(int layer, Vec3* T, float* sign) const;  // world-space MikkTSpace tangent
   Vec3 object_normal_to_world(const Vec3& n) const;
+  // Blender's default tangent: radial around the object's Z axis from Generated coordinates.
+  Vec3 radial_tangent(int axis = 2) const;
   // Bump mapping: this context moved by dP along the surface (P, barycentrics and the
   // coordinates derived from them); bump_eps is the finite-difference step.
   void shifted(const Vec3& dP, ShadeContext* out) const;
@@ -37,7 +39,7 @@ enum class GOp : uint8_t {
   Const, UV, Generated, Object, Position, Normal, TrueNormal, Incoming, ObjNormal, Backfacing,
   Gray, Average, Alpha, Channel, Combine, Image, Mapping, Math, VecMath, Mix, Invert, HSV, Gamma,
   BrightContrast, Lut, ColorConvert, Fresnel, LayerWeight, Checker, Gradient, NormalMap, Clamp, MapRange,
-  Bump, Count
+  Bump, NoiseTex, WhiteNoise, Voronoi, Wave, Tangent, Count
 };
 
 struct GraphNode {
