@@ -17,6 +17,7 @@ WHEEL311 := wheels/vxpg_core-$(VERSION)-cp311-cp311-manylinux_2_34_x86_64.whl
 NATIVE_SRC := $(wildcard native/cpp/*.cpp native/cpp/*.h native/cpp/guiding/*.cpp native/cpp/guiding/*.h) native/CMakeLists.txt native/pyproject.toml \
               native/src/vxpg_core/__init__.py
 EMBREE := build/deps/embree4/lib/libembree4.so.4
+STB := build/deps/stb/include/stb_image.h
 export BLENDER_USER_RESOURCES := $(ROOT)/build/blender_user
 BLEND ?= sample_blends/door_ajar.blend
 OUT ?= build/render/out.exr
@@ -44,6 +45,9 @@ $(V311)/.ok: | toolchain
 	$(V311)/bin/pip install -q $(BPY311) $(REQS)
 	touch $@
 
+$(STB): tools/fetch_stb.sh
+	tools/fetch_stb.sh
+
 $(EMBREE): tools/fetch_embree.sh | $(V313)/.ok
 	PY=$(V313)/bin/python PATCHELF=$(V313)/bin/patchelf tools/fetch_embree.sh
 
@@ -56,9 +60,9 @@ define build_wheel
 	test -f $(3)
 endef
 
-$(WHEEL313): $(NATIVE_SRC) $(EMBREE) | $(V313)/.ok
+$(WHEEL313): $(NATIVE_SRC) $(EMBREE) $(STB) | $(V313)/.ok
 	$(call build_wheel,313,$(V313),$@)
-$(WHEEL311): $(NATIVE_SRC) $(EMBREE) | $(V311)/.ok
+$(WHEEL311): $(NATIVE_SRC) $(EMBREE) $(STB) | $(V311)/.ok
 	$(call build_wheel,311,$(V311),$@)
 
 build/.installed313: $(WHEEL313)

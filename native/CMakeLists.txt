@@ -25,6 +25,12 @@ add_library(embree4 SHARED IMPORTED)
 set_target_properties(embree4 PROPERTIES IMPORTED_LOCATION "${EMBREE4_LIBRARY}"
                       INTERFACE_INCLUDE_DIRECTORIES "${EMBREE4_INCLUDE_DIR}")
 
+# stb_image (header only) for parallel PNG/BMP/TGA texture decoding: tools/fetch_stb.sh.
+set(STB_INCLUDE_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../build/deps/stb/include" CACHE PATH "directory containing stb_image.h")
+if(NOT EXISTS "${STB_INCLUDE_DIR}/stb_image.h")
+  message(FATAL_ERROR "stb_image.h not found in ${STB_INCLUDE_DIR}: run tools/fetch_stb.sh")
+endif()
+
 option(VXPG_NOSTRIP "keep symbols (profiling with perf/callgrind)" OFF)
 set(VXPG_STRIP_OPT "")
 if(VXPG_NOSTRIP)
@@ -32,8 +38,10 @@ if(VXPG_NOSTRIP)
 endif()
 nanobind_add_module(_core NB_STATIC NOMINSIZE ${VXPG_STRIP_OPT}
   cpp/guiding/box_sampler.cpp cpp/guiding/guide.cpp
-  cpp/bindings.cpp cpp/bsdf.cpp cpp/envmap.cpp cpp/lights.cpp cpp/scene.cpp cpp/integrator.cpp cpp/interactive.cpp cpp/renderer.cpp cpp/selfcheck.cpp cpp/shader_graph.cpp cpp/procedural.cpp cpp/texture.cpp cpp/microfacet_albedo.cpp)
+  cpp/bindings.cpp cpp/bsdf.cpp cpp/envmap.cpp cpp/lights.cpp cpp/scene.cpp cpp/integrator.cpp cpp/interactive.cpp cpp/renderer.cpp cpp/selfcheck.cpp cpp/shader_graph.cpp cpp/procedural.cpp cpp/texture.cpp cpp/image_io.cpp cpp/microfacet_albedo.cpp)
 target_link_libraries(_core PRIVATE embree4 Threads::Threads ${CMAKE_DL_LIBS})
+target_include_directories(_core SYSTEM PRIVATE "${STB_INCLUDE_DIR}")
+set_source_files_properties(cpp/image_io.cpp PROPERTIES COMPILE_OPTIONS "-w")  # third-party header's warnings
 # -fno-math-errno: sqrtf becomes one instruction instead of a libm call (errno is never read).
 target_compile_options(_core PRIVATE -Wall -Wextra -Wno-unused-parameter -fno-math-errno)
 target_link_options(_core PRIVATE -Wl,--as-needed)

@@ -418,3 +418,43 @@ def bumped(scene):
 def test_bump_matches_cycles():
     """A smooth sine height field (slopes up to 0.6): the finite-difference gradient is exact."""
     cycles_agreement(bumped)
+
+
+def _save_png(img, path, depth='8'):
+    scene = bpy.context.scene
+    scene.view_settings.view_transform = 'Standard'  # the 16-bit file goes through the view transform
+    st = scene.render.image_settings
+    if hasattr(st, "media_type"):
+        st.media_type = 'IMAGE'
+    st.file_format = 'PNG'
+    st.color_mode = 'RGBA'
+    st.color_depth = depth
+    img.save_render(path, scene=scene)
+
+
+@pytest.mark.parametrize("depth", ['8', '16'])
+def test_external_png_textures(empty_scene, tmp_path, depth):
+    """8-bit PNG files are decoded natively (in parallel, Blender never loads them) and give the
+    exact texels; 16-bit PNGs are refused by the native decoder and go through Blender."""
+    scene = empty_scene
+    src = byte_image("src", TEXELS, 'sRGB')
+    path = str(tmp_path / f"tex{depth}.png")
+    _save_png(src, path, depth)
+    ob = flat_view(scene, size=64)
+    m, nt, em = emission_material("FileTex")
+    tex = nt.nodes.new("ShaderNodeTexImage")
+    tex.image = bpy.data.images.load(path, check_existing=False)
+    tex.interpolation = 'Closest'
+    nt.links.new(tex.outputs["Color"], em.inputs["Color"])
+    ob.data.materials.append(m)
+    del final_render.LAST_STATS[:]
+    got = texel_centres(render_combined(scene, samples=2), 4, 2)
+    st = final_render.LAST_STATS[-1]
+    expect = linear_from_srgb(TEXELS[..., :3])
+    if depth == '8':
+        assert st["images_decoded_natively"] == 1, st
+        assert not tex.image.has_data, "Blender loaded the image although it was decoded natively"
+        np.testing.assert_allclose(got, expect, rtol=1e-4, atol=1e-5)
+    else:
+        assert st["images_decoded_natively"] == 0, st
+        np.testing.assert_allclose(got, expect, rtol=2e-3, atol=2e-4)

@@ -137,6 +137,7 @@ def export_depsgraph(depsgraph, width, height, engine=None):
         n_lights += lights.export_light(scn, obj, matrix, report)
 
     inst_groups = walk_instances(depsgraph, report, mesh_id_for, mats, on_light, motion=motion)
+    mats.images.finish()  # decode the scene's image files in parallel
     n_inst = add_instance_groups(scn, inst_groups)
     world.export_world(scn, depsgraph.scene, report, bake=True)
     cam = camera.export_camera(scn, depsgraph, width, height, report)
@@ -145,5 +146,6 @@ def export_depsgraph(depsgraph, width, height, engine=None):
     scene_warnings(scn, report, mats)
     stats = {"export_seconds": t_export, "bvh_seconds": scn.build_seconds, "triangles": scn.num_triangles,
              "instances": n_inst, "meshes": len(meshes), "lights": scn.num_lights, "camera": cam,
-             "images": scn.num_images, "image_bytes": mats.images.bytes}
+             "images": scn.num_images, "image_bytes": mats.images.bytes,
+             "images_decoded_natively": mats.images.native_decoded}
     return ExportResult(scn, report, stats)

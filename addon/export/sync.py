@@ -62,6 +62,7 @@ class SceneSync:
         self._sync_instances(depsgraph, dirty=set())
         self._sync_lights(depsgraph)
         self._sync_world(depsgraph)
+        self.mats.images.finish()
         self.scn.commit()
         scene_warnings(self.scn, self.report, self.mats)
         self.counts["full_syncs"] += 1
@@ -135,6 +136,7 @@ class SceneSync:
         if world_dirty:
             self._sync_world(depsgraph)
             ch.shading = True
+        self.mats.images.finish()
         if ch.any:
             self.scn.commit()
             scene_warnings(self.scn, self.report, self.mats)

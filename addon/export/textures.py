@@ -2,8 +2,15 @@
 
 8-bit images stay 8-bit natively with a 256-entry table to scene-linear (a 4K texture costs
 64 MB, not 256 MB); float images (EXR/HDR) are exported as float32, which Blender already holds
-in scene-linear. Pixels are read with one foreach_get (no per-pixel Python).
+in scene-linear. Two paths:
+  - unedited PNG / BMP / TGA files (external or packed) are decoded natively, on all cores, after
+    the materials are translated (index() reserves the slot, finish() fills it): Blender never
+    loads them, so neither its decode time nor its copy of the pixels is paid;
+  - everything else (JPEG, EXR, 16-bit, generated or painted images, and any file the native
+    decoder refuses) is read through Image.pixels with one foreach_get.
 """
+import os
+
 import numpy as np
 
 from .images import _LINEAR_EXACT, _SRGB_EXACT, _is_linear_name, srgb_to_linear
@@ -29,11 +36,15 @@ class TextureTable:
 
     MISSING = (1.0, 0.0, 1.0, 1.0)  # Cycles' missing-texture magenta
 
-    def __init__(self, scn, report):
+    NATIVE_FORMATS = ('.png', '.bmp', '.tga')
+
+    def __init__(self, scn, report, threads=0):
         self._scn = scn
         self._report = report
         self._ids = {}
-        self.bytes = 0  # native texel memory, for the export statistics
+        self._pending = []  # (id, image, owner, source) decoded natively by finish()
+        self._threads = threads
+        self.native_decoded = 0  # images decoded by the native loader (statistics, tests)
 
     @staticmethod
     def _key(image):
@@ -47,25 +58,85 @@ class TextureTable:
         key = self._key(image)
         tid = self._ids.get(key)
         if tid is None:
-            tid = self._ids[key] = self._export(image, owner)
+            source = self._native_source(image)
+            if source is not None:  # a placeholder until finish() decodes it
+                tid = self._scn.add_image(np.zeros((1, 1, 4), np.uint8), [0.0] * 256)
+                self._pending.append((tid, image, owner, source))
+            else:
+                tid = self._export(image, owner)
+            self._ids[key] = tid
         return tid
 
-    def _missing(self, image, owner, why):
+    def _native_source(self, image):
+        """A file path or the packed file's bytes if the native decoder may load this image."""
+        try:
+            # (is_float would load the image: only ask it of images Blender has loaded anyway)
+            if image.is_dirty or image.source != 'FILE' or (image.has_data and image.is_float):
+                return None
+            if image.packed_file is not None:
+                return bytes(image.packed_file.data)
+            import bpy
+            path = bpy.path.abspath(image.filepath, library=image.library)
+            if os.path.splitext(path)[1].lower() in self.NATIVE_FORMATS and os.path.isfile(path):
+                return path
+        except (AttributeError, ReferenceError, RuntimeError):
+            pass
+        return None
+
+    def finish(self):
+        """Decode the reserved images in parallel; refused ones go through Blender instead."""
+        if not self._pending:
+            return
+        pending, self._pending = self._pending, []
+        luts, opaque = [], []
+        for tid, image, owner, source in pending:
+            lut, approx = decode_table(image.colorspace_settings.name)
+            if approx:
+                self._report.warn(("image-cs", image.name), f"VXPG: image '{image.name}': colour space "
+                                  f"'{image.colorspace_settings.name}' is approximated")
+            luts.append(lut.tolist())
+            opaque.append(image.alpha_mode == 'NONE')
+        errors = self._scn.load_images([p[0] for p in pending], [p[3] for p in pending], luts, opaque,
+                                       self._threads)
+        for (tid, image, owner, source), err in zip(pending, errors):
+            if err:  # e.g. a 16-bit PNG: Blender decodes it (as float)
+                self._export(image, owner, into=tid)
+            else:
+                self.native_decoded += 1
+
+    @property
+    def bytes(self):
+        """Native texel memory (export statistics)."""
+        return self._scn.image_bytes
+
+    def _add(self, px, lut=None, quantize=False, into=None):
+        args = (px, lut if lut is not None else [], quantize)
+        if into is not None:
+            self._scn.set_image(into, *args)
+            return into
+        return self._scn.add_image(*args)
+
+    def _missing(self, image, owner, why, into=None):
         self._report.warn(("image", image.name), f"VXPG: image '{image.name}' (used by '{owner}') {why}; "
                           "rendering it magenta")
         px = np.array(self.MISSING, dtype=np.float32).reshape(1, 1, 4)
-        return self._scn.add_image(px)
+        return self._add(px, into=into)
 
-    def _export(self, image, owner):
+    def _export(self, image, owner, into=None):
+        loaded = image.has_data  # Blender keeps what we load: free it again after the copy
         try:
-            w, h = image.size[0], image.size[1]
-            if w == 0 or h == 0:  # not loaded yet: reading pixels loads it
-                image.pixels[0:4]
-                w, h = image.size[0], image.size[1]
+            w, h = image.size[0], image.size[1]  # loads the image if it is not loaded yet
         except Exception as e:  # missing file, unreadable data
-            return self._missing(image, owner, f"could not be loaded ({e})")
+            return self._missing(image, owner, f"could not be loaded ({e})", into)
+        try:
+            return self._copy(image, owner, w, h, into)
+        finally:
+            if not loaded and image.has_data:
+                image.buffers_free()
+
+    def _copy(self, image, owner, w, h, into):
         if w == 0 or h == 0 or not image.has_data:
-            return self._missing(image, owner, "has no pixels (missing file?)")
+            return self._missing(image, owner, "has no pixels (missing file?)", into)
         n = w * h * image.channels
         buf = np.empty(n, dtype=np.float32)
         image.pixels.foreach_get(buf)
@@ -79,15 +150,10 @@ class TextureTable:
                 px[..., 3] = 1.0
         cs = image.colorspace_settings.name
         if image.is_float:  # Blender linearised it by its colour space when loading it
-            arr = np.ascontiguousarray(px, dtype=np.float32)
-            tid = self._scn.add_image(arr)
-            self.bytes += arr.nbytes
-            return tid
+            return self._add(np.ascontiguousarray(px, dtype=np.float32), into=into)
         lut, approx = decode_table(cs)
         if approx:
             self._report.warn(("image-cs", image.name), f"VXPG: image '{image.name}': colour space '{cs}' is "
                               "approximated")
-        arr = np.ascontiguousarray(np.rint(np.clip(px, 0.0, 1.0) * 255.0), dtype=np.uint8)
-        tid = self._scn.add_image(arr, lut.tolist())
-        self.bytes += arr.nbytes
-        return tid
+        # Byte images read back as k / 255: the binding stores them as 8-bit again.
+        return self._add(np.ascontiguousarray(px), lut.tolist(), True, into)

@@ -11,6 +11,7 @@
 #include <stdexcept>
 
 #include "guiding/box_sampler.h"
+#include "image_io.h"
 #include "interactive.h"
 #include "renderer.h"
 #include "selfcheck.h"
@@ -345,6 +346,42 @@ Mesh mesh_from_arrays(const Arr<float>& P, const Arr<uint32_t>& tri, const nb::o
   return mesh;
 }
 
+std::unique_ptr<ImageTexture> image_from_array(const nb::ndarray<nb::c_contig, nb::device::cpu>& px,
+                                              const std::vector<float>& lut, bool quantize) {
+  // uint8 texels, or float32 (kept float; quantize=True: float values k/255 of a byte
+  // image read through Image.pixels, stored as 8-bit without a numpy round trip).
+  if (px.ndim() != 3 || px.shape(2) != 4) throw std::invalid_argument("image pixels must be (h, w, 4)");
+  auto img = std::make_unique<ImageTexture>();
+  img->height = int(px.shape(0));
+  img->width = int(px.shape(1));
+  size_t n = size_t(img->width) * img->height * 4;
+  bool is_u8 = px.dtype() == nb::dtype<uint8_t>(), is_f32 = px.dtype() == nb::dtype<float>();
+  if (!is_u8 && !is_f32) throw std::invalid_argument("image pixels must be uint8 or float32");
+  if (is_u8 || quantize) {
+    if (lut.size() != 256) throw std::invalid_argument("8-bit images need a 256-entry decode table");
+    for (int i = 0; i < 256; ++i) img->lut[i] = lut[i];
+    img->u8.resize(n);
+    if (is_u8) {
+      const uint8_t* p = static_cast<const uint8_t*>(px.data());
+      std::copy(p, p + n, img->u8.begin());
+    } else {
+      const float* p = static_cast<const float*>(px.data());
+      nb::gil_scoped_release nogil;
+      for (size_t i = 0; i < n; ++i) {
+        float v = p[i];
+        v = v > 0 ? (v < 1 ? v : 1) : 0;  // also maps NaN to 0
+        img->u8[i] = uint8_t(v * 255.0f + 0.5f);
+      }
+    }
+  } else {
+    const float* p = static_cast<const float*>(px.data());
+    img->is_float = true;
+    img->f32.assign(p, p + n);
+    for (float& v : img->f32) if (!std::isfinite(v)) v = 0;  // a NaN texel must not poison the film
+  }
+  return img;
+}
+
 }  // namespace
 
 NB_MODULE(_core, m) {
@@ -388,29 +425,58 @@ NB_MODULE(_core, m) {
            "uvs"_a = nb::none(), "material_slots"_a = nb::none(), "uv_layers"_a = nb::none(),
            "tangents"_a = nb::none(), "texspace"_a = nb::none())
       .def("add_image",
-           [](Scene& s, nb::ndarray<nb::c_contig, nb::device::cpu> px, std::vector<float> lut) {
-             if (px.ndim() != 3 || px.shape(2) != 4) throw std::invalid_argument("image pixels must be (h, w, 4)");
-             auto img = std::make_unique<ImageTexture>();
-             img->height = int(px.shape(0));
-             img->width = int(px.shape(1));
-             size_t n = size_t(img->width) * img->height * 4;
-             if (px.dtype() == nb::dtype<uint8_t>()) {
-               if (lut.size() != 256) throw std::invalid_argument("8-bit images need a 256-entry decode table");
-               const uint8_t* p = static_cast<const uint8_t*>(px.data());
-               img->u8.assign(p, p + n);
-               for (int i = 0; i < 256; ++i) img->lut[i] = lut[i];
-             } else if (px.dtype() == nb::dtype<float>()) {
-               const float* p = static_cast<const float*>(px.data());
-               img->is_float = true;
-               img->f32.assign(p, p + n);
-               for (float& v : img->f32) if (!std::isfinite(v)) v = 0;  // a NaN texel must not poison the film
-             } else {
-               throw std::invalid_argument("image pixels must be uint8 or float32");
-             }
-             return s.add_image(std::move(img));
+           [](Scene& s, nb::ndarray<nb::c_contig, nb::device::cpu> px, std::vector<float> lut, bool quantize) {
+             // uint8 texels, or float32 (kept float; quantize=True: float values k/255 of a byte
+             // image read through Image.pixels, stored as 8-bit without a numpy round trip).
+             return s.add_image(image_from_array(px, lut, quantize));
            },
-           "pixels"_a, "lut"_a = std::vector<float>())
+           "pixels"_a, "lut"_a = std::vector<float>(), "quantize"_a = false)
+      .def("set_image",
+           [](Scene& s, int id, nb::ndarray<nb::c_contig, nb::device::cpu> px, std::vector<float> lut, bool quantize) {
+             s.replace_image(id, image_from_array(px, lut, quantize));
+           },
+           "id"_a, "pixels"_a, "lut"_a = std::vector<float>(), "quantize"_a = false)
+      .def("load_images",
+           [](Scene& s, std::vector<int> ids, nb::list sources, std::vector<std::vector<float>> luts,
+              std::vector<bool> opaque, int threads) {
+             // Decode files (str) or file bytes (bytes) in parallel into the given image slots;
+             // returns one error string per entry ("" = loaded).
+             size_t n = ids.size();
+             if (nb::len(sources) != n || luts.size() != n || opaque.size() != n)
+               throw std::invalid_argument("load_images: one source, table and flag per id");
+             std::vector<ImageSource> src(n);
+             for (size_t i = 0; i < n; ++i) {
+               nb::handle h = sources[i];
+               if (nb::isinstance<nb::bytes>(h)) {
+                 nb::bytes b = nb::borrow<nb::bytes>(h);
+                 const uint8_t* p = reinterpret_cast<const uint8_t*>(b.c_str());
+                 src[i].data.assign(p, p + b.size());
+               } else {
+                 src[i].path = nb::cast<std::string>(h);
+               }
+               if (luts[i].size() != 256) throw std::invalid_argument("load_images: 256-entry tables");
+               std::copy(luts[i].begin(), luts[i].end(), src[i].lut);
+               src[i].opaque = opaque[i];
+             }
+             std::vector<DecodedImage> dec;
+             {
+               nb::gil_scoped_release nogil;
+               dec = decode_images(src, threads);
+             }
+             std::vector<std::string> errors(n);
+             for (size_t i = 0; i < n; ++i) {
+               if (dec[i].image) s.replace_image(ids[i], std::move(dec[i].image));
+               else errors[i] = dec[i].error.empty() ? "decode failed" : dec[i].error;
+             }
+             return errors;
+           },
+           "ids"_a, "sources"_a, "luts"_a, "opaque"_a, "threads"_a = 0)
       .def_prop_ro("num_images", [](const Scene& s) { return s.images().size(); })
+      .def_prop_ro("image_bytes", [](const Scene& s) {
+        size_t b = 0;
+        for (const auto& im : s.images()) b += im->u8.size() + sizeof(float) * im->f32.size();
+        return b;
+      })
       .def("remove_mesh", &Scene::remove_mesh)
       .def("clear_instances", &Scene::clear_instances)
       .def("clear_lights", &Scene::clear_lights)

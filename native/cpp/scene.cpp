@@ -206,6 +206,12 @@ int Scene::add_material(Material&& m) {
   return int(materials_.size()) - 1;
 }
 
+void Scene::replace_image(int id, std::unique_ptr<ImageTexture> img) {
+  check_editable();
+  if (id < 0 || id >= int(images_.size()) || !img) throw std::runtime_error("replace_image: invalid image");
+  images_[id] = std::move(img);
+}
+
 int Scene::add_image(std::unique_ptr<ImageTexture> img) {
   check_editable();
   images_.push_back(std::move(img));

@@ -96,6 +96,7 @@ class Scene {
   static float thread_time();
   int add_material(Material&& m);
   int add_image(std::unique_ptr<ImageTexture> img);
+  void replace_image(int id, std::unique_ptr<ImageTexture> img);
   const std::vector<std::unique_ptr<ImageTexture>>& images() const { return images_; }
   bool has_transparency() const { return has_transparency_; }
   // Inputs of a material graph at a surface point seen from wo.

@@ -1,5 +1,7 @@
 #include "shader_graph.h"
 
+#include <alloca.h>
+
 #include "procedural.h"
 
 #include <stdexcept>
@@ -517,7 +519,7 @@ void ShaderGraph::eval_upto(const ShadeContext& ctx, const std::vector<std::uniq
         ShadeContext cx, cy;
         ctx.shifted(dPdx, &cx);
         ctx.shifted(dPdy, &cy);
-        Rgba tmp[kMaxNodes];
+        Rgba* tmp = static_cast<Rgba*>(alloca((size_t(hi) + 1) * sizeof(Rgba)));  // no clearing: see shading.h
         eval_upto(cx, images, tmp, size_t(hi) + 1);
         float hx = tmp[hi].rgb.x;
         eval_upto(cy, images, tmp, size_t(hi) + 1);

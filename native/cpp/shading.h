@@ -1,5 +1,6 @@
 // Surface shading helpers shared by the integrator and the guide's injection / table passes.
 #pragma once
+#include <alloca.h>
 #include "rng.h"
 #include "scene.h"
 
@@ -30,7 +31,9 @@ inline void shade_surface(const Scene& scene, const SurfacePoint& sp, const Vec3
     out->transparency = side.transparency;
     return;
   }
-  Rgba vals[ShaderGraph::kMaxNodes];
+  // Uninitialised scratch for exactly this graph's nodes (eval writes every entry before use):
+  // a default-constructed Rgba[256] would clear 4 KB per shading point.
+  Rgba* vals = static_cast<Rgba*>(alloca(mat.graph->nodes.size() * sizeof(Rgba)));
   ShadeContext ctx;
   scene.shade_context(sp, wo, &ctx);
   mat.graph->eval(ctx, scene.images(), vals);
