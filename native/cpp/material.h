@@ -59,7 +59,12 @@ struct Material {
 
 // One side of a material evaluated at a shading point: constants only.
 struct ShadedSide {
-  Closure closures[kMaxLobes];
+  // Uninitialised storage: shade_side writes the first n (Closure's defaults would clear ~1 KB
+  // per shading point).
+  union {
+    Closure closures[kMaxLobes];
+  };
+  ShadedSide() {}
   int n = 0;
   Color emission{0}, transparency{0};
   bool has_normal = false;
