@@ -177,10 +177,25 @@ def child_build(outdir, quick):
             bsdf.inputs["Base Color"].default_value = (*means[i], 1.0)
         flat_blend = os.path.join(outdir, f"flat_{name}.blend")
         bpy.ops.wm.save_as_mainfile(filepath=flat_blend)
+        extra = {}
+        if name == "4k":
+            # Graph variant: a node graph but no image: Base Color = Mix(UV average, mean, mean) (the
+            # exporter keeps Mix nodes), so the same colour through the graph evaluation path.
+            for i, mat in enumerate(mats):
+                nt = mat.node_tree
+                bsdf = next(n for n in nt.nodes if n.bl_idname == 'ShaderNodeBsdfPrincipled')
+                tc = nt.nodes.new('ShaderNodeTexCoord')
+                mix = nt.nodes.new('ShaderNodeMix')
+                mix.data_type = 'RGBA'
+                mix.inputs["A"].default_value = mix.inputs["B"].default_value = (*means[i], 1.0)
+                nt.links.new(tc.outputs["UV"], mix.inputs["Factor"])
+                nt.links.new(mix.outputs["Result"], bsdf.inputs["Base Color"])
+            extra["graph"] = os.path.join(outdir, f"graph_{name}.blend")
+            bpy.ops.wm.save_as_mainfile(filepath=extra["graph"])
         manifest["cases"][name] = {"textures": n_tex, "size": size, "textured": tex_blend, "flat": flat_blend,
                                    "triangles": tris, "objects": N_OBJ, "png_bytes": file_bytes,
                                    "decoded_bytes": n_tex * size * size * 4, "image_seconds": t_img,
-                                   "build_seconds": time.perf_counter() - t0, "mean_albedo": means}
+                                   "build_seconds": time.perf_counter() - t0, "mean_albedo": means, **extra}
         print(json.dumps({name: manifest["cases"][name]["build_seconds"]}), flush=True)
     with open(os.path.join(outdir, "manifest.json"), "w") as f:
         json.dump(manifest, f)
@@ -259,14 +274,33 @@ def child_profile(blend, out_txt):
         buf = np.empty(w * h * img.channels, dtype=np.float32)
         img.pixels.foreach_get(buf)                           # bytes -> float32 in Blender
         t.append(time.perf_counter())
-        arr = np.ascontiguousarray(np.rint(np.clip(buf.reshape(h, w, -1), 0.0, 1.0) * 255.0), dtype=np.uint8)
-        t.append(time.perf_counter())
-        scn.add_image(arr, decode_table(img.colorspace_settings.name)[0].tolist())  # copy into native
-        t.append(time.perf_counter())
-        del buf, arr
+        lut = decode_table(img.colorspace_settings.name)[0].tolist()
+        try:  # engines whose binding quantises float k/255 to 8-bit natively (what the fallback does)
+            scn.add_image(buf.reshape(h, w, -1), lut, True)
+            t += [time.perf_counter()] * 2
+        except TypeError:  # older binding: the numpy round trip the export did, then the copy
+            arr = np.ascontiguousarray(np.rint(np.clip(buf.reshape(h, w, -1), 0.0, 1.0) * 255.0), dtype=np.uint8)
+            t.append(time.perf_counter())
+            scn.add_image(arr, lut)
+            t.append(time.perf_counter())
+        del buf
         steps.append([b - a for a, b in zip(t, t[1:])])
+    # numpy_to_uint8 is 0 and native_copy includes the quantisation where the binding quantises.
     breakdown = dict(zip(["png_load_decode", "pixels_foreach_get_float32", "numpy_to_uint8", "native_copy"],
                          [float(np.mean(c)) for c in zip(*steps)])) if steps else {}
+    # The native decoder (if this engine version has one): the same images, one thread, then all at once.
+    files = [bpy.path.abspath(i.filepath) for i in bpy.data.images if i.source == 'FILE'][:4]
+    if hasattr(scn, "load_images") and files:
+        lut = decode_table("sRGB")[0].tolist()
+        ids = [scn.add_image(np.zeros((1, 1, 4), np.uint8), lut) for _ in files]
+        t = time.perf_counter()
+        for k, f in zip(ids, files):
+            scn.load_images([k], [f], [lut], [False], 1)
+        breakdown["native_decode_1_thread"] = (time.perf_counter() - t) / len(files)
+        t = time.perf_counter()
+        err = scn.load_images(ids, files, [lut] * len(files), [False] * len(files), 0)
+        breakdown["native_decode_all_threads_per_image"] = (time.perf_counter() - t) / len(files)
+        breakdown["native_errors"] = [e for e in err if e]
     s = io.StringIO()
     ps = pstats.Stats(pr, stream=s)
     ps.sort_stats("tottime").print_stats(18)
@@ -337,7 +371,7 @@ def stages(events, engine):
         return out
     if engine == "VXPG":
         st = post["vxpg"][0] if post and post["vxpg"] else {}
-        for k in ("bvh_seconds", "images", "image_bytes", "instances", "meshes"):
+        for k in ("bvh_seconds", "images", "image_bytes", "instances", "meshes", "images_decoded_natively"):
             if k in st:
                 out[k] = st[k]
         # Sampling phase: from "Preparing" (export + BVH done) to "Done" (all samples, passes written).
@@ -373,6 +407,28 @@ def stages(events, engine):
     return out
 
 
+def provenance():
+    """git HEAD, dirty engine files, and a hash of the installed native module (the engine is
+    rebuilt by other sessions; a change during the run is flagged in the results)."""
+    import hashlib
+    def git(*a):
+        try:
+            return subprocess.run(["git", *a], capture_output=True, text=True, cwd=ROOT).stdout.strip()
+        except OSError:
+            return ""
+    so = subprocess.run([PY, "-c", "import vxpg_core._core as c; print(c.__file__)"], capture_output=True,
+                        text=True, cwd=ROOT).stdout.strip()
+    h = hashlib.sha256(open(so, "rb").read()).hexdigest()[:12] if so and os.path.exists(so) else "?"
+    dirty = [ln[3:] for ln in git("status", "--porcelain", "--", "addon", "native", "tools").splitlines()]
+    trees = {d: git("rev-parse", "--short", f"HEAD:{d}") for d in ("addon", "native", "tools")}
+    return {"head": git("rev-parse", "--short", "HEAD"), "engine_trees": trees, "dirty": dirty, "core_sha256": h}
+
+
+def engine_changed(a, b):
+    """Engine code or native module differ (a new commit touching only other files does not count)."""
+    return any(a.get(k) != b.get(k) for k in ("engine_trees", "dirty", "core_sha256"))
+
+
 def gib(b):
     return f"{b / 2**30:.2f} GiB"
 
@@ -383,6 +439,7 @@ def main():
     reps = 1 if quick else 2
     t_start = time.perf_counter()
     info0 = machine()
+    info0["code"] = provenance()
     tmp = tempfile.mkdtemp(prefix="vxpg_tex_")
     print("temp dir", tmp, flush=True)
     try:
@@ -404,9 +461,10 @@ def main():
         # 2. Sampling throughput, textured vs flat, interleaved, per case.
         tp = {}
         for name, case in manifest.items():
-            tp[name] = {"textured": [], "flat": []}
+            variants = ("textured", "flat", "graph") if "graph" in case else ("textured", "flat")
+            tp[name] = {v: [] for v in variants}
             for rep in range(reps):
-                for var in ("textured", "flat"):
+                for var in variants:
                     tp[name][var].append(render(tmp, f"tp_{name}_{var}_{rep}", case[var], "VXPG", TP_SPP))
         # Reference: the same comparison for Cycles (sampling phase from its 'Sample 0/n' to 'Finished').
         tp_cy = {var: render(tmp, f"tpcy_4k_{var}", big[var], "CYCLES", CY_SPP) for var in ("textured", "flat")}
@@ -419,6 +477,7 @@ def main():
         lines = [ln for ln in p.stdout.splitlines() if ln.startswith("{")]
         prof = json.loads(lines[-1]) if lines else {"error": p.stderr[-2000:]}
         info1 = machine()
+        info1["code"] = provenance()
     finally:
         if not keep and not quick:
             shutil.rmtree(tmp, ignore_errors=True)
@@ -443,7 +502,7 @@ def write_results(out_dir, quick, info0, info1, manifest, first, first_flat, tp,
     cy_stage = lambda k: cy_best.get("cycles_stage_seconds", {}).get(k, float("nan"))  # noqa: E731
     runs = lambda rs, k, f="{:.2f}": " / ".join(f.format(r[k]) if r.get(k) is not None else "-" for r in rs)  # noqa
     rows1 = [
-        ["VXPG export (depsgraph -> native arrays, incl. PNG decode + texel copy)", f"{vx_export:.2f} s",
+        ["VXPG export (depsgraph -> native arrays, incl. reading the PNGs)", f"{vx_export:.2f} s",
          runs(vx, "export_seconds")],
         ["VXPG BVH build (Embree commit)", f"{vx_bvh:.2f} s", runs(vx, "bvh_seconds")],
         ["VXPG time to first sample (render() start to first finished 1-spp pass)", f"{vx_first:.2f} s",
@@ -451,8 +510,9 @@ def write_results(out_dir, quick, info0, info1, manifest, first, first_flat, tp,
         ["VXPG whole render (CLI wall_seconds, 1 spp)", f"{best(vx, 'wall_seconds'):.2f} s", runs(vx, "wall_seconds")],
         ["VXPG peak RSS of the render process", gib(best(vx, "peak_rss_bytes", max)),
          " / ".join(gib(r["peak_rss_bytes"]) for r in vx)],
-        ["VXPG native texel memory (image_bytes) / images", f"{gib(vx[0].get('image_bytes', 0))} / "
-         f"{vx[0].get('images')}", ""],
+        ["VXPG native texel memory (image_bytes) / images / of them decoded natively",
+         f"{gib(vx[0].get('image_bytes', 0))} / {vx[0].get('images')} / {vx[0].get('images_decoded_natively', 0)}",
+         ""],
         ["Cycles sync = render start to first 'Sample i/n' status (objects, BVH, images, kernels)",
          f"{cy_sync:.2f} s", runs(cy, "sync_seconds")],
         ["Cycles whole render (CLI wall_seconds, 1 spp)", f"{cy_wall:.2f} s", runs(cy, "wall_seconds")],
@@ -472,13 +532,20 @@ def write_results(out_dir, quick, info0, info1, manifest, first, first_flat, tp,
     ]
     export_met = vx_export <= cy_sync
     pi = prof.get("per_image") or {}
-    if pi:
-        n = big["textures"]
-        rows1.insert(3, ["VXPG export per 4K image (profile run, mean of 4): PNG load+decode / pixels.foreach_get "
-                         "float32 / numpy clip-rint-uint8 / native copy",
-                         " / ".join(f"{pi[k]:.2f}" for k in ("png_load_decode", "pixels_foreach_get_float32",
-                                                              "numpy_to_uint8", "native_copy")) + " s",
-                         f"x {n} images = {n * sum(pi.values()):.1f} s"])
+    n = big["textures"]
+    if "png_load_decode" in pi:
+        keys = ("png_load_decode", "pixels_foreach_get_float32", "numpy_to_uint8", "native_copy")
+        rows1.insert(3, [f"per {big['size']}² image through Blender (Image.pixels path, profile run, mean of 4): "
+                         "Blender PNG load+decode / pixels.foreach_get float32 / numpy clip-rint-uint8 (0 where "
+                         "the binding quantises) / copy (+ quantisation) into native", " / ".join(f"{pi[k]:.2f}" for k in keys) + " s",
+                         f"x {n} images = {n * sum(pi[k] for k in keys):.1f} s"])
+    if "native_decode_1_thread" in pi:
+        rows1.insert(4, [f"per {big['size']}² image through the native decoder (profile run, mean of 4): one "
+                         "thread / all cores (4 images at once)",
+                         f"{pi['native_decode_1_thread']:.2f} / {pi['native_decode_all_threads_per_image']:.2f} s",
+                         f"x {n} images = {n * pi['native_decode_1_thread']:.1f} / "
+                         f"{n * pi['native_decode_all_threads_per_image']:.1f} s"
+                         + (f"; errors: {pi['native_errors']}" if pi.get("native_errors") else "")])
     rows1.insert(1, ["VXPG export minus the flat scene's export (= the textures' share)",
                      f"{vx_export - first_flat['VXPG']['export_seconds']:.2f} s", ""])
     cyt, cyf = tp_cy["textured"], tp_cy["flat"]
@@ -497,6 +564,13 @@ def write_results(out_dir, quick, info0, info1, manifest, first, first_flat, tp,
                       " / ".join(f"{x:.2f}" for x in rt), " / ".join(f"{x:.2f}" for x in rf),
                       f"{max(jt):.3f} / {max(jf):.3f}"])
     tex_met = all(c <= 0.15 for c in cost.values())
+    for name, d in tp.items():
+        if "graph" in d:
+            rg = [r["spp"] / r["sampling_cpu_seconds"] for r in d["graph"]]
+            rf = [r["spp"] / r["sampling_cpu_seconds"] for r in d["flat"]]
+            rows2.append(["diagnostic: node graph without image (TexCoord UV -> Mix of two equal constants)",
+                          f"{max(rg):.2f}", f"{max(rf):.2f}", f"{100 * (1 - max(rg) / max(rf)):.1f} %",
+                          " / ".join(f"{x:.2f}" for x in rg), "", ""])
     rows2.append([f"reference: Cycles, {big['textures']} x {big['size']}² ({CY_SPP} spp, one run each)",
                   f"{cyt['spp'] / cyt['sampling_cpu_seconds']:.2f}", f"{cyf['spp'] / cyf['sampling_cpu_seconds']:.2f}",
                   f"{100 * cy_cost:.1f} %", "", "", ""])
@@ -509,6 +583,15 @@ def write_results(out_dir, quick, info0, info1, manifest, first, first_flat, tp,
         f"{info1['load'][0]:.2f}/{info1['load'][1]:.2f}/{info1['load'][2]:.2f}. Whole benchmark {total / 60:.1f} "
         f"min. Rerun: `build/venv313/bin/python bench/bench_textures.py` (add `--keep` to keep the temp .blend/PNG "
         "files).\n",
+        (f"Code: git {info0['code']['head']}, native module sha256 {info0['code']['core_sha256']}"
+         + (f", uncommitted engine files: {', '.join(info0['code']['dirty'])}" if info0['code']['dirty'] else
+            ", no uncommitted engine files") + ". "
+         + ("**The engine changed during the run** (at the end: git "
+            f"{info1['code']['head']}, module {info1['code']['core_sha256']}); the numbers mix versions.\n"
+            if engine_changed(info0["code"], info1["code"]) else
+            "Engine code and native module unchanged during the run"
+            + (f" (HEAD moved to {info1['code']['head']}, outside the engine).\n"
+               if info1["code"]["head"] != info0["code"]["head"] else ".\n"))),
         "## Scene\n",
         f"{big['objects']} objects (bumped {GRID}x{GRID}-quad grids lining an open box, each its own mesh), "
         f"{big['triangles']:,} triangles, one area light, camera at {RES[0]}x{RES[1]}. {big['textures']} "
@@ -522,11 +605,12 @@ def write_results(out_dir, quick, info0, info1, manifest, first, first_flat, tp,
         f"All renders: one fresh process each (`tools/vxpg_render.py` unchanged, inside a helper that logs "
         f"render handler timestamps), {BOUNCES} bounces, VXPG guiding off, `--samples 1` for the time to "
         f"first sample, {TP_SPP} spp for throughput, {RES[0]}x{RES[1]}; runs interleaved (VXPG, Cycles, VXPG, "
-        "Cycles / textured, flat, textured, flat); the table shows the best run, every run is listed.\n",
+        "Cycles / textured, flat, graph, textured, flat, graph); the table shows the best run, every run is listed.\n",
         "## 1. Export time and memory vs Cycles' time to first sample (50 x 4K, 1M triangles)\n",
         "Definitions. *VXPG export* = `export_seconds` of the CLI JSON: `export_depsgraph` from start to "
-        "before the BVH build; it includes Blender loading/decoding the PNGs (triggered by the first "
-        "`Image.pixels` access), `pixels.foreach_get` to float32, and the conversion to uint8. *VXPG time "
+        "before the BVH build; it includes reading the PNG files and storing their 8-bit texels natively "
+        "(decoded natively where the engine can, else loaded by Blender and read through `Image.pixels`; "
+        "the table says how many were decoded natively). *VXPG time "
         "to first sample* = `first_sample_seconds` (export + BVH + the first 1-spp pass). *Cycles sync* = "
         "from the `render_pre` handler to Cycles' first status line reporting `Sample i/n`, i.e. scene "
         "sync, BVH build, image loading (OIIO, from the PNG files) and kernel set-up, excluding the "
@@ -586,6 +670,10 @@ def write_results(out_dir, quick, info0, info1, manifest, first, first_flat, tp,
                                        for n in names], 0.4, label="textured")
         a2.bar([i + 0.2 for i in xs], [max(r["spp"] / r["sampling_cpu_seconds"] for r in tp[n]["flat"])
                                        for n in names], 0.4, label="flat")
+        g = [(i, max(r["spp"] / r["sampling_cpu_seconds"] for r in tp[n]["graph"])) for i, n in enumerate(names)
+             if "graph" in tp[n]]
+        if g:
+            a2.bar([i + 0.5 for i, _ in g], [v for _, v in g], 0.2, label="graph, no image")
         a2.set_xticks(list(xs), [f"{manifest[n]['textures']} x {manifest[n]['size']}²" for n in names])
         a2.set_ylabel("spp per sampling CPU-second")
         a2.legend()

@@ -43,10 +43,9 @@ float albedo(float rough, float mu, float eta, bool fresnel) {
   return float(sum / (kSamples * kSamples));
 }
 
-const Tables& tables() {
-  static Tables t;
-  static std::once_flag once;
-  std::call_once(once, [] {
+Tables build_tables() {
+  Tables t;
+  {
     t.E.resize(kN * kN);
     t.E_avg.resize(kN);
     for (int i = 0; i < kN; ++i) {
@@ -79,7 +78,14 @@ const Tables& tables() {
       for (int j = 0; j < kD; ++j)
         for (int k = 0; k < kD; ++k)
           t.D_ss[(i * kD + j) * kD + k] = albedo(float(i) / (kD - 1), mu_at(j, kD), eta_at(k), true);
-  });
+  }
+  return t;
+}
+
+// A function-local static: thread-safe one-time build, then a plain guarded load per call
+// (std::call_once would call pthread_once on every BSDF build).
+const Tables& tables() {
+  static const Tables t = build_tables();
   return t;
 }
 

@@ -492,7 +492,7 @@ bool Scene::intersect(const Vec3& o, const Vec3& d, float tmin, float tmax, Hit*
   rh.ray.tfar = tmax;
   rh.ray.mask = 0xFFFFFFFFu;
   rh.ray.flags = 0;
-  rh.ray.time = tls_ray_time;
+  rh.ray.time = has_motion_ ? tls_ray_time : 0.0f;  // TLS reads cost: only scenes with motion
   rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
   rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
   rtcIntersect1(top_, &rh, nullptr);
@@ -514,7 +514,7 @@ bool Scene::occluded(const Vec3& o, const Vec3& d, float tmin, float tmax) const
   r.tfar = tmax;
   r.mask = 0xFFFFFFFFu;
   r.flags = 0;
-  r.time = tls_ray_time;
+  r.time = has_motion_ ? tls_ray_time : 0.0f;
   rtcOccluded1(top_, &r, nullptr);
   return r.tfar < 0;
 }
