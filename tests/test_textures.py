@@ -458,3 +458,39 @@ def test_external_png_textures(empty_scene, tmp_path, depth):
     else:
         assert st["images_decoded_natively"] == 0, st
         np.testing.assert_allclose(got, expect, rtol=2e-3, atol=2e-4)
+
+
+@pytest.mark.parametrize("mode", ['RGBA', 'RGB', 'BW'])
+def test_native_png_decoder_matches_blender(empty_scene, tmp_path, mode):
+    """Every texel the native PNG path (zlib inflate + scanline unfilter, or stb_image) produces
+    equals Blender's own decode of the same file; random smooth+noisy content makes the encoder
+    use all scanline filter types."""
+    import vxpg_core
+    from addon.export.textures import TextureTable
+    from addon.export import ExportReport
+    rng = np.random.default_rng(7)
+    h, w = 37, 53
+    y, x = np.mgrid[0:h, 0:w]
+    base = np.stack([x * 4, y * 6, (x + y) * 3, 255 - x], -1) % 256
+    a = np.where(rng.random((h, w, 1)) < 0.3, rng.integers(0, 256, (h, w, 4)), base).astype(np.uint8)
+    src = byte_image("rnd", a, 'Non-Color')
+    path = str(tmp_path / f"rnd_{mode}.png")
+    empty_scene.view_settings.view_transform = 'Standard'
+    st = empty_scene.render.image_settings
+    if hasattr(st, "media_type"):
+        st.media_type = 'IMAGE'
+    st.file_format, st.color_mode, st.color_depth = 'PNG', mode, '8'
+    src.save_render(path, scene=empty_scene)
+    img = bpy.data.images.load(path, check_existing=False)
+    img.colorspace_settings.name = 'Non-Color'
+    scn = vxpg_core.Scene()
+    table = TextureTable(scn, ExportReport())
+    tid = table.index(img, "test")
+    table.finish()
+    assert table.native_decoded == 1
+    # read back through a 1x1-per-texel lookup: an emission render would filter; use the probe
+    ref = np.empty(w * h * 4, np.float32)
+    img.pixels.foreach_get(ref)
+    ref = np.rint(ref.reshape(h, w, 4) * 255).astype(np.uint8)
+    got = scn.image_texels(tid)
+    np.testing.assert_array_equal(got, ref)

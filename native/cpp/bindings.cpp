@@ -447,7 +447,17 @@ NB_MODULE(_core, m) {
              std::vector<ImageSource> src(n);
              for (size_t i = 0; i < n; ++i) {
                nb::handle h = sources[i];
-               if (nb::isinstance<nb::bytes>(h)) {
+               if (nb::isinstance<nb::tuple>(h)) {  // ("raw", scanlines, width, height, channels)
+                 nb::tuple t = nb::borrow<nb::tuple>(h);
+                 nb::bytes b = nb::borrow<nb::bytes>(t[1]);
+                 const uint8_t* p = reinterpret_cast<const uint8_t*>(b.c_str());
+                 src[i].data.assign(p, p + b.size());
+                 src[i].raw_width = nb::cast<int>(t[2]);
+                 src[i].raw_height = nb::cast<int>(t[3]);
+                 src[i].raw_channels = nb::cast<int>(t[4]);
+                 if (src[i].raw_width <= 0 || src[i].raw_height <= 0 || src[i].raw_channels < 1 || src[i].raw_channels > 4)
+                   throw std::invalid_argument("load_images: invalid raw PNG source");
+               } else if (nb::isinstance<nb::bytes>(h)) {
                  nb::bytes b = nb::borrow<nb::bytes>(h);
                  const uint8_t* p = reinterpret_cast<const uint8_t*>(b.c_str());
                  src[i].data.assign(p, p + b.size());
@@ -472,6 +482,12 @@ NB_MODULE(_core, m) {
            },
            "ids"_a, "sources"_a, "luts"_a, "opaque"_a, "threads"_a = 0)
       .def_prop_ro("num_images", [](const Scene& s) { return s.images().size(); })
+      .def("image_texels", [](const Scene& s, int id) {  // test hook: an 8-bit image's texels (h, w, 4)
+        if (id < 0 || size_t(id) >= s.images().size() || s.images()[id]->is_float)
+          throw std::invalid_argument("image_texels: not an 8-bit image");
+        const ImageTexture& im = *s.images()[id];
+        return make_array<uint8_t>({size_t(im.height), size_t(im.width), 4}, im.u8);
+      })
       .def_prop_ro("image_bytes", [](const Scene& s) {
         size_t b = 0;
         for (const auto& im : s.images()) b += im->u8.size() + sizeof(float) * im->f32.size();
