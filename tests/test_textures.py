@@ -462,7 +462,7 @@ def test_external_png_textures(empty_scene, tmp_path, depth):
 
 @pytest.mark.parametrize("mode", ['RGBA', 'RGB', 'BW'])
 def test_native_png_decoder_matches_blender(empty_scene, tmp_path, mode):
-    """Every texel the native PNG path (zlib inflate + scanline unfilter, or stb_image) produces
+    """Every texel the native PNG decoder (stb_image) produces
     equals Blender's own decode of the same file; random smooth+noisy content makes the encoder
     use all scanline filter types."""
     import vxpg_core

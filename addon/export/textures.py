@@ -10,12 +10,10 @@ in scene-linear. Two paths:
     decoder refuses) is read through Image.pixels with one foreach_get.
 """
 import os
-from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
 from .images import _LINEAR_EXACT, _SRGB_EXACT, _is_linear_name, srgb_to_linear
-from .png_inflate import inflate_png
 
 
 
@@ -90,13 +88,6 @@ class TextureTable:
         if not self._pending:
             return
         pending, self._pending = self._pending, []
-        threads = self._threads or os.cpu_count() or 1
-        batch = 2 * threads  # bounds the inflated scanlines held at once
-        with ThreadPoolExecutor(max_workers=threads) as pool:
-            for k in range(0, len(pending), batch):
-                self._decode_batch(pending[k:k + batch], pool)
-
-    def _decode_batch(self, pending, pool):
         luts, opaque = [], []
         for tid, image, owner, source in pending:
             lut, approx = decode_table(image.colorspace_settings.name)
@@ -105,22 +96,8 @@ class TextureTable:
                                   f"'{image.colorspace_settings.name}' is approximated")
             luts.append(lut.tolist())
             opaque.append(image.alpha_mode == 'NONE')
-
-        def prepare(source):  # PNGs: inflate here (GIL released); others: the path or bytes as they are
-            try:
-                data = source
-                if isinstance(source, str):
-                    if not source.lower().endswith(".png"):
-                        return source
-                    with open(source, "rb") as f:
-                        data = f.read()
-                r = inflate_png(data)
-                return ("raw",) + r if r is not None else data
-            except OSError:
-                return source  # the native loader reports the error
-
-        sources = list(pool.map(prepare, [p[3] for p in pending]))
-        errors = self._scn.load_images([p[0] for p in pending], sources, luts, opaque, self._threads)
+        errors = self._scn.load_images([p[0] for p in pending], [p[3] for p in pending], luts, opaque,
+                                       self._threads)
         for (tid, image, owner, source), err in zip(pending, errors):
             if err:  # e.g. a 16-bit PNG: Blender decodes it (as float)
                 self._export(image, owner, into=tid)

@@ -447,17 +447,7 @@ NB_MODULE(_core, m) {
              std::vector<ImageSource> src(n);
              for (size_t i = 0; i < n; ++i) {
                nb::handle h = sources[i];
-               if (nb::isinstance<nb::tuple>(h)) {  // ("raw", scanlines, width, height, channels)
-                 nb::tuple t = nb::borrow<nb::tuple>(h);
-                 nb::bytes b = nb::borrow<nb::bytes>(t[1]);
-                 const uint8_t* p = reinterpret_cast<const uint8_t*>(b.c_str());
-                 src[i].data.assign(p, p + b.size());
-                 src[i].raw_width = nb::cast<int>(t[2]);
-                 src[i].raw_height = nb::cast<int>(t[3]);
-                 src[i].raw_channels = nb::cast<int>(t[4]);
-                 if (src[i].raw_width <= 0 || src[i].raw_height <= 0 || src[i].raw_channels < 1 || src[i].raw_channels > 4)
-                   throw std::invalid_argument("load_images: invalid raw PNG source");
-               } else if (nb::isinstance<nb::bytes>(h)) {
+               if (nb::isinstance<nb::bytes>(h)) {
                  nb::bytes b = nb::borrow<nb::bytes>(h);
                  const uint8_t* p = reinterpret_cast<const uint8_t*>(b.c_str());
                  src[i].data.assign(p, p + b.size());

@@ -1,7 +1,6 @@
 #include "image_io.h"
 
 #include <atomic>
-#include <cstdlib>
 #include <fstream>
 #include <iterator>
 #include <thread>
@@ -17,67 +16,7 @@
 namespace vxpg {
 namespace {
 
-inline uint8_t paeth(int a, int b, int c) {
-  int p = a + b - c, pa = std::abs(p - a), pb = std::abs(p - b), pc = std::abs(p - c);
-  return uint8_t(pa <= pb && pa <= pc ? a : (pb <= pc ? b : c));
-}
-
-// PNG scanline filters (spec section 9) on inflated data, expanded to RGBA, bottom row first.
-DecodedImage unfilter_png(const ImageSource& src) {
-  DecodedImage out;
-  const int w = src.raw_width, h = src.raw_height, ch = src.raw_channels;
-  const size_t stride = size_t(w) * ch;
-  if (src.data.size() != size_t(h) * (stride + 1)) {
-    out.error = "truncated PNG data";
-    return out;
-  }
-  std::vector<uint8_t> prev(stride, 0), cur(stride);
-  auto img = std::make_unique<ImageTexture>();
-  img->width = w;
-  img->height = h;
-  img->u8.resize(size_t(w) * h * 4);
-  for (int y = 0; y < h; ++y) {
-    const uint8_t* line = src.data.data() + size_t(y) * (stride + 1);
-    const uint8_t f = line[0];
-    const uint8_t* in = line + 1;
-    for (size_t i = 0; i < stride; ++i) {
-      int a = i >= size_t(ch) ? cur[i - ch] : 0, b = prev[i], c = i >= size_t(ch) ? prev[i - ch] : 0;
-      int x = in[i];
-      switch (f) {
-        case 0: break;
-        case 1: x += a; break;
-        case 2: x += b; break;
-        case 3: x += (a + b) >> 1; break;
-        case 4: x += paeth(a, b, c); break;
-        default: out.error = "invalid PNG filter"; return out;
-      }
-      cur[i] = uint8_t(x);
-    }
-    uint8_t* dst = img->u8.data() + size_t(h - 1 - y) * size_t(w) * 4;
-    for (int x = 0; x < w; ++x) {
-      const uint8_t* p = &cur[size_t(x) * ch];
-      uint8_t* q = dst + 4 * size_t(x);
-      if (ch == 4) { q[0] = p[0]; q[1] = p[1]; q[2] = p[2]; q[3] = p[3]; }
-      else if (ch == 3) { q[0] = p[0]; q[1] = p[1]; q[2] = p[2]; q[3] = 255; }
-      else if (ch == 2) { q[0] = q[1] = q[2] = p[0]; q[3] = p[1]; }
-      else { q[0] = q[1] = q[2] = p[0]; q[3] = 255; }
-    }
-    std::swap(prev, cur);
-  }
-  out.image = std::move(img);
-  return out;
-}
-
 DecodedImage decode_one(const ImageSource& src) {
-  if (src.raw_channels > 0) {
-    DecodedImage out = unfilter_png(src);
-    if (out.image) {
-      if (src.opaque)
-        for (size_t i = 3; i < out.image->u8.size(); i += 4) out.image->u8[i] = 255;
-      std::copy(src.lut, src.lut + 256, out.image->lut);
-    }
-    return out;
-  }
   DecodedImage out;
   std::vector<uint8_t> file;
   const std::vector<uint8_t>* bytes = &src.data;

@@ -11,8 +11,7 @@ namespace vxpg {
 
 struct ImageSource {
   std::string path;           // a file, or
-  std::vector<uint8_t> data;  // the file's bytes (packed images), or inflated PNG scanlines (raw_channels > 0)
-  int raw_width = 0, raw_height = 0, raw_channels = 0;  // 8-bit PNG scanlines: filter byte + row each
+  std::vector<uint8_t> data;  // the file's bytes (packed images)
   float lut[256];             // byte -> scene linear for the colour channels
   bool opaque = false;        // Blender alpha mode None: alpha = 1
 };
