@@ -63,3 +63,22 @@ def test_anisotropic_with_tangent_node_matches_cycles(axis):
         sph.data.materials.append(m)
         sph.data.shade_smooth()
     cycles_agreement(build, tol=0.02)
+
+
+@pytest.mark.parametrize("roughness", [0.3, 0.6])
+def test_rough_glass_multiscatter_matches_cycles(roughness):
+    """Glass BSDF with Cycles' default Multiscatter GGX (energy compensation from our own glass
+    albedo tables). Without the compensation r = 0.6 is 10 % darker than Cycles; a residual
+    1.5 % difference is already there with plain GGX, hence the 3.5 % bound."""
+    def build(scene):
+        import bpy
+        lit_room(scene)
+        p = scene.vxpg
+        p.max_bounces = p.transmission_bounces = 8
+        msb.quad("Floor", (-2, -2, 0), (2, -2, 0), (2, 2, 0), (-2, 2, 0), msb.material("F", "diffuse", color=(0.4,) * 3))
+        m = msb.material("G", "glass", color=(1, 1, 1), ior=1.45, roughness=roughness)
+        bpy.ops.mesh.primitive_uv_sphere_add(segments=48, ring_count=24, radius=0.8, location=(0, 0, 0.8))
+        sph = bpy.context.active_object
+        sph.data.materials.append(m)
+        sph.data.shade_smooth()
+    cycles_agreement(build, tol=0.035)

@@ -118,7 +118,7 @@ class _Translator:
             return s, s
         if t == 'ShaderNodeBsdfGlass':
             s = _side([{"kind": "glass", "weight": 1.0, "base": col("Color"), "roughness": val("Roughness"),
-                        "ior": val("IOR")}], normal=self.normal(node))
+                        "ior": val("IOR"), "multiscatter": ms}], normal=self.normal(node))
             return s, s
         if t == 'ShaderNodeBsdfTransparent':
             s = _side(transparency=col("Color"))

@@ -309,7 +309,7 @@ Bsdf test_bsdf(const nb::dict& side, const Vec3& wo) {
   Bsdf b;
   b.frame = Frame(Vec3(0, 0, 1));
   b.ng = Vec3(0, 0, 1);
-  build_bsdf(parse_side(side), std::fabs(wo.z), &b);
+  build_bsdf(parse_side(side), std::fabs(wo.z), &b, wo.z < 0);
   return b;
 }
 

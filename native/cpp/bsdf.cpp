@@ -43,13 +43,13 @@ Color dielectric_eval(const Lobe& l, const Vec3& wo, const Vec3& wi, float* pdf)
   float D = g.D(wm), G = g.G(wo, wi);
   if (reflect) {
     *pdf = g.D_visible(wo, wm) / (4 * std::fabs(dot(wo, wm))) * F;
-    return l.color * (D * G * F / (4 * std::fabs(cos_o)));
+    return l.color * l.energy * (D * G * F / (4 * std::fabs(cos_o)));
   }
   float denom = sqr(dot(wi, wm) + dot(wo, wm) / etap);
   float dwm_dwi = std::fabs(dot(wi, wm)) / denom;
   *pdf = g.D_visible(wo, wm) * dwm_dwi * (1 - F);
   // f * |cos_i| = T D G |wi.wm wo.wm| / (denom |cos_o|)
-  return l.color * ((1 - F) * D * G * std::fabs(dot(wi, wm) * dot(wo, wm)) / (denom * std::fabs(cos_o)));
+  return l.color * l.energy * ((1 - F) * D * G * std::fabs(dot(wi, wm) * dot(wo, wm)) / (denom * std::fabs(cos_o)));
 }
 
 }  // namespace

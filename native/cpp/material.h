@@ -112,7 +112,8 @@ inline void shade_side(const MaterialSide& side, const Rgba* vals, ShadedSide* o
 }
 
 // Build the lobes for a list of closures; cos_o = |shading cos| of the outgoing direction (coat Fresnel).
-inline void build_bsdf(const Closure* closures, int n, float cos_o, Bsdf* b) {
+// inside: wo is below the shading normal (inside a glass), for the glass compensation tables.
+inline void build_bsdf(const Closure* closures, int n, float cos_o, Bsdf* b, bool inside = false) {
   b->n_lobes = 0;
   for (int ci = 0; ci < n; ++ci) {
     const Closure& c = closures[ci];
@@ -139,6 +140,7 @@ inline void build_bsdf(const Closure* closures, int n, float cos_o, Bsdf* b) {
       }
       case ClosureKind::Glass: {
         Lobe l{LobeKind::Dielectric, c.base * c.weight, alpha, std::max(c.ior, 1.0001f)};
+        if (c.multiscatter) l.energy = Color(glass_multiscatter_factor(c.roughness, cos_o, l.eta, inside));
         b->add(l, luminance(l.color) + 1e-4f);
         break;
       }
@@ -173,6 +175,7 @@ inline void build_bsdf(const Closure* closures, int n, float cos_o, Bsdf* b) {
         float wd = c.weight * (1 - m);
         if (wd * t > 0) {
           Lobe l{LobeKind::Dielectric, c.base * below * (wd * t), alpha, eta};
+          if (c.multiscatter) l.energy = Color(glass_multiscatter_factor(c.roughness, cos_o, eta, inside));
           b->add(l, luminance(l.color) + 1e-4f);
         }
         float wop = wd * (1 - t);
@@ -196,8 +199,8 @@ inline void build_bsdf(const Closure* closures, int n, float cos_o, Bsdf* b) {
   b->finalize();
 }
 
-inline void build_bsdf(const MaterialSide& side, float cos_o, Bsdf* b) {
-  build_bsdf(side.closures.data(), int(side.closures.size()), cos_o, b);
+inline void build_bsdf(const MaterialSide& side, float cos_o, Bsdf* b, bool inside = false) {
+  build_bsdf(side.closures.data(), int(side.closures.size()), cos_o, b, inside);
 }
 
 }  // namespace vxpg

@@ -14,6 +14,7 @@ constexpr int kSamples = 16;     // per axis (stratified VNDF samples: 256 per c
 
 struct Tables {
   std::vector<float> E, E_avg, D_ss, F_avg;  // F_avg over z in [0, 0.9] (kF entries)
+  std::vector<float> G_out, G_in;            // rough glass albedo (reflection + refraction), from outside / inside
 };
 constexpr int kF = 64;
 
@@ -39,6 +40,27 @@ float albedo(float rough, float mu, float eta, bool fresnel) {
       float w = g.G(wo, wi) / g.G1(wo);  // f cos / pdf of VNDF sampling, F = 1
       if (fresnel) w *= fresnel_dielectric(dot(wo, wm), eta);
       sum += w;
+    }
+  return float(sum / (kSamples * kSamples));
+}
+
+// Single-scattering albedo of the rough dielectric lobe (reflection and refraction, as
+// bsdf.cpp evaluates them) for relative IOR eta (< 1: seen from inside).
+float glass_albedo(float rough, float mu, float eta) {
+  float alpha = roughness_to_alpha(rough);
+  if (alpha < kSingularAlpha) return 1.0f;
+  GGX g(alpha);
+  Vec3 wo(safe_sqrt(1 - mu * mu), 0, mu);
+  double sum = 0;
+  for (int a = 0; a < kSamples; ++a)
+    for (int b = 0; b < kSamples; ++b) {
+      Vec2 u{(a + 0.5f) / kSamples, (b + 0.5f) / kSamples};
+      Vec3 wm = g.sample_wm(wo, u);
+      float F = fresnel_dielectric(dot(wo, wm), eta);
+      Vec3 wr = reflect(wo, wm);
+      if (wr.z > 0) sum += F * g.G(wo, wr) / g.G1(wo);
+      Vec3 wt;
+      if (F < 1 && refract(wo, wm, eta, nullptr, &wt) && wt.z < 0) sum += (1 - F) * g.G(wo, wt) / g.G1(wo);
     }
   return float(sum / (kSamples * kSamples));
 }
@@ -78,6 +100,14 @@ Tables build_tables() {
       for (int j = 0; j < kD; ++j)
         for (int k = 0; k < kD; ++k)
           t.D_ss[(i * kD + j) * kD + k] = albedo(float(i) / (kD - 1), mu_at(j, kD), eta_at(k), true);
+    t.G_out.resize(kD * kD * kD);
+    t.G_in.resize(kD * kD * kD);
+    for (int i = 0; i < kD; ++i)
+      for (int j = 0; j < kD; ++j)
+        for (int k = 0; k < kD; ++k) {
+          t.G_out[(i * kD + j) * kD + k] = glass_albedo(float(i) / (kD - 1), mu_at(j, kD), eta_at(k));
+          t.G_in[(i * kD + j) * kD + k] = glass_albedo(float(i) / (kD - 1), mu_at(j, kD), 1 / eta_at(k));
+        }
   }
   return t;
 }
@@ -140,6 +170,21 @@ float dielectric_specular_albedo(float roughness, float mu, float eta, bool ms) 
         v += at(i + di, j + dj, k + dk) * (di ? a : 1 - a) * (dj ? b : 1 - b) * (dk ? c : 1 - c);
   if (ms) v *= multiscatter_factor(roughness, mu, Color(dielectric_fresnel_average(eta))).x;
   return clampf(v, 0, 1);
+}
+
+float glass_multiscatter_factor(float roughness, float mu, float eta, bool inside) {
+  const Tables& t = tables();
+  const std::vector<float>& v = inside ? t.G_in : t.G_out;
+  float z = std::sqrt(std::fabs(eta - 1) / (eta + 1)) / 0.9f;
+  float fx = clampf(roughness, 0, 1) * (kD - 1), fy = clampf(mu, 0, 1) * (kD - 1), fz = clampf(z, 0, 1) * (kD - 1);
+  int i = std::min(kD - 2, int(fx)), j = std::min(kD - 2, int(fy)), k = std::min(kD - 2, int(fz));
+  float a = fx - i, b = fy - j, c = fz - k;
+  float E = 0;
+  for (int di = 0; di < 2; ++di)
+    for (int dj = 0; dj < 2; ++dj)
+      for (int dk = 0; dk < 2; ++dk)
+        E += v[((i + di) * kD + j + dj) * kD + k + dk] * (di ? a : 1 - a) * (dj ? b : 1 - b) * (dk ? c : 1 - c);
+  return 1 / std::max(E, 0.05f);
 }
 
 Color tinted_specular_albedo(const Color& tint, float roughness, float mu, float eta, bool ms) {

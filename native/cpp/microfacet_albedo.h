@@ -16,6 +16,9 @@ float dielectric_specular_albedo(float roughness, float mu, float eta, bool ms);
 // Albedo of the Principled specular layer with F0 tinted (tinted_fresnel), per channel:
 // E_t = F0t E1 + (1 - F0t) (E_d - F0 E1) / (1 - F0), E1 = albedo with F = 1, E_d = dielectric albedo.
 Color tinted_specular_albedo(const Color& tint, float roughness, float mu, float eta, bool ms);
+// Rough glass (Cycles' Multiscatter GGX glass): 1 / albedo of the reflection + refraction lobe
+// seen from outside (eta) or inside (the lobe's 1 / eta).
+float glass_multiscatter_factor(float roughness, float mu, float eta, bool inside);
 // The compensation factor applied to a single-scattering lobe (1 when roughness is 0).
 Color multiscatter_factor(float roughness, float mu, const Color& F_avg);
 

@@ -26,7 +26,8 @@ inline void shade_surface(const Scene& scene, const SurfacePoint& sp, const Vec3
   b->ng = sp.ng;
   if (!mat.needs_graph() || sp.inst < 0) {  // inst < 0: a stored point without its hit record
     b->frame = Frame(sp.ns);
-    build_bsdf(side, std::fabs(dot(wo, sp.ns)), b);
+    float c = dot(wo, sp.ns);
+    build_bsdf(side, std::fabs(c), b, c < 0);
     out->emission = side.emission;
     out->transparency = side.transparency;
     return;
@@ -63,7 +64,8 @@ inline void shade_surface(const Scene& scene, const SurfacePoint& sp, const Vec3
     }
     break;
   }
-  build_bsdf(ss.closures, ss.n, std::fabs(dot(wo, ns)), b);
+  float cos_wo = dot(wo, ns);
+  build_bsdf(ss.closures, ss.n, std::fabs(cos_wo), b, cos_wo < 0);
   out->emission = ss.emission;
   out->transparency = ss.transparency;
 }
