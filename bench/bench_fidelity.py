@@ -19,7 +19,7 @@ import bpy  # noqa: E402
 import numpy as np  # noqa: E402
 
 import addon  # noqa: E402
-from common import RESULTS, machine, md_table  # noqa: E402
+from common import machine, md_table, write_report  # noqa: E402
 
 
 def main():
@@ -85,10 +85,7 @@ def main():
           "Bonferroni-corrected 1 % bound.\n",
           md_table(["scene / feature", "mean difference % (R / G / B)", "blocks failing"], rows),
           f"\nRerun: `build/venv313/bin/python bench/bench_fidelity.py --seeds {seeds} --spp {spp}`\n"]
-    os.makedirs(RESULTS, exist_ok=True)
-    with open(os.path.join(RESULTS, "fidelity.md"), "w") as f:
-        f.write("\n".join(md))
-    print("\n".join(md))
+    write_report("fidelity", md)
     addon.unregister()
     os._exit(0)
 

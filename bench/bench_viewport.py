@@ -17,7 +17,7 @@ import bpy
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
-from common import RESULTS, ROOT, machine, md_table  # noqa: E402
+from common import ROOT, machine, md_table, write_report  # noqa: E402
 
 sys.path.insert(0, ROOT)
 import addon  # noqa: E402
@@ -147,10 +147,7 @@ def main():
           "\nTargets (issue 5): first updated frame < 100 ms after a camera or material change, "
           "< 150 ms after a transform edit, on the 1M-triangle scene.\n",
           f"\nRerun: `build/venv313/bin/python bench/bench_viewport.py --reps {reps}`\n"]
-    os.makedirs(RESULTS, exist_ok=True)
-    with open(os.path.join(RESULTS, "viewport.md"), "w") as f:
-        f.write("\n".join(md))
-    print("\n".join(md))
+    write_report("viewport", md)
     addon.unregister()
     os._exit(0)
 

@@ -48,6 +48,14 @@ def bounce_sets(n):
     return [f"max_bounces={n}", f"diffuse_bounces={n}", f"glossy_bounces={n}", f"transmission_bounces={n}"]
 
 
+def write_report(name, md):
+    """bench/results/<name>.md from a list of markdown blocks, echoed to stdout."""
+    os.makedirs(RESULTS, exist_ok=True)
+    with open(os.path.join(RESULTS, name + ".md"), "w") as f:
+        f.write("\n".join(md))
+    print("\n".join(md))
+
+
 def md_table(header, rows):
     out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for r in rows:

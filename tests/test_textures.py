@@ -34,10 +34,7 @@ def flat_view(scene, size=64):
     scene.vxpg.use_guiding = False
     me = bpy.data.meshes.new("Quad")
     me.from_pydata([(-1, -1, 0), (1, -1, 0), (1, 1, 0), (-1, 1, 0)], [], [(0, 1, 2, 3)])
-    uv = me.uv_layers.new(name="UVMap")
-    for i, (u, v) in enumerate([(0, 0), (1, 0), (1, 1), (0, 1)]):
-        uv.data[i].uv = (u, v)
-    ob = bpy.data.objects.new("Quad", me)
+    ob = msb.add_uvs(bpy.data.objects.new("Quad", me))
     scene.collection.objects.link(ob)
     return ob
 
@@ -239,9 +236,7 @@ def textured_principled(scene):
     nt.links.new(sep.outputs["Red"], mr.inputs["Value"])
     nt.links.new(mr.outputs[0], bsdf.inputs["Roughness"])
     fl = msb.quad("Floor", (-2, -2, 0), (2, -2, 0), (2, 2, 0), (-2, 2, 0), floor_m)
-    uv = fl.data.uv_layers.new(name="UVMap")
-    for i, (a, b) in enumerate([(0, 0), (1, 0), (1, 1), (0, 1)]):
-        uv.data[i].uv = (a, b)
+    msb.add_uvs(fl)
     wall = msb.material("Wall", "diffuse", color=(0.7, 0.7, 0.7))
     wn = wall.node_tree
     grad = wn.nodes.new("ShaderNodeTexGradient")
@@ -282,9 +277,7 @@ def normal_mapped(scene):
     nt.links.new(tex.outputs["Color"], nm.inputs["Color"])
     nt.links.new(nm.outputs["Normal"], nt.nodes["Principled BSDF"].inputs["Normal"])
     fl = msb.quad("Floor", (-2, -2, 0), (2, -2, 0), (2, 2, 0), (-2, 2, 0), m)
-    uv = fl.data.uv_layers.new(name="UVMap")
-    for i, (a_, b_) in enumerate([(0, 0), (1, 0), (1, 1), (0, 1)]):
-        uv.data[i].uv = (a_, b_)
+    msb.add_uvs(fl)
 
 
 def test_normal_map_matches_cycles():

@@ -101,6 +101,14 @@ def box(name, lo, hi, mat, rot_z=0.0, pivot=None):
     return mesh_object(name, v, f, mat)
 
 
+def add_uvs(ob, uvs=((0, 0), (1, 0), (1, 1), (0, 1)), name="UVMap"):
+    """A UV layer with one (u, v) per face corner (a quad's 4 corners by default)."""
+    layer = ob.data.uv_layers.new(name=name)
+    for i, uv in enumerate(uvs):
+        layer.data[i].uv = uv
+    return ob
+
+
 def quad(name, p0, p1, p2, p3, mat):
     return mesh_object(name, [p0, p1, p2, p3], [(0, 1, 2, 3)], mat)
 
@@ -370,9 +378,7 @@ def interior():
     fn.links.new(sep.outputs["Red"], mr.inputs["Value"])
     fn.links.new(mr.outputs[0], fn.nodes["Principled BSDF"].inputs["Roughness"])
     fl = quad("Floor", (-3, -2.5, 0), (3, -2.5, 0), (3, 2.5, 0), (-3, 2.5, 0), floor)
-    uv = fl.data.uv_layers.new(name="UVMap")
-    for i, (a, b) in enumerate([(0, 0), (1.2, 0), (1.2, 1), (0, 1)]):
-        uv.data[i].uv = (a, b)
+    add_uvs(fl, ((0, 0), (1.2, 0), (1.2, 1), (0, 1)))
     quad("Ceiling", (-3, -2.5, 3), (-3, 2.5, 3), (3, 2.5, 3), (3, -2.5, 3), wall)
     quad("WallBack", (-3, 2.5, 0), (3, 2.5, 0), (3, 2.5, 3), (-3, 2.5, 3), wall)
     quad("WallFront", (-3, -2.5, 0), (-3, -2.5, 3), (3, -2.5, 3), (3, -2.5, 0), wall)
@@ -409,9 +415,7 @@ def interior():
     ln.links.new(lt.outputs["Color"], ln.nodes["Principled BSDF"].inputs["Base Color"])
     ln.links.new(lt.outputs["Alpha"], ln.nodes["Principled BSDF"].inputs["Alpha"])
     card = quad("LeafCard", (2.0, -0.8, 1.4), (2.0, 0.8, 1.4), (2.0, 0.8, 2.2), (2.0, -0.8, 2.2), leaf)
-    cuv = card.data.uv_layers.new(name="UVMap")
-    for i, (a, b) in enumerate([(0, 0), (1, 0), (1, 1), (0, 1)]):
-        cuv.data[i].uv = (a, b)
+    add_uvs(card)
     cam = camera((-2.5, -1.8, 1.5), (0.1, 0.0, 1.0), lens=35)
     cam.data.dof.use_dof = True
     cam.data.dof.focus_object = sphere

@@ -13,7 +13,7 @@ import os
 
 import numpy as np
 
-from .images import _LINEAR_EXACT, _SRGB_EXACT, _is_linear_name, srgb_to_linear
+from .images import _LINEAR_EXACT, _SRGB_EXACT, _SRGB_LUT, MISSING_RGBA, _is_linear_name
 
 
 
@@ -24,17 +24,16 @@ def decode_table(colorspace):
     if colorspace in _LINEAR_EXACT:
         return codes.astype(np.float32), False
     if colorspace in _SRGB_EXACT:
-        return srgb_to_linear(codes), False
+        return _SRGB_LUT, False
     # Other gamuts / display / log spaces need Blender's OCIO, which its Python API does not expose.
     if _is_linear_name(colorspace):
         return codes.astype(np.float32), True
-    return srgb_to_linear(codes), True
+    return _SRGB_LUT, True
 
 
 class TextureTable:
     """bpy Image -> native image id (one export per image and alpha mode)."""
 
-    MISSING = (1.0, 0.0, 1.0, 1.0)  # Cycles' missing-texture magenta
 
     NATIVE_FORMATS = ('.png', '.bmp', '.tga')
 
@@ -119,7 +118,7 @@ class TextureTable:
     def _missing(self, image, owner, why, into=None):
         self._report.warn(("image", image.name), f"VXPG: image '{image.name}' (used by '{owner}') {why}; "
                           "rendering it magenta")
-        px = np.array(self.MISSING, dtype=np.float32).reshape(1, 1, 4)
+        px = np.array(MISSING_RGBA, dtype=np.float32).reshape(1, 1, 4)
         return self._add(px, into=into)
 
     def _export(self, image, owner, into=None):

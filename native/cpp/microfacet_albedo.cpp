@@ -24,24 +24,44 @@ inline float eta_at(int k) {  // Cycles' parametrisation z = sqrt(|eta - 1| / (e
   return (1 + z2) / (1 - z2);
 }
 
-// Single-scattering albedo with Fresnel F(cos wo.wm) (Fresnel == nullptr: F = 1).
-float albedo(float rough, float mu, float eta, bool fresnel) {
-  float alpha = roughness_to_alpha(rough);
-  if (alpha < kSingularAlpha) return fresnel ? fresnel_dielectric(mu, eta) : 1.0f;
+// Cycles' table coordinate for the IOR, scaled to [0, 1] over our z range [0, 0.9].
+inline float eta_coordinate(float eta) { return std::sqrt(std::fabs(eta - 1) / (eta + 1)) / 0.9f; }
+
+// Mean over stratified visible-normal samples of weight(g, wo, wm): the albedo estimators below.
+template <class Weight>
+float vndf_mean(float alpha, float mu, Weight weight) {
   GGX g(alpha);
   Vec3 wo(safe_sqrt(1 - mu * mu), 0, mu);
   double sum = 0;
   for (int a = 0; a < kSamples; ++a)
     for (int b = 0; b < kSamples; ++b) {
       Vec2 u{(a + 0.5f) / kSamples, (b + 0.5f) / kSamples};
-      Vec3 wm = g.sample_wm(wo, u);
-      Vec3 wi = reflect(wo, wm);
-      if (wi.z <= 0) continue;
-      float w = g.G(wo, wi) / g.G1(wo);  // f cos / pdf of VNDF sampling, F = 1
-      if (fresnel) w *= fresnel_dielectric(dot(wo, wm), eta);
-      sum += w;
+      sum += weight(g, wo, g.sample_wm(wo, u));
     }
   return float(sum / (kSamples * kSamples));
+}
+
+// 2 int f(mu) mu dmu by midpoint quadrature with m points (cosine-weighted hemispherical average).
+template <class F>
+float cosine_average(int m, F f) {
+  double sum = 0;
+  for (int j = 0; j < m; ++j) {
+    float mu = (j + 0.5f) / m;
+    sum += 2 * f(mu) * mu / m;
+  }
+  return float(sum);
+}
+
+// Single-scattering albedo of GGX reflection, with dielectric Fresnel F(cos wo.wm) or F = 1.
+float albedo(float rough, float mu, float eta, bool fresnel) {
+  float alpha = roughness_to_alpha(rough);
+  if (alpha < kSingularAlpha) return fresnel ? fresnel_dielectric(mu, eta) : 1.0f;
+  return vndf_mean(alpha, mu, [&](const GGX& g, const Vec3& wo, const Vec3& wm) {
+    Vec3 wi = reflect(wo, wm);
+    if (wi.z <= 0) return 0.0f;
+    float w = g.G(wo, wi) / g.G1(wo);  // f cos / pdf of VNDF sampling, F = 1
+    return fresnel ? w * fresnel_dielectric(dot(wo, wm), eta) : w;
+  });
 }
 
 // Single-scattering albedo of the rough dielectric lobe (reflection and refraction, as
@@ -49,20 +69,13 @@ float albedo(float rough, float mu, float eta, bool fresnel) {
 float glass_albedo(float rough, float mu, float eta) {
   float alpha = roughness_to_alpha(rough);
   if (alpha < kSingularAlpha) return 1.0f;
-  GGX g(alpha);
-  Vec3 wo(safe_sqrt(1 - mu * mu), 0, mu);
-  double sum = 0;
-  for (int a = 0; a < kSamples; ++a)
-    for (int b = 0; b < kSamples; ++b) {
-      Vec2 u{(a + 0.5f) / kSamples, (b + 0.5f) / kSamples};
-      Vec3 wm = g.sample_wm(wo, u);
-      float F = fresnel_dielectric(dot(wo, wm), eta);
-      Vec3 wr = reflect(wo, wm);
-      if (wr.z > 0) sum += F * g.G(wo, wr) / g.G1(wo);
-      Vec3 wt;
-      if (F < 1 && refract(wo, wm, eta, nullptr, &wt) && wt.z < 0) sum += (1 - F) * g.G(wo, wt) / g.G1(wo);
-    }
-  return float(sum / (kSamples * kSamples));
+  return vndf_mean(alpha, mu, [&](const GGX& g, const Vec3& wo, const Vec3& wm) {
+    float F = fresnel_dielectric(dot(wo, wm), eta), w = 0;
+    Vec3 wr = reflect(wo, wm), wt;
+    if (wr.z > 0) w += F * g.G(wo, wr) / g.G1(wo);
+    if (F < 1 && refract(wo, wm, eta, nullptr, &wt) && wt.z < 0) w += (1 - F) * g.G(wo, wt) / g.G1(wo);
+    return w;
+  });
 }
 
 Tables build_tables() {
@@ -72,28 +85,13 @@ Tables build_tables() {
     t.E_avg.resize(kN);
     for (int i = 0; i < kN; ++i) {
       float r = float(i) / (kN - 1);
-      double avg = 0;
-      for (int j = 0; j < kN; ++j) {
-        float e = albedo(r, mu_at(j, kN), 1, false);
-        t.E[i * kN + j] = e;
-      }
-      const int M = 64;  // E_avg by midpoint quadrature over mu
-      for (int j = 0; j < M; ++j) {
-        float mu = (j + 0.5f) / M;
-        avg += 2 * albedo(r, mu, 1, false) * mu / M;
-      }
-      t.E_avg[i] = float(avg);
+      for (int j = 0; j < kN; ++j) t.E[i * kN + j] = albedo(r, mu_at(j, kN), 1, false);
+      t.E_avg[i] = cosine_average(64, [&](float mu) { return albedo(r, mu, 1, false); });
     }
     t.F_avg.resize(kF);
     for (int k = 0; k < kF; ++k) {
       float z = 0.9f * float(k) / (kF - 1), z2 = z * z, eta = (1 + z2) / (1 - z2);
-      double sum = 0;
-      const int M = 128;
-      for (int j = 0; j < M; ++j) {
-        float mu = (j + 0.5f) / M;
-        sum += 2 * fresnel_dielectric(mu, eta) * mu / M;
-      }
-      t.F_avg[k] = float(sum);
+      t.F_avg[k] = cosine_average(128, [&](float mu) { return fresnel_dielectric(mu, eta); });
     }
     t.D_ss.resize(kD * kD * kD);
     for (int i = 0; i < kD; ++i)
@@ -126,6 +124,18 @@ inline float lerp1(const std::vector<float>& v, int n, float x) {
   return v[i] * (1 - a) + v[i + 1] * a;
 }
 
+// Trilinear lookup in a kD^3 (roughness, mu, IOR coordinate) table.
+inline float lerp3(const std::vector<float>& v, float x, float y, float z) {
+  float fx = clampf(x, 0, 1) * (kD - 1), fy = clampf(y, 0, 1) * (kD - 1), fz = clampf(z, 0, 1) * (kD - 1);
+  int i = std::min(kD - 2, int(fx)), j = std::min(kD - 2, int(fy)), k = std::min(kD - 2, int(fz));
+  float a = fx - i, b = fy - j, c = fz - k, out = 0;
+  for (int di = 0; di < 2; ++di)
+    for (int dj = 0; dj < 2; ++dj)
+      for (int dk = 0; dk < 2; ++dk)
+        out += v[((i + di) * kD + j + dj) * kD + k + dk] * (di ? a : 1 - a) * (dj ? b : 1 - b) * (dk ? c : 1 - c);
+  return out;
+}
+
 inline float lerp2(const std::vector<float>& v, int n, float x, float y) {
   float fx = clampf(x, 0, 1) * (n - 1), fy = clampf(y, 0, 1) * (n - 1);
   int i = std::min(n - 2, int(fx)), j = std::min(n - 2, int(fy));
@@ -139,10 +149,7 @@ inline float lerp2(const std::vector<float>& v, int n, float x, float y) {
 float ggx_albedo(float roughness, float mu) { return lerp2(tables().E, kN, roughness, mu); }
 float ggx_average_albedo(float roughness) { return lerp1(tables().E_avg, kN, roughness); }
 
-float dielectric_fresnel_average(float eta) {
-  float z = std::sqrt(std::fabs(eta - 1) / (eta + 1)) / 0.9f;
-  return lerp1(tables().F_avg, kF, z);
-}
+float dielectric_fresnel_average(float eta) { return lerp1(tables().F_avg, kF, eta_coordinate(eta)); }
 
 Color multiscatter_factor(float roughness, float mu, const Color& F_avg) {
   float E = std::max(1e-4f, ggx_albedo(roughness, mu)), E_avg = ggx_average_albedo(roughness);
@@ -157,33 +164,14 @@ Color multiscatter_factor(float roughness, float mu, const Color& F_avg) {
 }
 
 float dielectric_specular_albedo(float roughness, float mu, float eta, bool ms) {
-  const Tables& t = tables();
-  float z = std::sqrt(std::fabs(eta - 1) / (eta + 1)) / 0.9f;
-  float fx = clampf(roughness, 0, 1) * (kD - 1), fy = clampf(mu, 0, 1) * (kD - 1), fz = clampf(z, 0, 1) * (kD - 1);
-  int i = std::min(kD - 2, int(fx)), j = std::min(kD - 2, int(fy)), k = std::min(kD - 2, int(fz));
-  float a = fx - i, b = fy - j, c = fz - k;
-  auto at = [&](int ii, int jj, int kk) { return t.D_ss[(ii * kD + jj) * kD + kk]; };
-  float v = 0;
-  for (int di = 0; di < 2; ++di)
-    for (int dj = 0; dj < 2; ++dj)
-      for (int dk = 0; dk < 2; ++dk)
-        v += at(i + di, j + dj, k + dk) * (di ? a : 1 - a) * (dj ? b : 1 - b) * (dk ? c : 1 - c);
+  float v = lerp3(tables().D_ss, roughness, mu, eta_coordinate(eta));
   if (ms) v *= multiscatter_factor(roughness, mu, Color(dielectric_fresnel_average(eta))).x;
   return clampf(v, 0, 1);
 }
 
 float glass_multiscatter_factor(float roughness, float mu, float eta, bool inside) {
   const Tables& t = tables();
-  const std::vector<float>& v = inside ? t.G_in : t.G_out;
-  float z = std::sqrt(std::fabs(eta - 1) / (eta + 1)) / 0.9f;
-  float fx = clampf(roughness, 0, 1) * (kD - 1), fy = clampf(mu, 0, 1) * (kD - 1), fz = clampf(z, 0, 1) * (kD - 1);
-  int i = std::min(kD - 2, int(fx)), j = std::min(kD - 2, int(fy)), k = std::min(kD - 2, int(fz));
-  float a = fx - i, b = fy - j, c = fz - k;
-  float E = 0;
-  for (int di = 0; di < 2; ++di)
-    for (int dj = 0; dj < 2; ++dj)
-      for (int dk = 0; dk < 2; ++dk)
-        E += v[((i + di) * kD + j + dj) * kD + k + dk] * (di ? a : 1 - a) * (dj ? b : 1 - b) * (dk ? c : 1 - c);
+  float E = lerp3(inside ? t.G_in : t.G_out, roughness, mu, eta_coordinate(eta));
   return 1 / std::max(E, 0.05f);
 }
 

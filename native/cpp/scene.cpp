@@ -285,9 +285,45 @@ void Scene::commit() {
     ++geometry_version_;
   }
   if (lights_dirty_) build_lights();
+  bump_eps_ = 2e-5f * length(bmax_ - bmin_) + 1e-7f;  // Bump's finite-difference step, per scene size
   top_dirty_ = lights_dirty_ = false;
   committed_ = true;
   build_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// Instance of mesh m's prototype BVH (built on first use) in the top level, with its transform
+// (or its motion steps); grows the scene bounds by the prototype's bounds at every step.
+unsigned Scene::attach_instance(const Instance& in, Mesh& m) {
+  if (!m.proto) {
+    m.proto = rtcNewScene(device_);
+    rtcSetSceneBuildQuality(m.proto, quality_for(m.num_tris));
+    RTCGeometry g = make_triangles(device_, m.P.data(), m.num_verts, m.tri.data(), m.num_tris);
+    rtcAttachGeometry(m.proto, g);
+    rtcReleaseGeometry(g);
+    rtcCommitScene(m.proto);
+  }
+  RTCGeometry g = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_INSTANCE);
+  rtcSetGeometryInstancedScene(g, m.proto);
+  if (in.motion.empty()) {
+    rtcSetGeometryTransform(g, 0, RTC_FORMAT_FLOAT3X4_ROW_MAJOR, in.xf.m);
+  } else {
+    rtcSetGeometryTimeStepCount(g, unsigned(in.motion.size()));
+    for (size_t st = 0; st < in.motion.size(); ++st)
+      rtcSetGeometryTransform(g, unsigned(st), RTC_FORMAT_FLOAT3X4_ROW_MAJOR, in.motion[st].m);
+  }
+  rtcCommitGeometry(g);
+  unsigned gid = rtcAttachGeometry(top_, g);
+  rtcReleaseGeometry(g);
+  RTCBounds b;
+  rtcGetSceneBounds(m.proto, &b);
+  for (size_t st = 0; st < std::max<size_t>(1, in.motion.size()); ++st) {
+    const Xform& x = in.motion.empty() ? in.xf : in.motion[st];
+    for (int c = 0; c < 8; ++c) {
+      Vec3 q = x.point(Vec3(c & 1 ? b.upper_x : b.lower_x, c & 2 ? b.upper_y : b.lower_y, c & 4 ? b.upper_z : b.lower_z));
+      if (is_finite(q)) { bmin_ = vmin(bmin_, q); bmax_ = vmax(bmax_, q); }
+    }
+  }
+  return gid;
 }
 
 void Scene::build_dynamic() {
@@ -305,32 +341,7 @@ void Scene::build_dynamic() {
     in.flattened = false;
     in.Pw.clear();
     if (m.num_tris == 0) continue;
-    if (!m.proto) {
-      m.proto = rtcNewScene(device_);
-      rtcSetSceneBuildQuality(m.proto, quality_for(m.num_tris));
-      RTCGeometry g = make_triangles(device_, m.P.data(), m.num_verts, m.tri.data(), m.num_tris);
-      rtcAttachGeometry(m.proto, g);
-      rtcReleaseGeometry(g);
-      rtcCommitScene(m.proto);
-    }
-    RTCGeometry g = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_INSTANCE);
-    rtcSetGeometryInstancedScene(g, m.proto);
-    if (in.motion.empty()) {
-      rtcSetGeometryTransform(g, 0, RTC_FORMAT_FLOAT3X4_ROW_MAJOR, in.xf.m);
-    } else {
-      rtcSetGeometryTimeStepCount(g, unsigned(in.motion.size()));
-      for (size_t st = 0; st < in.motion.size(); ++st)
-        rtcSetGeometryTransform(g, unsigned(st), RTC_FORMAT_FLOAT3X4_ROW_MAJOR, in.motion[st].m);
-    }
-    rtcCommitGeometry(g);
-    unsigned gid = rtcAttachGeometry(top_, g);
-    rtcReleaseGeometry(g);
-    RTCBounds b;
-    rtcGetSceneBounds(m.proto, &b);
-    for (int c = 0; c < 8; ++c) {
-      Vec3 q = in.xf.point(Vec3(c & 1 ? b.upper_x : b.lower_x, c & 2 ? b.upper_y : b.lower_y, c & 4 ? b.upper_z : b.lower_z));
-      if (is_finite(q)) { bmin_ = vmin(bmin_, q); bmax_ = vmax(bmax_, q); }
-    }
+    unsigned gid = attach_instance(in, m);
     if (geom_to_inst_.size() <= gid) geom_to_inst_.resize(gid + 1, -1);
     geom_to_inst_[gid] = int(ii);
   }
@@ -358,34 +369,7 @@ void Scene::build_static() {
       gid = rtcAttachGeometry(top_, g);
       rtcReleaseGeometry(g);
     } else {
-      if (!m.proto) {
-        m.proto = rtcNewScene(device_);
-        RTCGeometry g = make_triangles(device_, m.P.data(), m.num_verts, m.tri.data(), m.num_tris);
-        rtcAttachGeometry(m.proto, g);
-        rtcReleaseGeometry(g);
-        rtcCommitScene(m.proto);
-      }
-      RTCGeometry g = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_INSTANCE);
-      rtcSetGeometryInstancedScene(g, m.proto);
-      if (in.motion.empty()) {
-        rtcSetGeometryTransform(g, 0, RTC_FORMAT_FLOAT3X4_ROW_MAJOR, in.xf.m);
-      } else {
-        rtcSetGeometryTimeStepCount(g, unsigned(in.motion.size()));
-        for (size_t st = 0; st < in.motion.size(); ++st)
-          rtcSetGeometryTransform(g, unsigned(st), RTC_FORMAT_FLOAT3X4_ROW_MAJOR, in.motion[st].m);
-      }
-      rtcCommitGeometry(g);
-      gid = rtcAttachGeometry(top_, g);
-      rtcReleaseGeometry(g);
-      RTCBounds b;
-      rtcGetSceneBounds(m.proto, &b);
-      for (size_t st = 0; st < std::max<size_t>(1, in.motion.size()); ++st) {
-        const Xform& x = in.motion.empty() ? in.xf : in.motion[st];
-        for (int c = 0; c < 8; ++c) {
-          Vec3 q = x.point(Vec3(c & 1 ? b.upper_x : b.lower_x, c & 2 ? b.upper_y : b.lower_y, c & 4 ? b.upper_z : b.lower_z));
-          if (is_finite(q)) { bmin_ = vmin(bmin_, q); bmax_ = vmax(bmax_, q); }
-        }
-      }
+      gid = attach_instance(in, m);
     }
     if (geom_to_inst_.size() <= gid) geom_to_inst_.resize(gid + 1, -1);
     geom_to_inst_[gid] = int(ii);
@@ -599,7 +583,7 @@ void Scene::shade_context(const SurfacePoint& sp, const Vec3& wo, ShadeContext* 
   ctx->gen = (ctx->Pobj - lo) / (m.texspace_size * 2.0f);
   ctx->mesh = &m;
   ctx->inst = &in;
-  ctx->bump_eps = 2e-5f * length(bmax_ - bmin_) + 1e-7f;
+  ctx->bump_eps = bump_eps_;
   ctx->prim = sp.prim;
   ctx->b1 = sp.b1;
   ctx->b2 = sp.b2;

@@ -138,6 +138,7 @@ class Scene {
   void check_editable() const;
   void build_static();
   void build_dynamic();
+  unsigned attach_instance(const Instance& in, Mesh& m);
   void build_lights();
   RTCDevice device_ = nullptr;
   RTCScene top_ = nullptr;
@@ -148,6 +149,7 @@ class Scene {
   std::vector<std::unique_ptr<ImageTexture>> images_;
   bool has_transparency_ = false;
   bool has_motion_ = false;
+  float bump_eps_ = 1e-4f;
   std::vector<Light> user_lights_, lights_;
   std::vector<int> analytic_, infinite_;
   LightSampler sampler_;
