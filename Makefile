@@ -7,10 +7,13 @@ PY313 ?= $(shell PYENV_VERSION=3.13.0 pyenv which python 2>/dev/null || command 
 PY311 ?= $(shell PYENV_VERSION=3.11.7 pyenv which python 2>/dev/null || command -v python3.11)
 V313 := build/venv313
 V311 := build/venv311
+# bpy 4.2, the oldest Blender the manifest claims: sample files are saved and opened with it
+V42 := build/venv42
 REQS := numpy pytest OpenEXR==3.5.3 scikit-build-core==1.2.0 nanobind==3.1.0 auditwheel==6.8.2 patchelf==0.19.3.0 \
         ninja scipy pillow matplotlib
 BPY313 := bpy==5.3.0
 BPY311 := bpy==4.5.15
+BPY42 := bpy==4.2.23
 VERSION := 0.1.0
 WHEEL313 := wheels/vxpg_core-$(VERSION)-cp313-cp313-manylinux_2_34_x86_64.whl
 WHEEL311 := wheels/vxpg_core-$(VERSION)-cp311-cp311-manylinux_2_34_x86_64.whl
@@ -45,6 +48,13 @@ $(V311)/.ok: | toolchain
 	$(V311)/bin/pip install -q $(BPY311) $(REQS)
 	touch $@
 
+$(V42)/.ok: | toolchain
+	@test -n "$(PY311)" || { echo "error: Python 3.11 not found (pyenv install 3.11.7 or set PY311=...)"; exit 1; }
+	$(PY311) -m venv $(V42)
+	$(V42)/bin/pip install -q --upgrade pip
+	$(V42)/bin/pip install -q $(BPY42) numpy
+	touch $@
+
 $(STB): tools/fetch_stb.sh
 	tools/fetch_stb.sh
 
@@ -71,6 +81,9 @@ build/.installed313: $(WHEEL313)
 build/.installed311: $(WHEEL311)
 	$(V311)/bin/pip install -q --force-reinstall --no-deps $(WHEEL311)
 	touch $@
+build/.installed42: $(WHEEL311) | $(V42)/.ok
+	$(V42)/bin/pip install -q --force-reinstall --no-deps $(WHEEL311)
+	touch $@
 
 demo: build/.installed313
 	$(V313)/bin/python tools/vxpg_render.py sample_blends/door_ajar.blend --out build/demo/door_ajar.exr
@@ -82,22 +95,22 @@ render: build/.installed313
 # The extension zip needs both wheels; tests build it too (tests/test_extension.py).
 extension: $(WHEEL313) $(WHEEL311) | $(V313)/.ok
 	mkdir -p dist
-	$(V313)/bin/python $$($(V313)/bin/python -c "import bpy,os;print(os.path.join(os.path.dirname(bpy.__file__),'5.3','scripts','addons_core','bl_pkg','cli','blender_ext.py'))") \
-	  build --source-dir . --output-dir dist
+	$(V313)/bin/python tools/blender_ext_cli.py build --source-dir . --output-dir dist
 
 test: test313 test311
 
-test313: build/.installed313 $(WHEEL311)
+test313: build/.installed313 $(WHEEL311) build/.installed42
 	$(V313)/bin/python -m pytest tests -q -ra $(PYTEST_ARGS)
 
-test311: build/.installed311
+test311: build/.installed311 build/.installed42
 	$(V311)/bin/python -m pytest tests -q -ra $(PYTEST_ARGS)
 
 bench: build/.installed313
 	$(V313)/bin/python bench/bench_throughput.py
 
-sample-blends: build/.installed313
-	$(V313)/bin/python tools/make_sample_blends.py
+# Saved by the oldest supported Blender (newer versions read older files, not the reverse).
+sample-blends: build/.installed42
+	$(V42)/bin/python tools/make_sample_blends.py
 
 clean:
 	rm -rf build/dist* build/native wheels dist build/.installed*

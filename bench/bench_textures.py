@@ -295,10 +295,10 @@ def child_profile(blend, out_txt):
         ids = [scn.add_image(np.zeros((1, 1, 4), np.uint8), lut) for _ in files]
         t = time.perf_counter()
         for k, f in zip(ids, files):
-            scn.load_images([k], [f], [lut], [False], 1)
+            scn.load_images([k], [f], [lut], [False], [True], 1)
         breakdown["native_decode_1_thread"] = (time.perf_counter() - t) / len(files)
         t = time.perf_counter()
-        err = scn.load_images(ids, files, [lut] * len(files), [False] * len(files), 0)
+        err = scn.load_images(ids, files, [lut] * len(files), [False] * len(files), [True] * len(files), 0)
         breakdown["native_decode_all_threads_per_image"] = (time.perf_counter() - t) / len(files)
         breakdown["native_errors"] = [e for e in err if e]
     s = io.StringIO()

@@ -1,6 +1,8 @@
 """The distributable: build the extension zip with Blender's own CLI, validate it, check what it
 ships, then install it into a fresh Blender (subprocess, empty user resources) and render."""
 import glob
+import re
+import shlex
 import json
 import os
 import subprocess
@@ -14,6 +16,9 @@ import pytest
 import addon
 from helpers import ROOT
 
+sys.path.insert(0, os.path.join(ROOT, "tools"))
+import blender_ext_cli as blender_ext_cli_module  # noqa: E402
+
 try:
     import tomllib
 except ImportError:  # pragma: no cover  (Python < 3.11)
@@ -24,16 +29,8 @@ MANIFEST = os.path.join(ROOT, "blender_manifest.toml")
 
 
 def blender_ext_cli():
-    """Blender's extension CLI inside the bpy package: <bpy dir>/<version>/scripts/addons_core/..."""
-    rel = os.path.join("scripts", "addons_core", "bl_pkg", "cli", "blender_ext.py")
-    hits = [os.path.join(bpy.utils.system_resource('SCRIPTS'), os.path.join(*rel.split(os.sep)[1:]))]
-    d = os.path.dirname(bpy.__file__)  # after import this is <bpy dir>/<version>/scripts/modules/bpy
-    for _ in range(5):
-        hits += glob.glob(os.path.join(d, "*", rel))
-        d = os.path.dirname(d)
-    hits = [h for h in hits if os.path.isfile(h)]
-    assert hits, f"blender_ext.py not found near {bpy.__file__}"
-    return hits[0]
+    """Blender's extension CLI inside the bpy package, found by the helper `make extension` uses."""
+    return blender_ext_cli_module.find()
 
 
 def manifest():
@@ -219,3 +216,40 @@ def test_install_zip_in_fresh_blender(extension_zip, tmp_path):
     assert res["disable"] == ["FINISHED"], res
     assert "VXPG" not in res["engines_after_disable"], "disabling the extension left the engine registered"
     assert not res["scene_vxpg_after_disable"], "disabling the extension left scene.vxpg registered"
+
+
+def readme_install_commands():
+    """The shell lines of the README's "Install in Blender" code block."""
+    with open(os.path.join(ROOT, "README.md"), encoding="utf-8") as f:
+        text = f.read()
+    section = text.split("## Install in Blender", 1)[1]
+    block = re.search(r"```bash\n(.*?)```", section, re.S).group(1)
+    return [ln.split("#", 1)[0].strip() for ln in block.splitlines() if ln.strip()]
+
+
+def test_readme_make_extension_command():
+    """The README's own `make extension` line, run as a user would, writes the zip it names."""
+    lines = readme_install_commands()
+    make_lines = [ln for ln in lines if ln.startswith("make extension")]
+    assert make_lines, f"the README's install block has no `make extension` line: {lines}"
+    m = manifest()
+    zip_path = os.path.join(ROOT, "dist", f"{m['id']}-{m['version']}.zip")
+    assert any(zip_path.endswith(os.path.normpath(tok)) for ln in lines for tok in shlex.split(ln)
+               if tok.endswith(".zip")), f"the README installs a zip other than {zip_path}: {lines}"
+    if os.path.exists(zip_path):
+        os.remove(zip_path)
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "MAKEFLAGS", "MFLAGS")}
+    r = subprocess.run(["bash", "-c", make_lines[0]], cwd=ROOT, capture_output=True, text=True, timeout=300,
+                       env=env)
+    assert r.returncode == 0, f"`{make_lines[0]}` failed:\n{r.stdout[-2000:]}\n{r.stderr[-2000:]}"
+    assert os.path.isfile(zip_path), f"`{make_lines[0]}` did not write {zip_path}:\n{r.stdout[-1500:]}"
+    with zipfile.ZipFile(zip_path) as z:
+        names = z.namelist()
+    assert "blender_manifest.toml" in names and all(w.replace(os.sep, "/") in names for w in manifest_wheels())
+
+
+def test_ext_cli_helper_reports_missing_cli(monkeypatch, capsys):
+    """Where bpy ships no extension CLI the helper says so (exit 2) instead of a Python traceback."""
+    monkeypatch.setattr(blender_ext_cli_module, "REL", os.path.join("no", "such", "blender_ext.py"))
+    assert blender_ext_cli_module.main(["build"]) == 2
+    assert "was not found" in capsys.readouterr().err

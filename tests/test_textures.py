@@ -487,3 +487,52 @@ def test_native_png_decoder_matches_blender(empty_scene, tmp_path, mode):
     ref = np.rint(ref.reshape(h, w, 4) * 255).astype(np.uint8)
     got = scn.image_texels(tid)
     np.testing.assert_array_equal(got, ref)
+
+
+# -- interpolation order and kernels against Cycles --------------------------------------------
+# Cycles interpolates 8-bit sRGB texels in their stored sRGB codes and decodes after the lookup
+# (Linear = bilinear, Cubic and Smart = uniform cubic B-spline on the CPU); converting texels to
+# linear first renders every blend between texels brighter.
+
+def magnified_texture(scene, interpolation, colorspace, extension='REPEAT', scale=1.0):
+    """An 8x8 high-contrast byte texture as emission over the whole 64x64 frame (8 px per texel),
+    so the interpolated values between texel centres dominate the image."""
+    ob = flat_view(scene, size=64)
+    m, nt, em = emission_material("Interp")
+    rng = np.random.default_rng(7)
+    texels = np.zeros((8, 8, 4), np.uint8)
+    texels[..., :3] = rng.choice([0, 10, 40, 128, 200, 255], size=(8, 8, 3))
+    texels[..., 3] = 255
+    tex = nt.nodes.new("ShaderNodeTexImage")
+    tex.image = byte_image("interp8", texels, colorspace)
+    tex.interpolation = interpolation
+    tex.extension = extension
+    if scale != 1.0:  # UVs beyond [0, 1] show the extension mode at the borders
+        mapping = nt.nodes.new("ShaderNodeMapping")
+        mapping.inputs["Location"].default_value = (-(scale - 1) / 2, -(scale - 1) / 2, 0)
+        mapping.inputs["Scale"].default_value = (scale, scale, 1.0)
+        coord = nt.nodes.new("ShaderNodeTexCoord")
+        nt.links.new(coord.outputs["UV"], mapping.inputs["Vector"])
+        nt.links.new(mapping.outputs["Vector"], tex.inputs["Vector"])
+    nt.links.new(tex.outputs["Color"], em.inputs["Color"])
+    em.inputs["Strength"].default_value = 1.0
+    ob.data.materials.append(m)
+
+
+@pytest.mark.parametrize("interpolation,colorspace,extension,scale", [
+    ("Linear", "sRGB", "REPEAT", 1.0), ("Linear", "Non-Color", "REPEAT", 1.0),
+    ("Cubic", "sRGB", "REPEAT", 1.0), ("Cubic", "Non-Color", "EXTEND", 1.0), ("Smart", "sRGB", "REPEAT", 1.0),
+    ("Linear", "sRGB", "CLIP", 1.25), ("Cubic", "sRGB", "MIRROR", 1.25), ("Cubic", "sRGB", "CLIP", 1.25)])
+def test_image_interpolation_matches_cycles(empty_scene, interpolation, colorspace, extension, scale):
+    imgs = {}
+    for engine in ("VXPG", "CYCLES"):
+        bpy.ops.wm.read_homefile(use_empty=True)
+        scene = bpy.context.scene
+        magnified_texture(scene, interpolation, colorspace, extension, scale)
+        imgs[engine] = render_combined(scene, engine, samples=16, seed=1)
+    v, c = imgs["VXPG"], imgs["CYCLES"]
+    vb, cb = (x.reshape(16, 4, 16, 4, 3).mean(axis=(1, 3)) for x in (v, c))  # 4x4-pixel blocks
+    err = np.abs(vb - cb) - (0.02 * np.abs(cb) + 0.004)
+    assert (err <= 0).all(), (f"{(err > 0).sum()} of {err.size} block values differ from Cycles, worst "
+                              f"{np.abs(vb - cb).max():.4f}; image means {v.mean():.4f} vs Cycles {c.mean():.4f}")
+    assert abs(v.mean() / c.mean() - 1) < 0.005, f"image mean {v.mean():.5f} vs Cycles {c.mean():.5f}"

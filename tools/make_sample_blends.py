@@ -428,7 +428,16 @@ SCENES = {"cornell_box": cornell_box, "door_ajar": door_ajar, "glossy_spheres": 
           "instances": instances, "studio": studio, "interior": interior}
 
 
+def script_args(argv):
+    """The scene names: what follows `--` under `blender -b --python this.py -- NAMES` (Blender
+    keeps its own arguments in sys.argv), else everything after the script (plain Python)."""
+    return argv[argv.index("--") + 1:] if "--" in argv else argv[1:]
+
+
 def main(argv):
+    unknown = [a for a in argv if a not in SCENES]
+    if unknown:
+        raise SystemExit(f"error: unknown sample scene(s) {unknown}; choose from {sorted(SCENES)}")
     os.makedirs(OUT, exist_ok=True)
     sys.path.insert(0, ROOT)
     import addon
@@ -440,4 +449,4 @@ def main(argv):
 
 
 if __name__ == "__main__":
-    main([a for a in sys.argv[1:] if a != "--"])
+    main(script_args(sys.argv))

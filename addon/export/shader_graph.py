@@ -544,9 +544,8 @@ class GraphBuilder:
             else:
                 if node.projection != 'FLAT':
                     self.note(f"Image Texture '{node.name}': {node.projection.lower()} projection is rendered flat")
-                interp = {'Closest': 0, 'Linear': 1}.get(node.interpolation, 1)
-                if node.interpolation not in ('Closest', 'Linear'):
-                    self.note(f"Image Texture '{node.name}': {node.interpolation} interpolation is rendered Linear")
+                # Smart is Cubic, as in Cycles' CPU kernel (no mip-maps to choose between).
+                interp = {'Closest': 0, 'Linear': 1, 'Cubic': 2, 'Smart': 2}.get(node.interpolation, 1)
                 if img.source in ('SEQUENCE', 'MOVIE', 'TILED'):
                     self.note(f"Image Texture '{node.name}': {img.source.lower()} images use their first frame/tile")
                 vec = self.vector_input(node, 'Vector', lambda: self.uv(""))

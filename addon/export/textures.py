@@ -18,17 +18,21 @@ from .images import _LINEAR_EXACT, _SRGB_EXACT, _SRGB_LUT, MISSING_RGBA, _is_lin
 
 
 def decode_table(colorspace):
-    """(256-entry byte -> linear table, approximated?) for an 8-bit image in this colour space,
-    with the same colour-space rules as images.py (HDRI worlds)."""
-    codes = np.arange(256) / 255.0
+    """(256-entry byte -> table, approximated?, sRGB-encoded?) for an 8-bit image in this colour
+    space, with the same colour-space rules as images.py (HDRI worlds).
+
+    Like Cycles, sRGB images keep their sRGB codes (k/255) through interpolation and are decoded
+    to linear after the lookup (sRGB-encoded = True); data and linear images interpolate k/255;
+    other spaces (approximated: Blender's OCIO is not exposed to Python) are converted to linear
+    first, as Cycles converts them on load."""
+    codes = (np.arange(256) / 255.0).astype(np.float32)
     if colorspace in _LINEAR_EXACT:
-        return codes.astype(np.float32), False
+        return codes, False, False
     if colorspace in _SRGB_EXACT:
-        return _SRGB_LUT, False
-    # Other gamuts / display / log spaces need Blender's OCIO, which its Python API does not expose.
+        return codes, False, True
     if _is_linear_name(colorspace):
-        return codes.astype(np.float32), True
-    return _SRGB_LUT, True
+        return codes, True, False
+    return _SRGB_LUT, True, False
 
 
 class TextureTable:
@@ -87,16 +91,17 @@ class TextureTable:
         if not self._pending:
             return
         pending, self._pending = self._pending, []
-        luts, opaque = [], []
+        luts, opaque, encoded = [], [], []
         for tid, image, owner, source in pending:
-            lut, approx = decode_table(image.colorspace_settings.name)
+            lut, approx, srgb = decode_table(image.colorspace_settings.name)
+            encoded.append(srgb)
             if approx:
                 self._report.warn(("image-cs", image.name), f"VXPG: image '{image.name}': colour space "
                                   f"'{image.colorspace_settings.name}' is approximated")
             luts.append(lut.tolist())
             opaque.append(image.alpha_mode == 'NONE')
         errors = self._scn.load_images([p[0] for p in pending], [p[3] for p in pending], luts, opaque,
-                                       self._threads)
+                                       encoded, self._threads)
         for (tid, image, owner, source), err in zip(pending, errors):
             if err:  # e.g. a 16-bit PNG: Blender decodes it (as float)
                 self._export(image, owner, into=tid)
@@ -108,8 +113,8 @@ class TextureTable:
         """Native texel memory (export statistics)."""
         return self._scn.image_bytes
 
-    def _add(self, px, lut=None, quantize=False, into=None):
-        args = (px, lut if lut is not None else [], quantize)
+    def _add(self, px, lut=None, quantize=False, into=None, srgb_encoded=False):
+        args = (px, lut if lut is not None else [], quantize, srgb_encoded)
         if into is not None:
             self._scn.set_image(into, *args)
             return into
@@ -150,9 +155,9 @@ class TextureTable:
         cs = image.colorspace_settings.name
         if image.is_float:  # Blender linearised it by its colour space when loading it
             return self._add(np.ascontiguousarray(px, dtype=np.float32), into=into)
-        lut, approx = decode_table(cs)
+        lut, approx, srgb = decode_table(cs)
         if approx:
             self._report.warn(("image-cs", image.name), f"VXPG: image '{image.name}': colour space '{cs}' is "
                               "approximated")
         # Byte images read back as k / 255: the binding stores them as 8-bit again.
-        return self._add(np.ascontiguousarray(px), lut.tolist(), True, into)
+        return self._add(np.ascontiguousarray(px), lut.tolist(), True, into, srgb)

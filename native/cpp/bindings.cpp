@@ -347,7 +347,7 @@ Mesh mesh_from_arrays(const Arr<float>& P, const Arr<uint32_t>& tri, const nb::o
 }
 
 std::unique_ptr<ImageTexture> image_from_array(const nb::ndarray<nb::c_contig, nb::device::cpu>& px,
-                                              const std::vector<float>& lut, bool quantize) {
+                                              const std::vector<float>& lut, bool quantize, bool srgb_encoded) {
   // uint8 texels, or float32 (kept float; quantize=True: float values k/255 of a byte
   // image read through Image.pixels, stored as 8-bit without a numpy round trip).
   if (px.ndim() != 3 || px.shape(2) != 4) throw std::invalid_argument("image pixels must be (h, w, 4)");
@@ -360,6 +360,7 @@ std::unique_ptr<ImageTexture> image_from_array(const nb::ndarray<nb::c_contig, n
   if (is_u8 || quantize) {
     if (lut.size() != 256) throw std::invalid_argument("8-bit images need a 256-entry decode table");
     for (int i = 0; i < 256; ++i) img->lut[i] = lut[i];
+    img->srgb_encoded = srgb_encoded;
     img->u8.resize(n);
     if (is_u8) {
       const uint8_t* p = static_cast<const uint8_t*>(px.data());
@@ -425,25 +426,28 @@ NB_MODULE(_core, m) {
            "uvs"_a = nb::none(), "material_slots"_a = nb::none(), "uv_layers"_a = nb::none(),
            "tangents"_a = nb::none(), "texspace"_a = nb::none())
       .def("add_image",
-           [](Scene& s, nb::ndarray<nb::c_contig, nb::device::cpu> px, std::vector<float> lut, bool quantize) {
+           [](Scene& s, nb::ndarray<nb::c_contig, nb::device::cpu> px, std::vector<float> lut, bool quantize,
+              bool srgb_encoded) {
              // uint8 texels, or float32 (kept float; quantize=True: float values k/255 of a byte
              // image read through Image.pixels, stored as 8-bit without a numpy round trip).
-             return s.add_image(image_from_array(px, lut, quantize));
+             // srgb_encoded: lut maps to sRGB codes, decoded after interpolation (texture.h).
+             return s.add_image(image_from_array(px, lut, quantize, srgb_encoded));
            },
-           "pixels"_a, "lut"_a = std::vector<float>(), "quantize"_a = false)
+           "pixels"_a, "lut"_a = std::vector<float>(), "quantize"_a = false, "srgb_encoded"_a = false)
       .def("set_image",
-           [](Scene& s, int id, nb::ndarray<nb::c_contig, nb::device::cpu> px, std::vector<float> lut, bool quantize) {
-             s.replace_image(id, image_from_array(px, lut, quantize));
+           [](Scene& s, int id, nb::ndarray<nb::c_contig, nb::device::cpu> px, std::vector<float> lut, bool quantize,
+              bool srgb_encoded) {
+             s.replace_image(id, image_from_array(px, lut, quantize, srgb_encoded));
            },
-           "id"_a, "pixels"_a, "lut"_a = std::vector<float>(), "quantize"_a = false)
+           "id"_a, "pixels"_a, "lut"_a = std::vector<float>(), "quantize"_a = false, "srgb_encoded"_a = false)
       .def("load_images",
            [](Scene& s, std::vector<int> ids, nb::list sources, std::vector<std::vector<float>> luts,
-              std::vector<bool> opaque, int threads) {
+              std::vector<bool> opaque, std::vector<bool> srgb_encoded, int threads) {
              // Decode files (str) or file bytes (bytes) in parallel into the given image slots;
              // returns one error string per entry ("" = loaded).
              size_t n = ids.size();
-             if (nb::len(sources) != n || luts.size() != n || opaque.size() != n)
-               throw std::invalid_argument("load_images: one source, table and flag per id");
+             if (nb::len(sources) != n || luts.size() != n || opaque.size() != n || srgb_encoded.size() != n)
+               throw std::invalid_argument("load_images: one source, table and flags per id");
              std::vector<ImageSource> src(n);
              for (size_t i = 0; i < n; ++i) {
                nb::handle h = sources[i];
@@ -457,6 +461,7 @@ NB_MODULE(_core, m) {
                if (luts[i].size() != 256) throw std::invalid_argument("load_images: 256-entry tables");
                std::copy(luts[i].begin(), luts[i].end(), src[i].lut);
                src[i].opaque = opaque[i];
+               src[i].srgb_encoded = srgb_encoded[i];
              }
              std::vector<DecodedImage> dec;
              {
@@ -470,7 +475,7 @@ NB_MODULE(_core, m) {
              }
              return errors;
            },
-           "ids"_a, "sources"_a, "luts"_a, "opaque"_a, "threads"_a = 0)
+           "ids"_a, "sources"_a, "luts"_a, "opaque"_a, "srgb_encoded"_a, "threads"_a = 0)
       .def_prop_ro("num_images", [](const Scene& s) { return s.images().size(); })
       .def("image_texels", [](const Scene& s, int id) {  // test hook: an 8-bit image's texels (h, w, 4)
         if (id < 0 || size_t(id) >= s.images().size() || s.images()[id]->is_float)

@@ -57,6 +57,7 @@ DecodedImage decode_one(const ImageSource& src) {
   if (src.opaque)
     for (size_t i = 3; i < img->u8.size(); i += 4) img->u8[i] = 255;
   std::copy(src.lut, src.lut + 256, img->lut);
+  img->srgb_encoded = src.srgb_encoded;
   out.image = std::move(img);
   return out;
 }

@@ -12,7 +12,8 @@ namespace vxpg {
 struct ImageSource {
   std::string path;           // a file, or
   std::vector<uint8_t> data;  // the file's bytes (packed images)
-  float lut[256];             // byte -> scene linear for the colour channels
+  float lut[256];             // byte -> value interpolated for the colour channels
+  bool srgb_encoded = false;  // lut = k/255 sRGB codes, decoded after interpolation (texture.h)
   bool opaque = false;        // Blender alpha mode None: alpha = 1
 };
 

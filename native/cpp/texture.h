@@ -1,7 +1,10 @@
-// Image textures: 8-bit images stay 8-bit (a 256-entry table decodes them to scene linear, so a
-// 4K texture costs 64 MB, not 256), float images are stored as float. Lookups follow Blender's
-// Image Texture node: (u, v) in [0, 1]^2 with v = 0 at the bottom row, Closest or Linear
-// interpolation, Repeat / Extend / Clip / Mirror extension.
+// Image textures: 8-bit images stay 8-bit (a 256-entry table decodes them, so a 4K texture costs
+// 64 MB, not 256), float images are stored as float. Lookups follow Cycles' CPU kernel: (u, v) in
+// [0, 1]^2 with v = 0 at the bottom row; Closest, Linear (bilinear) or Cubic (uniform cubic
+// B-spline over 4x4 texels; Blender's Smart is Cubic too); Repeat / Extend / Clip / Mirror.
+// Like Cycles, 8-bit sRGB images are interpolated in their stored (sRGB-encoded) values and
+// decoded to linear after the lookup (`srgb_encoded`); converting texels first and interpolating
+// linear values renders blends between texels brighter than Cycles.
 #pragma once
 #include <cstdint>
 #include <vector>
@@ -9,7 +12,7 @@
 
 namespace vxpg {
 
-enum class TexInterp : uint8_t { Closest = 0, Linear = 1 };
+enum class TexInterp : uint8_t { Closest = 0, Linear = 1, Cubic = 2 };
 enum class TexExtend : uint8_t { Repeat = 0, Extend = 1, Clip = 2, Mirror = 3 };
 
 struct Rgba {
@@ -22,7 +25,8 @@ struct ImageTexture {
   bool is_float = false;
   std::vector<uint8_t> u8;   // RGBA, rows bottom-up
   std::vector<float> f32;    // RGBA, rows bottom-up
-  float lut[256];            // 8-bit colour channel -> scene linear (alpha is always linear)
+  float lut[256];            // 8-bit colour channel -> value interpolated (alpha is always linear)
+  bool srgb_encoded = false; // lut holds k/255 sRGB codes; lookup() decodes after interpolating
 
   Rgba texel(int x, int y) const {
     size_t i = 4 * (size_t(y) * width + x);
