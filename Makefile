@@ -1,6 +1,7 @@
 # VXPG — two commands do all set-up on a fresh Debian 12 machine:
 #   make demo   # builds everything, renders sample_blends/{door_ajar,interior}.blend to build/demo/*.{exr,png}
 #   make test   # builds everything, runs the tests under Blender 5.3 (Python 3.13) and 4.5 LTS (Python 3.11)
+#   make test-blender  # the extension in a real Blender binary (Debian's 4.3, chroot): CI runs it too
 SHELL := /bin/bash
 ROOT := $(CURDIR)
 PY313 ?= $(shell PYENV_VERSION=3.13.0 pyenv which python 2>/dev/null || command -v python3.13)
@@ -27,7 +28,7 @@ OUT ?= build/render/out.exr
 ARGS ?=
 PYTEST_ARGS ?=
 
-.PHONY: all demo test test313 test311 render extension bench sample-blends clean toolchain
+.PHONY: all demo test test313 test311 test-blender render extension bench sample-blends clean toolchain
 
 all: build/.installed313
 
@@ -104,6 +105,13 @@ test313: build/.installed313 $(WHEEL311) build/.installed42
 
 test311: build/.installed311 build/.installed42
 	$(V311)/bin/python -m pytest tests -q -ra $(PYTEST_ARGS)
+
+# A real Blender binary: Debian trixie's blender 4.3 in a debootstrap chroot (cached in
+# build/blender-chroot, tools/blender_chroot.sh; needs root), the zip installed by Blender's CLI,
+# blender -b renders, an animation, the Rendered viewport under Xvfb (screenshots in
+# build/test-blender/gui/).
+test-blender: extension build/.installed313
+	$(V313)/bin/python -m pytest tests_blender -q -ra $(PYTEST_ARGS)
 
 bench: build/.installed313
 	$(V313)/bin/python bench/bench_throughput.py

@@ -4,7 +4,7 @@ import traceback
 
 import bpy
 
-from . import passes
+from . import passes, viewport_redraw
 from .final_render import FinalRender
 from .viewport import ViewportSession
 from .viewport_draw import ViewportDraw
@@ -65,12 +65,10 @@ class VXPGRenderEngine(bpy.types.RenderEngine):
             if self._draw is None:
                 self._draw = ViewportDraw()
             self._draw.draw(self, depsgraph.scene, (context.region.width, context.region.height), frame)
-            st = vp.status()
-            msg = self._viewport_error or st["error"] or (
-                f"Sample {frame.samples}" if frame is not None and not frame.preview else "Rendering")
-            self.update_stats("", msg)
-            if vp.is_rendering():
-                self.tag_redraw()  # poll for the next finished pass; view_draw never waits for it
+            vp.mark_drawn(frame)
+            self.update_stats("", self._viewport_error or vp.stats_text())
+            if vp.is_rendering() or vp.needs_redraw():
+                viewport_redraw.watch()  # redraws when the next pass is published (view_draw never waits)
         except Exception as e:
             traceback.print_exc()
             self.update_stats("", f"VXPG: {e}")
@@ -84,4 +82,5 @@ def register():
 
 
 def unregister():
+    viewport_redraw.unregister()
     bpy.utils.unregister_class(VXPGRenderEngine)

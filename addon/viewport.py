@@ -12,6 +12,7 @@ dynamic scene and starts a new progressive job: one reduced-resolution unguided 
 feedback), then full-resolution guided passes up to the viewport sample limit.
 """
 import time
+import weakref
 
 from .export import camera as export_camera
 from .export.sync import SceneSync
@@ -30,6 +31,8 @@ class Frame:
 
 
 class ViewportSession:
+    live = weakref.WeakSet()  # sessions alive now (the redraw poll, the real-Blender tests)
+
     def __init__(self, threads=0):
         self.sync = SceneSync()
         self.renderer = core().InteractiveRenderer(threads)
@@ -39,7 +42,9 @@ class ViewportSession:
         self._frame = None
         self._job = 0
         self._change_time = None
+        self._drawn_version = 0
         self.errors = []
+        ViewportSession.live.add(self)
 
     # -- inputs --------------------------------------------------------------------------------
     def update(self, depsgraph, updates=None):
@@ -89,6 +94,30 @@ class ViewportSession:
             self.errors.append(st["error"])
         return st
 
+    def stats_text(self):
+        """The viewport header line: samples so far of the limit and the measured pixel-sample
+        rate (full-resolution passes), or that the navigation preview is showing."""
+        st = self.status()
+        f = self._frame
+        if st["error"]:
+            return f"VXPG: {st['error']}"
+        if f is None or f.job != self._job:
+            return "Rendering"
+        if f.preview:
+            return "Navigating (preview)"
+        limit = self._limits[1]
+        rate = st["samples_per_second"] * f.width * f.height * 1e-6
+        text = f"Sample {f.samples}/{limit}" if limit > 0 else f"Sample {f.samples}"
+        return f"{text} | {rate:.2f} Msamples/s"
+
+    def needs_redraw(self):
+        """True when a newer image than the last one drawn is waiting (the redraw poll)."""
+        return self.renderer.status()["version"] > self._drawn_version
+
+    def mark_drawn(self, frame):
+        if frame is not None:
+            self._drawn_version = max(self._drawn_version, frame.version)
+
     def is_rendering(self):
         """True while the image can still change (view_draw keeps requesting redraws)."""
         st = self.renderer.status()
@@ -117,6 +146,7 @@ class ViewportSession:
     def free(self):
         self.renderer.stop()
         self._frame = None
+        ViewportSession.live.discard(self)
 
     # -- internals -----------------------------------------------------------------------------
     def _running(self):

@@ -1,0 +1,163 @@
+"""Runs inside a real Blender GUI (under Xvfb): Rendered shading in a full-window 3D view.
+
+    blender FILE.blend --python gui_viewport.py -- OUT_DIR SAMPLES
+
+Drives the session from a bpy.app.timers state machine, as a user would act between frames:
+  1. maximise the 3D view, switch it to Rendered shading (perspective user view);
+  2. "drag": change the view rotation 12 times at ~15 Hz, recording after each change how long
+     until the engine showed a new image and whether it was the navigation-resolution preview;
+  3. camera view, fit the camera frame, wait for SAMPLES full-resolution samples;
+  4. screenshot the X screen (xwd | convert), write result.json (region and camera-frame
+     rectangles in screen pixels, the measured rate, the header text) and quit.
+Errors are written to result.json too; the log is checked for tracebacks by the test.
+"""
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+import traceback
+
+import bpy
+from bpy_extras.view3d_utils import location_3d_to_region_2d
+from mathutils import Quaternion
+
+OUT, WANT = sys.argv[sys.argv.index("--") + 1], int(sys.argv[sys.argv.index("--") + 2])
+res = {"ok": False, "drag": []}
+st = {"phase": "start", "t": time.perf_counter(), "drag_i": 0}
+
+
+def viewport_module():
+    return next(m for n, m in sys.modules.items() if n.endswith(".addon.viewport"))
+
+
+def session():
+    live = list(viewport_module().ViewportSession.live)
+    return live[0] if live else None
+
+
+def view3d():
+    win = bpy.context.window_manager.windows[0]
+    area = max((a for a in win.screen.areas if a.type == 'VIEW_3D'), key=lambda a: a.width * a.height)
+    region = next(r for r in area.regions if r.type == 'WINDOW')
+    return win, area, region, area.spaces.active
+
+
+def shoot(png):
+    subprocess.run(f"xwd -root -silent | convert xwd:- {png}", shell=True, check=True, timeout=60)
+
+
+def finish(error=None):
+    if error:
+        res["error"] = error
+    with open(os.path.join(OUT, "result.json"), "w") as f:
+        json.dump(res, f, indent=1)
+    bpy.context.preferences.view.use_save_prompt = False
+    bpy.ops.wm.quit_blender()
+    return None
+
+
+def step():
+    try:
+        return advance()
+    except Exception:
+        return finish(traceback.format_exc())
+
+
+def advance():
+    now = time.perf_counter()
+    win, area, region, space = view3d()
+    ph = st["phase"]
+    if ph == "start":
+        with bpy.context.temp_override(window=win, area=area, region=region):
+            bpy.ops.screen.screen_full_area(use_hide_panels=True)
+        st["phase"] = "shade"
+        return 0.5
+    if ph == "shade":
+        space.overlay.show_overlays = False  # the image only (grid and outlines would bias the comparison)
+        space.shading.type = 'RENDERED'
+        space.region_3d.view_perspective = 'PERSP'
+        res["region"] = [region.width, region.height]
+        st["phase"], st["t"] = "warm", now
+        return 0.2
+    if ph == "warm":  # first image of the initial view (scene export, first passes)
+        s = session()
+        if s is None or s.frame() is None or s.frame().preview:
+            if now - st["t"] > 120:
+                return finish("no viewport image within 120 s of switching to Rendered shading")
+            return 0.1
+        res["first_image_seconds"] = now - st["t"]
+        st["phase"] = "drag"
+        return 0.05
+    if ph == "drag":  # one view change per tick; the previous change's response is measured first
+        s = session()
+        if st["drag_i"] > 0:
+            f = s.frame()
+            res["drag"].append({"job_changed": f.job == s._job, "preview": bool(f.preview),
+                                "latency_s": (s.status()["first_frame_seconds"]), "size": [f.width, f.height]})
+        if st["drag_i"] >= 12:
+            st["phase"] = "camera"
+            return 0.05
+        st["drag_i"] += 1
+        rv3d = space.region_3d
+        rv3d.view_rotation = Quaternion((0, 0, 1), math.radians(2.0)) @ rv3d.view_rotation
+        area.tag_redraw()
+        return 1.0 / 15
+    if ph == "camera":
+        space.region_3d.view_perspective = 'CAMERA'
+        with bpy.context.temp_override(window=win, area=area, region=region):
+            bpy.ops.view3d.view_center_camera()
+        st["phase"], st["t"] = "converge", now
+        return 0.3
+    if ph == "converge":
+        s = session()
+        f = s.frame()
+        if f is None or f.preview or f.samples < WANT or f.job != s._job:
+            if now - st["t"] > 240:
+                return finish(f"fewer than {WANT} viewport samples after 240 s")
+            return 0.2
+        stv = s.status()
+        res["samples"] = f.samples
+        res["render_size"] = [f.width, f.height]
+        res["pixel_samples_per_second"] = stv["samples_per_second"] * f.width * f.height
+        res["passes_per_second"] = stv["samples_per_second"]
+        res["seconds_to_samples"] = now - st["t"]
+        res["header"] = s.stats_text()
+        s.renderer.set_paused(True)  # hold the image still for the screenshot
+        st["phase"] = "shoot"
+        return 0.5  # let Blender draw the final image
+    if ph == "shoot":
+        scene = bpy.context.scene
+        cam = scene.camera
+        corners = [cam.matrix_world @ v for v in cam.data.view_frame(scene=scene)]
+        pts = [location_3d_to_region_2d(region, space.region_3d, c) for c in corners]
+        xs, ys = [p.x for p in pts], [p.y for p in pts]
+        # Region coordinates are bottom-up inside the window; the window sits at the screen origin
+        # (no window manager under Xvfb). Screen rows are top-down.
+        res["window"] = [win.x, win.y, win.width, win.height]
+        res["region_origin"] = [region.x, region.y]
+        res["camera_frame_region"] = [min(xs), min(ys), max(xs), max(ys)]
+        shoot(os.path.join(OUT, "viewport.png"))
+        res["screenshot"] = os.path.join(OUT, "viewport.png")
+        # A second shot with overlays: the header text (samples, rate) as the user sees it.
+        ov = space.overlay
+        ov.show_overlays = True
+        for name in ("show_floor", "show_axis_x", "show_axis_y", "show_cursor", "show_object_origins",
+                     "show_outline_selected", "show_extras", "show_relationship_lines"):
+            if hasattr(ov, name):
+                setattr(ov, name, False)
+        ov.show_text = True
+        ov.show_stats = False
+        area.tag_redraw()
+        st["phase"] = "shoot_overlay"
+        return 0.5
+    if ph == "shoot_overlay":
+        shoot(os.path.join(OUT, "viewport_header.png"))
+        res["screenshot_header"] = os.path.join(OUT, "viewport_header.png")
+        res["ok"] = True
+        return finish()
+    return finish(f"unknown phase {ph}")
+
+
+bpy.app.timers.register(step, first_interval=1.0)
