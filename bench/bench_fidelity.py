@@ -4,7 +4,7 @@ by VXPG and Cycles in this process (same samples, several seeds); reports the re
 of the image mean per channel and how many 8x8 blocks fail the Welch test.
 Results: bench/results/fidelity.md.
 
-    build/venv313/bin/python bench/bench_fidelity.py [--seeds N] [--spp N]
+    build/venv313/bin/python bench/bench_fidelity.py [--seeds N] [--spp N] [--only LABEL-SUBSTRING]
 """
 import os
 import sys
@@ -24,6 +24,7 @@ from common import machine, md_table, write_report  # noqa: E402
 
 def main():
     seeds = int(sys.argv[sys.argv.index("--seeds") + 1]) if "--seeds" in sys.argv else 4
+    only = sys.argv[sys.argv.index("--only") + 1] if "--only" in sys.argv else None  # substring of a label
     spp = int(sys.argv[sys.argv.index("--spp") + 1]) if "--spp" in sys.argv else 32
     addon.register()
     import test_motion
@@ -60,9 +61,12 @@ def main():
              ("alpha leaf cards (transparent shadows)", test_textures.leaf_cards),
              ("motion blur (centre shutter)", lambda sc: test_motion.moving_scene(sc, 'CENTER')),
              ("interior.blend (HDRI, textures, glass, DOF)", interior)]
+    cases += [(f"8-bit sRGB checker 64² floor under an HDRI, {i}{' as emission' if e else ''}",
+               lambda sc, i=i, e=e: test_textures.checker_floor_hdri(sc, i, e))
+              for i, e in (("Linear", False), ("Closest", False), ("Cubic", False), ("Linear", True))]
     cases += [(f"Principled {k}", principled(k)) for k in test_principled.CASES]
     rows = []
-    for label, build in cases:
+    for label, build in [c for c in cases if only is None or only in c[0]]:
         imgs = {"VXPG": [], "CYCLES": []}
         for engine in imgs:
             for s in range(seeds):
@@ -84,8 +88,10 @@ def main():
           "Cycles mean - 1 per channel (R / G / B); blocks = 8x8 blocks whose Welch t exceeds the "
           "Bonferroni-corrected 1 % bound.\n",
           md_table(["scene / feature", "mean difference % (R / G / B)", "blocks failing"], rows),
-          f"\nRerun: `build/venv313/bin/python bench/bench_fidelity.py --seeds {seeds} --spp {spp}`\n"]
-    write_report("fidelity", md)
+          f"\nRerun: `build/venv313/bin/python bench/bench_fidelity.py --seeds {seeds} --spp {spp}"
+          f"{' --only ' + repr(only) if only else ''}`\n"]
+    import re
+    write_report("fidelity" if only is None else "fidelity-" + re.sub(r"\W+", "-", only).strip("-").lower(), md)
     addon.unregister()
     os._exit(0)
 

@@ -536,3 +536,41 @@ def test_image_interpolation_matches_cycles(empty_scene, interpolation, colorspa
     assert (err <= 0).all(), (f"{(err > 0).sum()} of {err.size} block values differ from Cycles, worst "
                               f"{np.abs(vb - cb).max():.4f}; image means {v.mean():.4f} vs Cycles {c.mean():.4f}")
     assert abs(v.mean() / c.mean() - 1) < 0.005, f"image mean {v.mean():.5f} vs Cycles {c.mean():.5f}"
+
+
+def checker_floor_hdri(scene, interpolation='Linear', as_emission=False):
+    """The defect report's scene: a 64x64 8-bit sRGB checker on a floor lit by an HDRI (a sky with
+    a bright sun patch), camera looking down at it (bench/bench_fidelity.py)."""
+    import test_world
+    scene.render.resolution_x = scene.render.resolution_y = 48
+    scene.render.resolution_percentage = 100
+    scene.view_settings.view_transform = 'Standard'
+    p = scene.vxpg
+    p.max_bounces = p.diffuse_bounces = p.glossy_bounces = 3
+    sky = np.zeros((32, 64, 3), np.float32) + np.array([0.4, 0.5, 0.8], np.float32)
+    sky[4:7, 20:24] = 60.0
+    test_world.hdri_world(scene, sky)
+    msb.camera((0, -3.0, 2.2), (0, 0, 0), lens=35)
+    a = np.zeros((64, 64, 4), np.uint8)
+    ys, xs = np.mgrid[0:64, 0:64]
+    on = (xs + ys) % 2 == 0
+    a[on], a[~on] = [235, 235, 235, 255], [20, 20, 20, 255]
+    m = msb.material("Checker", "diffuse")
+    nt = m.node_tree
+    tex = nt.nodes.new("ShaderNodeTexImage")
+    tex.image = byte_image("checker64", a)
+    tex.interpolation = interpolation
+    if as_emission:
+        nt.nodes.clear()
+        out = nt.nodes.new("ShaderNodeOutputMaterial")
+        em = nt.nodes.new("ShaderNodeEmission")
+        tex = nt.nodes.new("ShaderNodeTexImage")
+        tex.image = bpy.data.images["checker64"]
+        tex.interpolation = interpolation
+        nt.links.new(em.outputs[0], out.inputs["Surface"])
+        nt.links.new(tex.outputs["Color"], em.inputs["Color"])
+    else:
+        nt.links.new(tex.outputs["Color"], nt.nodes["Diffuse BSDF"].inputs["Color"])
+    ob = msb.quad("Floor", (-2, -2, 0), (2, -2, 0), (2, 2, 0), (-2, 2, 0), m)
+    msb.add_uvs(ob)
+    return scene

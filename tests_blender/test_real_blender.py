@@ -189,3 +189,17 @@ def test_viewport_reports_its_sample_rate(viewport_session):
     assert rate > 0 and abs(rate - res["pixel_samples_per_second"] * 1e-6) < 0.01, res
     print(f"\nviewport {res['render_size'][0]}x{res['render_size'][1]}: "
           f"{res['pixel_samples_per_second'] / 1e6:.2f} Msamples/s, {res['passes_per_second']:.2f} samples/pixel/s")
+
+
+def test_sample_generator_runs_under_blender_binary(blender):
+    """`blender -b --python tools/make_sample_blends.py -- --out DIR NAMES` (Blender keeps its own
+    arguments in sys.argv) writes files that open with VXPG as their engine."""
+    r = blender.run(["blender", "-b", "--python", "/vxpg/tools/make_sample_blends.py", "--", "--out", "/scratch/gen",
+                     "door_ajar", "cornell_box"], timeout=300)
+    assert r.returncode == 0, f"{r.stdout[-2000:]}\n{r.stderr[-2000:]}"
+    assert_clean_log(r.stdout + r.stderr, "the sample generator")
+    for name in ("door_ajar", "cornell_box"):
+        assert os.path.isfile(blender.host(f"/scratch/gen/{name}.blend")), r.stdout[-1500:]
+    r = blender.run(["blender", "-b", "/scratch/gen/door_ajar.blend", "--python-expr",
+                     "import bpy; print('ENGINE', bpy.context.scene.render.engine, bpy.context.scene.vxpg.samples)"])
+    assert "ENGINE VXPG 64" in r.stdout, r.stdout[-1500:]

@@ -1,5 +1,11 @@
 """Generate the sample scenes in sample_blends/ (run: make sample-blends).
 
+    python tools/make_sample_blends.py [--out DIR] [NAMES...]                 (PyPI bpy)
+    blender -b --python tools/make_sample_blends.py -- [--out DIR] [NAMES...]  (a Blender binary)
+
+The committed files are saved by bpy 4.2 (`make sample-blends`), the oldest Blender the manifest
+claims: newer Blenders read older files, not the reverse.
+
 Each scene is built from nothing with bpy and saved as a .blend with VXPG as the engine:
 cornell_box, door_ajar, glossy_spheres, instances, studio.
 """
@@ -435,15 +441,22 @@ def script_args(argv):
 
 
 def main(argv):
+    """argv: [--out DIR] [NAMES...] (default: every scene into sample_blends/)."""
+    global OUT
+    if argv[:1] == ["--out"]:
+        if len(argv) < 2:
+            raise SystemExit("error: --out needs a directory")
+        OUT, argv = os.path.abspath(argv[1]), argv[2:]
     unknown = [a for a in argv if a not in SCENES]
     if unknown:
         raise SystemExit(f"error: unknown sample scene(s) {unknown}; choose from {sorted(SCENES)}")
     os.makedirs(OUT, exist_ok=True)
-    sys.path.insert(0, ROOT)
-    import addon
-    addon.register()
-    import atexit
-    atexit.register(addon.unregister)  # Blender 4.5's bpy hangs at exit otherwise
+    if not _vxpg_registered():  # a Blender with the VXPG extension enabled has it already
+        sys.path.insert(0, ROOT)
+        import addon
+        addon.register()
+        import atexit
+        atexit.register(addon.unregister)  # Blender 4.5's bpy hangs at exit otherwise
     for name in (argv or list(SCENES)):
         SCENES[name]()
 
