@@ -4,7 +4,7 @@ by VXPG and Cycles in this process (same samples, several seeds); reports the re
 of the image mean per channel and how many 8x8 blocks fail the Welch test.
 Results: bench/results/fidelity.md.
 
-    build/venv313/bin/python bench/bench_fidelity.py [--seeds N] [--spp N] [--only LABEL-SUBSTRING]
+    build/venv313/bin/python bench/bench_fidelity.py [--seeds N] [--spp N] [--only LABEL-SUBSTRING] [--convert-first]
 """
 import os
 import sys
@@ -25,8 +25,14 @@ from common import machine, md_table, write_report  # noqa: E402
 def main():
     seeds = int(sys.argv[sys.argv.index("--seeds") + 1]) if "--seeds" in sys.argv else 4
     only = sys.argv[sys.argv.index("--only") + 1] if "--only" in sys.argv else None  # substring of a label
+    convert_first = "--convert-first" in sys.argv
     spp = int(sys.argv[sys.argv.index("--spp") + 1]) if "--spp" in sys.argv else 32
     addon.register()
+    if convert_first:  # the texture behaviour before 2026-12: 8-bit sRGB texels decoded, then interpolated
+        from addon.export import textures as tex_mod
+        srgb_lut = tex_mod._SRGB_LUT
+        orig = tex_mod.decode_table
+        tex_mod.decode_table = lambda cs: (srgb_lut, False, False) if orig(cs)[2] else orig(cs)
     import test_motion
     import test_principled
     import test_textures
@@ -89,9 +95,12 @@ def main():
           "Bonferroni-corrected 1 % bound.\n",
           md_table(["scene / feature", "mean difference % (R / G / B)", "blocks failing"], rows),
           f"\nRerun: `build/venv313/bin/python bench/bench_fidelity.py --seeds {seeds} --spp {spp}"
-          f"{' --only ' + repr(only) if only else ''}`\n"]
+          f"{' --only ' + repr(only) if only else ''}{' --convert-first' if convert_first else ''}`"
+          + ("; --convert-first: 8-bit sRGB texels decoded before interpolation, as VXPG did before it "
+             "matched Cycles' order" if convert_first else "") + "\n"]
     import re
-    write_report("fidelity" if only is None else "fidelity-" + re.sub(r"\W+", "-", only).strip("-").lower(), md)
+    name = "fidelity" if only is None else "fidelity-" + re.sub(r"\W+", "-", only).strip("-").lower()
+    write_report(name + ("-convert-first" if convert_first else ""), md)
     addon.unregister()
     os._exit(0)
 

@@ -547,8 +547,11 @@ def checker_floor_hdri(scene, interpolation='Linear', as_emission=False):
     scene.view_settings.view_transform = 'Standard'
     p = scene.vxpg
     p.max_bounces = p.diffuse_bounces = p.glossy_bounces = 3
-    sky = np.zeros((32, 64, 3), np.float32) + np.array([0.4, 0.5, 0.8], np.float32)
-    sky[4:7, 20:24] = 60.0
+    sky = np.zeros((32, 64, 4), np.float32) + np.array([0.4, 0.5, 0.8, 1.0], np.float32)
+    sky[24:27, 20:24, :3] = 60.0  # a sun patch high in the sky (rows bottom-up)
+    if scene.world is None:
+        scene.world = bpy.data.worlds.new("World")
+    scene.world.use_nodes = True
     test_world.hdri_world(scene, sky)
     msb.camera((0, -3.0, 2.2), (0, 0, 0), lens=35)
     a = np.zeros((64, 64, 4), np.uint8)
@@ -574,3 +577,30 @@ def checker_floor_hdri(scene, interpolation='Linear', as_emission=False):
     ob = msb.quad("Floor", (-2, -2, 0), (2, -2, 0), (2, 2, 0), (-2, 2, 0), m)
     msb.add_uvs(ob)
     return scene
+
+
+def test_16bit_png_linear_interpolation_matches_cycles(empty_scene, tmp_path):
+    """A 16-bit sRGB PNG goes through Blender as float; Cycles still interpolates its sRGB codes
+    and decodes after the lookup, so must we."""
+    path = str(tmp_path / "interp16.png")
+    rng = np.random.default_rng(3)
+    texels = np.zeros((8, 8, 4), np.uint8)
+    texels[..., :3] = rng.choice([0, 20, 128, 255], size=(8, 8, 3))
+    texels[..., 3] = 255
+    _save_png(byte_image("src16", texels, 'sRGB'), path, '16')
+    imgs = {}
+    for engine in ("VXPG", "CYCLES"):
+        bpy.ops.wm.read_homefile(use_empty=True)
+        scene = bpy.context.scene
+        ob = flat_view(scene, size=64)
+        m, nt, em = emission_material("Png16")
+        tex = nt.nodes.new("ShaderNodeTexImage")
+        tex.image = bpy.data.images.load(path, check_existing=False)
+        assert tex.image.is_float and tex.image.colorspace_settings.name == 'sRGB'
+        tex.interpolation = 'Linear'
+        nt.links.new(tex.outputs["Color"], em.inputs["Color"])
+        ob.data.materials.append(m)
+        imgs[engine] = render_combined(scene, engine, samples=16, seed=1)
+    vb, cb = (x.reshape(16, 4, 16, 4, 3).mean(axis=(1, 3)) for x in (imgs["VXPG"], imgs["CYCLES"]))
+    err = np.abs(vb - cb) - (0.02 * np.abs(cb) + 0.004)
+    assert (err <= 0).all(), f"{(err > 0).sum()} block values differ from Cycles, worst {np.abs(vb - cb).max():.4f}"

@@ -32,6 +32,12 @@ def srgb_to_linear(c):
     return np.where(c <= 0.04045, c / 12.92, ((np.maximum(c, 0) + 0.055) / 1.055) ** 2.4).astype(np.float32)
 
 
+def linear_to_srgb(c):
+    """The sRGB OETF, vectorised (negative values stay linear, as the EOTF's inverse); float32."""
+    c = np.asarray(c, dtype=np.float64)
+    return np.where(c <= 0.0031308, c * 12.92, 1.055 * np.maximum(c, 0) ** (1 / 2.4) - 0.055).astype(np.float32)
+
+
 # Byte images hold k / 255 exactly: decoding is a lookup of the 256 values (float64 EOTF).
 _SRGB_LUT = srgb_to_linear(np.arange(256) / 255.0)
 

@@ -13,7 +13,7 @@ import os
 
 import numpy as np
 
-from .images import _LINEAR_EXACT, _SRGB_EXACT, _SRGB_LUT, MISSING_RGBA, _is_linear_name
+from .images import _LINEAR_EXACT, _SRGB_EXACT, _SRGB_LUT, MISSING_RGBA, _is_linear_name, linear_to_srgb
 
 
 
@@ -154,7 +154,11 @@ class TextureTable:
                 px[..., 3] = 1.0
         cs = image.colorspace_settings.name
         if image.is_float:  # Blender linearised it by its colour space when loading it
-            return self._add(np.ascontiguousarray(px, dtype=np.float32), into=into)
+            px = np.ascontiguousarray(px, dtype=np.float32)
+            if cs in _SRGB_EXACT:  # e.g. a 16-bit PNG: Cycles interpolates its sRGB codes, decodes after
+                px[..., :3] = linear_to_srgb(px[..., :3])
+                return self._add(px, into=into, srgb_encoded=True)
+            return self._add(px, into=into)
         lut, approx, srgb = decode_table(cs)
         if approx:
             self._report.warn(("image-cs", image.name), f"VXPG: image '{image.name}': colour space '{cs}' is "

@@ -352,6 +352,7 @@ std::unique_ptr<ImageTexture> image_from_array(const nb::ndarray<nb::c_contig, n
   // image read through Image.pixels, stored as 8-bit without a numpy round trip).
   if (px.ndim() != 3 || px.shape(2) != 4) throw std::invalid_argument("image pixels must be (h, w, 4)");
   auto img = std::make_unique<ImageTexture>();
+  img->srgb_encoded = srgb_encoded;
   img->height = int(px.shape(0));
   img->width = int(px.shape(1));
   size_t n = size_t(img->width) * img->height * 4;
@@ -360,7 +361,6 @@ std::unique_ptr<ImageTexture> image_from_array(const nb::ndarray<nb::c_contig, n
   if (is_u8 || quantize) {
     if (lut.size() != 256) throw std::invalid_argument("8-bit images need a 256-entry decode table");
     for (int i = 0; i < 256; ++i) img->lut[i] = lut[i];
-    img->srgb_encoded = srgb_encoded;
     img->u8.resize(n);
     if (is_u8) {
       const uint8_t* p = static_cast<const uint8_t*>(px.data());
