@@ -15,7 +15,12 @@ ROOT="$(cd "$(dirname "$0")/.." && pwd)"
 DIR="${VXPG_CHROOT:-$ROOT/build/blender-chroot}"
 RFS="$DIR/root"
 SUITE=trixie
-MIRROR="${VXPG_DEBIAN_MIRROR:-http://deb.debian.org/debian}"
+# The Debian archive this machine's apt already uses (override: VXPG_DEBIAN_MIRROR).
+apt_mirror() {
+  cat /etc/apt/sources.list.d/*.sources /etc/apt/sources.list 2>/dev/null | grep -E '^(URIs:|deb )' \
+    | grep -v security | grep -ohE 'https?://[^ ]+' | head -1 || true  # (missing files: no mirror)
+}
+MIRROR="${VXPG_DEBIAN_MIRROR:-$(apt_mirror)}"
 # python3-numpy: Debian's Blender runs the system Python, official builds bundle numpy.
 PACKAGES="blender python3-numpy xvfb xauth x11-apps imagemagick libgl1-mesa-dri"
 STAMP="$DIR/.ready-$(echo "$SUITE $PACKAGES" | sha256sum | cut -c1-12)"
@@ -30,6 +35,7 @@ ensure() {
     (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq debootstrap >/dev/null) \
       || cannot "debootstrap is not installed and apt-get could not install it"
   fi
+  [ -n "$MIRROR" ] || cannot "no Debian archive in /etc/apt sources (set VXPG_DEBIAN_MIRROR)"
   rm -rf "$DIR.tmp" && mkdir -p "$DIR.tmp"
   echo "blender_chroot: debootstrap $SUITE -> $DIR (about a minute)" >&2
   debootstrap --variant=minbase "$SUITE" "$DIR.tmp/root" "$MIRROR" > "$DIR.tmp/debootstrap.log" 2>&1 \

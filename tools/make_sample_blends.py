@@ -20,7 +20,9 @@ OUT = os.path.join(ROOT, "sample_blends")
 
 
 def reset():
-    bpy.ops.wm.read_factory_settings(use_empty=True)
+    # Factory startup scene, but keep the preferences: in a Blender binary read_factory_settings
+    # would also disable the VXPG extension (and the files would be saved with another engine).
+    bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
     scene = bpy.context.scene
     scene.render.resolution_x, scene.render.resolution_y = 256, 256
     scene.render.resolution_percentage = 100
@@ -451,14 +453,20 @@ def main(argv):
     if unknown:
         raise SystemExit(f"error: unknown sample scene(s) {unknown}; choose from {sorted(SCENES)}")
     os.makedirs(OUT, exist_ok=True)
+    addon = None
     if not _vxpg_registered():  # a Blender with the VXPG extension enabled has it already
         sys.path.insert(0, ROOT)
         import addon
         addon.register()
-        import atexit
-        atexit.register(addon.unregister)  # Blender 4.5's bpy hangs at exit otherwise
     for name in (argv or list(SCENES)):
         SCENES[name]()
+    if addon is not None:
+        addon.unregister()  # Blender 4.5's bpy module hangs at exit otherwise
+    if not bpy.app.binary_path:
+        # The bpy 4.2 *module* segfaults in interpreter finalisation once a PropertyGroup with an
+        # update= callback was registered (tests/test_sample_blends.py); everything is saved.
+        sys.stdout.flush()
+        os._exit(0)
 
 
 if __name__ == "__main__":
