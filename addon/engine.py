@@ -67,7 +67,7 @@ class VXPGRenderEngine(bpy.types.RenderEngine):
             self._draw.draw(self, depsgraph.scene, (context.region.width, context.region.height), frame)
             vp.mark_drawn(frame)
             self.update_stats("", self._viewport_error or vp.stats_text())
-            if vp.is_rendering() or vp.needs_redraw():
+            if vp.is_rendering():
                 viewport_redraw.watch()  # redraws when the next pass is published (view_draw never waits)
         except Exception as e:
             traceback.print_exc()

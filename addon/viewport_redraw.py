@@ -6,6 +6,8 @@ window as fast as Blender can (under software OpenGL that takes a core from the 
 `bpy.app.timers` poll (60 Hz) instead tags the Rendered 3D views only when a session has a
 newer image than the one drawn, and unregisters itself when no session is rendering.
 """
+import traceback
+
 import bpy
 
 from .viewport import ViewportSession
@@ -22,6 +24,14 @@ def _rendered_view3d_areas():
 
 
 def _poll():
+    try:
+        return _redraw_if_needed()
+    except Exception:  # a dropped timer would freeze the viewport until the next interaction
+        traceback.print_exc()
+        return INTERVAL
+
+
+def _redraw_if_needed():
     sessions = list(ViewportSession.live)
     if any(s.needs_redraw() for s in sessions):
         for area in _rendered_view3d_areas():

@@ -87,12 +87,14 @@ def test_zip_validates_and_contents(extension_zip):
 
 
 def test_zip_has_no_development_files(extension_zip):
+    """Only what Blender needs ships: an allowlist, so a new top-level folder is caught too."""
     with zipfile.ZipFile(extension_zip) as z:
         names = z.namelist()
-    dev_files = [n for n in names if n.startswith(".pytest_cache/") or n == "pytest.ini" or "__pycache__/" in n
-                 or n.endswith(".pyc") or n in ("Makefile", ".gitignore")]
-    assert not dev_files, (f"development files shipped in the extension zip: {dev_files}; add them to "
-                           "[build] paths_exclude_pattern in blender_manifest.toml")
+    allowed = ("__init__.py", "blender_manifest.toml", "LICENSE")
+    extra = [n for n in names if n not in allowed and not n.startswith(("addon/", "wheels/"))]
+    dev_files = [n for n in names if ".pytest_cache/" in n or "__pycache__/" in n or n.endswith(".pyc")]
+    assert not extra and not dev_files, (f"files outside the add-on shipped in the extension zip: {extra + dev_files}; "
+                                         "add them to [build] paths_exclude_pattern in blender_manifest.toml")
 
 
 INSTALL_SCRIPT = textwrap.dedent(r'''

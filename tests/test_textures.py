@@ -604,3 +604,44 @@ def test_16bit_png_linear_interpolation_matches_cycles(empty_scene, tmp_path):
     vb, cb = (x.reshape(16, 4, 16, 4, 3).mean(axis=(1, 3)) for x in (imgs["VXPG"], imgs["CYCLES"]))
     err = np.abs(vb - cb) - (0.02 * np.abs(cb) + 0.004)
     assert (err <= 0).all(), f"{(err > 0).sum()} block values differ from Cycles, worst {np.abs(vb - cb).max():.4f}"
+
+
+@pytest.mark.parametrize("alpha_mode,alpha_linked,interpolation", [
+    ('STRAIGHT', False, 'Linear'), ('STRAIGHT', True, 'Linear'), ('STRAIGHT', True, 'Cubic'),
+    ('PREMUL', True, 'Linear'), ('PREMUL', False, 'Closest')])
+def test_image_alpha_order_matches_cycles(empty_scene, alpha_mode, alpha_linked, interpolation):
+    """Partly transparent 8-bit sRGB texels: Cycles interpolates associated colour, divides by alpha
+    only if the Alpha output is linked (else Color stays premultiplied), then decodes."""
+    rng = np.random.default_rng(11)
+    texels = np.zeros((8, 8, 4), np.uint8)
+    texels[..., :3] = rng.choice([0, 60, 200, 255], size=(8, 8, 3))
+    texels[..., 3] = rng.choice([0, 64, 160, 255], size=(8, 8))
+    if alpha_mode == 'PREMUL':
+        texels[..., :3] = (texels[..., :3].astype(np.uint16) * texels[..., 3:] // 255).astype(np.uint8)
+    imgs = {}
+    for engine in ("VXPG", "CYCLES"):
+        bpy.ops.wm.read_homefile(use_empty=True)
+        scene = bpy.context.scene
+        ob = flat_view(scene, size=64)
+        m, nt, em = emission_material("AlphaTex")
+        tex = nt.nodes.new("ShaderNodeTexImage")
+        tex.image = byte_image("alpha8", texels)
+        tex.image.alpha_mode = alpha_mode
+        tex.interpolation = interpolation
+        nt.links.new(tex.outputs["Color"], em.inputs["Color"])
+        if alpha_linked:  # emission strength = 0.25 + alpha: the Alpha output is used
+            add = nt.nodes.new("ShaderNodeMath")
+            add.inputs[1].default_value = 0.25
+            nt.links.new(tex.outputs["Alpha"], add.inputs[0])
+            nt.links.new(add.outputs[0], em.inputs["Strength"])
+        ob.data.materials.append(m)
+        # Premultiplied + Alpha linked divides by alpha twice (Cycles does): 1/alpha^2 varies fast
+        # inside pixels, so more samples.
+        spp = 256 if (alpha_mode == 'PREMUL' and alpha_linked) else 64
+        imgs[engine] = render_combined(scene, engine, samples=spp, seed=1)
+    vb, cb = (x.reshape(16, 4, 16, 4, 3).mean(axis=(1, 3)) for x in (imgs["VXPG"], imgs["CYCLES"]))
+    err = np.abs(vb - cb) - (0.02 * np.abs(cb) + 0.006)
+    bad = np.argwhere(err > 0)[:5]
+    assert (err <= 0).all(), (f"{(err > 0).sum()} of {err.size} block values differ from Cycles, worst "
+                              f"{np.abs(vb - cb).max():.4f}; means {vb.mean():.4f} vs Cycles {cb.mean():.4f}; "
+                              f"e.g. {[(tuple(b), vb[tuple(b)], cb[tuple(b)]) for b in bad]}")

@@ -92,14 +92,16 @@ def advance():
         return 0.05
     if ph == "drag":  # one view change per tick; the previous change's response is measured first
         s = session()
-        if st["drag_i"] > 0:
+        if st["drag_i"] > 0:  # the view change restarted the render and its preview is on screen
             f = s.frame()
-            res["drag"].append({"job_changed": f.job == s._job, "preview": bool(f.preview),
-                                "latency_s": (s.status()["first_frame_seconds"]), "size": [f.width, f.height]})
+            res["drag"].append({"job_changed": s._job > st["job_before"] and f.job == s._job,
+                                "preview": bool(f.preview), "size": [f.width, f.height],
+                                "latency_s": s.status()["first_frame_seconds"]})  # native: job start -> preview
         if st["drag_i"] >= 12:
             st["phase"] = "camera"
             return 0.05
         st["drag_i"] += 1
+        st["job_before"] = s._job
         rv3d = space.region_3d
         rv3d.view_rotation = Quaternion((0, 0, 1), math.radians(2.0)) @ rv3d.view_rotation
         area.tag_redraw()

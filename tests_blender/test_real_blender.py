@@ -88,10 +88,10 @@ def test_animation_range(blender):
     """`-s 1 -e 3 -a`: one EXR per frame, each finite and lit."""
     r = blender_render(blender, "cornell_box", 4,
                        ["--python-expr", "import bpy; bpy.context.scene.render.resolution_percentage = 25",
-                        "-s", "1", "-e", "3", "-a"])
-    files = sorted(glob.glob(blender.host("/scratch/batch/cornell_box_000*.exr")))
+                        "-s", "1", "-e", "3", "-a"], tag="anim")
+    files = sorted(glob.glob(blender.host("/scratch/batch/anim_*.exr")))
     names = [os.path.basename(f) for f in files]
-    assert names == ["cornell_box_0001.exr", "cornell_box_0002.exr", "cornell_box_0003.exr"], (names, r.stdout[-1500:])
+    assert names == ["anim_0001.exr", "anim_0002.exr", "anim_0003.exr"], (names, r.stdout[-1500:])
     for f in files:
         img = read_exr_rgb(f)
         assert np.isfinite(img).all() and img.mean() > 1e-3, f

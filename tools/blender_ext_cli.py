@@ -38,7 +38,10 @@ def main(argv):
     try:
         runpy.run_path(cli, run_name="__main__")
     except SystemExit as e:
-        return e.code if isinstance(e.code, int) else (0 if e.code is None else 1)
+        if e.code is None or isinstance(e.code, int):
+            return e.code or 0
+        print(e.code, file=sys.stderr)  # sys.exit("message")
+        return 1
     return 0
 
 

@@ -45,6 +45,20 @@ def _legacy_voronoi_hash():
         return False
 
 
+def image_alpha_flags(node, img):
+    """The IMAGE op's alpha flags, Cycles' rules for 8-bit images (measured against Cycles):
+    straight texels are associated (colour x alpha) before interpolation; Premultiplied ones are
+    not (Blender's Image.pixels has already unpremultiplied their bytes, and Cycles takes them as
+    they are); the result is divided by alpha only when the node's Alpha output is linked, so an
+    unlinked Alpha leaves a straight image's Color premultiplied. Non-Color, Channel Packed and
+    None images keep their values. Float images (flag 2) divide premultiplied data."""
+    cs = img.colorspace_settings
+    raw = getattr(cs, "is_data", False) or cs.name == "Non-Color" or img.alpha_mode in ('CHANNEL_PACKED', 'NONE')
+    premul = img.alpha_mode == 'PREMUL'
+    unassociate = node.outputs["Alpha"].is_linked and not raw
+    return [float(unassociate), float(not raw and not premul), float(premul)]
+
+
 class Unsupported(Exception):
     pass
 
@@ -550,9 +564,8 @@ class GraphBuilder:
                     self.note(f"Image Texture '{node.name}': {img.source.lower()} images use their first frame/tile")
                 vec = self.vector_input(node, 'Vector', lambda: self.uv(""))
                 tid = self.textures.images.index(img, self.mat_name)
-                premul = img.alpha_mode == 'PREMUL'
                 mode = interp | (EXTENSIONS.get(node.extension, 0) << 4)
-                self._cache[key] = self.node("IMAGE", [vec], mode=mode, tex=tid, p=[1.0 if premul else 0.0]).i
+                self._cache[key] = self.node("IMAGE", [vec], mode=mode, tex=tid, p=image_alpha_flags(node, img)).i
         r = self._cache[key]
         if oname == 'Alpha':
             if isinstance(r, int) and self.nodes[r]["op"] == "CONST":

@@ -76,6 +76,8 @@ class TextureTable:
             # (is_float would load the image: only ask it of images Blender has loaded anyway)
             if image.is_dirty or image.source != 'FILE' or (image.has_data and image.is_float):
                 return None
+            if image.alpha_mode == 'PREMUL':  # Blender unpremultiplies these bytes on load; so must we
+                return None
             if image.packed_file is not None:
                 return bytes(image.packed_file.data)
             import bpy

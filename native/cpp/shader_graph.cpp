@@ -366,8 +366,15 @@ void ShaderGraph::eval_upto(const ShadeContext& ctx, const std::vector<std::uniq
       case GOp::Combine: r.rgb = Vec3(f(0), f(1), f(2)); break;
       case GOp::Image: {
         Vec3 uv = v(0);
-        r = images[n.tex]->lookup(uv.x, uv.y, TexInterp(n.mode & 15), TexExtend(n.mode >> 4));
-        if (n.p[0] != 0 && r.a > 0) r.rgb = r.rgb / r.a;  // premultiplied source -> Color output unassociated
+        // Cycles' order for 8-bit images: associated colour (p[1]: straight texels associated per
+        // texel), divided by alpha only when the Alpha output is used (p[0]), then decoded to
+        // linear. Float images: premultiplied data (p[2]) is divided.
+        const ImageTexture& im = *images[n.tex];
+        bool associate = !im.is_float && n.p[1] != 0;
+        bool unassociate = im.is_float ? n.p[2] != 0 : n.p[0] != 0;
+        r = im.lookup_raw(uv.x, uv.y, TexInterp(n.mode & 15), TexExtend(n.mode >> 4), associate);
+        if (unassociate && r.a > 0 && r.a != 1) r.rgb = r.rgb / r.a;
+        r.rgb = im.decode(r.rgb);
         break;
       }
       case GOp::Mapping: r.rgb = mapping(n.mode, v(0), n.p); break;

@@ -55,7 +55,11 @@ inline void bspline_weights(float t, float w[4]) {
 
 }  // namespace
 
-Rgba ImageTexture::lookup(float u, float v, TexInterp interp, TexExtend ext) const {
+Vec3 ImageTexture::decode(const Vec3& c) const {
+  return srgb_encoded ? Vec3(srgb_decode(c.x), srgb_decode(c.y), srgb_decode(c.z)) : c;
+}
+
+Rgba ImageTexture::lookup_raw(float u, float v, TexInterp interp, TexExtend ext, bool associate) const {
   if (width <= 0 || height <= 0 || !std::isfinite(u) || !std::isfinite(v)) return {Vec3(0), 0};
   float fx = u * width, fy = v * height;
   // Keep the integer conversion in range for huge coordinates (repeat is periodic anyway).
@@ -67,6 +71,7 @@ Rgba ImageTexture::lookup(float u, float v, TexInterp interp, TexExtend ext) con
     int x = wrap(int(std::floor(fx)), width, ext), y = wrap(int(std::floor(fy)), height, ext);
     if (x < 0 || y < 0) return out;
     out = texel(x, y);
+    if (associate) out.rgb *= out.a;
   } else {
     // Texel centres at integer + 0.5; Linear takes the 2x2 texels around, Cubic 4x4 (-1..+2).
     fx -= 0.5f;
@@ -94,12 +99,11 @@ Rgba ImageTexture::lookup(float u, float v, TexInterp interp, TexExtend ext) con
         if (xs[i] < 0) continue;
         float w = wx[i] * wy[j];
         Rgba t = texel(xs[i], ys[j]);
-        out.rgb += t.rgb * w;
+        out.rgb += t.rgb * (associate ? w * t.a : w);
         out.a += t.a * w;
       }
     }
   }
-  if (srgb_encoded) out.rgb = Vec3(srgb_decode(out.rgb.x), srgb_decode(out.rgb.y), srgb_decode(out.rgb.z));
   return out;
 }
 

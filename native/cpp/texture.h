@@ -2,9 +2,12 @@
 // 64 MB, not 256), float images are stored as float. Lookups follow Cycles' CPU kernel: (u, v) in
 // [0, 1]^2 with v = 0 at the bottom row; Closest, Linear (bilinear) or Cubic (uniform cubic
 // B-spline over 4x4 texels; Blender's Smart is Cubic too); Repeat / Extend / Clip / Mirror.
-// Like Cycles, 8-bit sRGB images are interpolated in their stored (sRGB-encoded) values and
-// decoded to linear after the lookup (`srgb_encoded`); converting texels first and interpolating
-// linear values renders blends between texels brighter than Cycles.
+// Like Cycles, sRGB images (8-bit, and float ones Blender linearised from 16-bit files, which the
+// export re-encodes) are interpolated in their sRGB-encoded values and decoded to linear after
+// the lookup (`srgb_encoded`); converting texels first and interpolating linear values renders
+// blends between texels brighter than Cycles. Cycles' alpha order is: interpolate associated
+// colour, unassociate (only if the node's Alpha output is used), then decode — so the shader
+// graph calls lookup_raw(), divides, then decode().
 #pragma once
 #include <cstdint>
 #include <vector>
@@ -26,14 +29,23 @@ struct ImageTexture {
   std::vector<uint8_t> u8;   // RGBA, rows bottom-up
   std::vector<float> f32;    // RGBA, rows bottom-up
   float lut[256];            // 8-bit colour channel -> value interpolated (alpha is always linear)
-  bool srgb_encoded = false; // lut holds k/255 sRGB codes; lookup() decodes after interpolating
+  bool srgb_encoded = false; // texels hold sRGB codes (lut = k/255 for 8-bit); decode() after lookups
 
   Rgba texel(int x, int y) const {
     size_t i = 4 * (size_t(y) * width + x);
     if (is_float) return {Vec3(f32[i], f32[i + 1], f32[i + 2]), f32[i + 3]};
     return {Vec3(lut[u8[i]], lut[u8[i + 1]], lut[u8[i + 2]]), u8[i + 3] * (1.0f / 255)};
   }
-  Rgba lookup(float u, float v, TexInterp interp, TexExtend ext) const;
+  // Interpolated stored values; associate: weight each texel's colour by its alpha (Cycles
+  // stores straight-alpha images associated).
+  Rgba lookup_raw(float u, float v, TexInterp interp, TexExtend ext, bool associate = false) const;
+  // Stored (interpolated) colour -> scene linear.
+  Vec3 decode(const Vec3& c) const;
+  Rgba lookup(float u, float v, TexInterp interp, TexExtend ext) const {
+    Rgba r = lookup_raw(u, v, interp, ext);
+    r.rgb = decode(r.rgb);
+    return r;
+  }
 };
 
 }  // namespace vxpg
