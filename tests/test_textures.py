@@ -494,6 +494,25 @@ def test_native_png_decoder_matches_blender(empty_scene, tmp_path, mode):
 # (Linear = bilinear, Cubic and Smart = uniform cubic B-spline on the CPU); converting texels to
 # linear first renders every blend between texels brighter.
 
+def assert_blocks_match_cycles(v, c, atol=0.004, rtol=0.02):
+    """4x4-pixel block means of two 64x64 renders agree within rtol * |Cycles| + atol."""
+    vb, cb = (x.reshape(16, 4, 16, 4, 3).mean(axis=(1, 3)) for x in (v, c))
+    err = np.abs(vb - cb) - (rtol * np.abs(cb) + atol)
+    bad = [(tuple(int(i) for i in b), float(vb[tuple(b)]), float(cb[tuple(b)])) for b in np.argwhere(err > 0)[:5]]
+    assert not bad, (f"{(err > 0).sum()} of {err.size} block values differ from Cycles, worst "
+                     f"{np.abs(vb - cb).max():.4f}; means {vb.mean():.4f} vs Cycles {cb.mean():.4f}; e.g. {bad}")
+
+
+def render_both(build, samples=16):
+    """(VXPG, Cycles) renders of build(scene) in fresh files, seed 1."""
+    imgs = []
+    for engine in ("VXPG", "CYCLES"):
+        bpy.ops.wm.read_homefile(use_empty=True)
+        build(bpy.context.scene)
+        imgs.append(render_combined(bpy.context.scene, engine, samples=samples, seed=1))
+    return imgs
+
+
 def magnified_texture(scene, interpolation, colorspace, extension='REPEAT', scale=1.0):
     """An 8x8 high-contrast byte texture as emission over the whole 64x64 frame (8 px per texel),
     so the interpolated values between texel centres dominate the image."""
@@ -524,18 +543,66 @@ def magnified_texture(scene, interpolation, colorspace, extension='REPEAT', scal
     ("Cubic", "sRGB", "REPEAT", 1.0), ("Cubic", "Non-Color", "EXTEND", 1.0), ("Smart", "sRGB", "REPEAT", 1.0),
     ("Linear", "sRGB", "CLIP", 1.25), ("Cubic", "sRGB", "MIRROR", 1.25), ("Cubic", "sRGB", "CLIP", 1.25)])
 def test_image_interpolation_matches_cycles(empty_scene, interpolation, colorspace, extension, scale):
-    imgs = {}
-    for engine in ("VXPG", "CYCLES"):
-        bpy.ops.wm.read_homefile(use_empty=True)
-        scene = bpy.context.scene
-        magnified_texture(scene, interpolation, colorspace, extension, scale)
-        imgs[engine] = render_combined(scene, engine, samples=16, seed=1)
-    v, c = imgs["VXPG"], imgs["CYCLES"]
-    vb, cb = (x.reshape(16, 4, 16, 4, 3).mean(axis=(1, 3)) for x in (v, c))  # 4x4-pixel blocks
-    err = np.abs(vb - cb) - (0.02 * np.abs(cb) + 0.004)
-    assert (err <= 0).all(), (f"{(err > 0).sum()} of {err.size} block values differ from Cycles, worst "
-                              f"{np.abs(vb - cb).max():.4f}; image means {v.mean():.4f} vs Cycles {c.mean():.4f}")
+    v, c = render_both(lambda scene: magnified_texture(scene, interpolation, colorspace, extension, scale))
+    assert_blocks_match_cycles(v, c)
     assert abs(v.mean() / c.mean() - 1) < 0.005, f"image mean {v.mean():.5f} vs Cycles {c.mean():.5f}"
+
+
+def emissive_image_quad(scene, image, interpolation, alpha_to_strength=False):
+    """flat_view with the image as emission colour (optionally Alpha -> strength 0.25 + alpha)."""
+    ob = flat_view(scene, size=64)
+    m, nt, em = emission_material("ImageEmission")
+    tex = nt.nodes.new("ShaderNodeTexImage")
+    tex.image = image()
+    tex.interpolation = interpolation
+    nt.links.new(tex.outputs["Color"], em.inputs["Color"])
+    if alpha_to_strength:
+        add = nt.nodes.new("ShaderNodeMath")
+        add.inputs[1].default_value = 0.25
+        nt.links.new(tex.outputs["Alpha"], add.inputs[0])
+        nt.links.new(add.outputs[0], em.inputs["Strength"])
+    ob.data.materials.append(m)
+    return tex.image
+
+
+def test_16bit_png_linear_interpolation_matches_cycles(empty_scene, tmp_path):
+    """A 16-bit sRGB PNG goes through Blender as float; Cycles still interpolates its sRGB codes
+    and decodes after the lookup, so must we."""
+    path = str(tmp_path / "interp16.png")
+    rng = np.random.default_rng(3)
+    texels = np.zeros((8, 8, 4), np.uint8)
+    texels[..., :3] = rng.choice([0, 20, 128, 255], size=(8, 8, 3))
+    texels[..., 3] = 255
+    _save_png(byte_image("src16", texels, 'sRGB'), path, '16')
+
+    def build(scene):
+        img = emissive_image_quad(scene, lambda: bpy.data.images.load(path, check_existing=False), 'Linear')
+        assert img.is_float and img.colorspace_settings.name == 'sRGB'
+    assert_blocks_match_cycles(*render_both(build))
+
+
+@pytest.mark.parametrize("alpha_mode,alpha_linked,interpolation", [
+    ('STRAIGHT', False, 'Linear'), ('STRAIGHT', True, 'Linear'), ('STRAIGHT', True, 'Cubic'),
+    ('PREMUL', True, 'Linear'), ('PREMUL', False, 'Closest')])
+def test_image_alpha_order_matches_cycles(empty_scene, alpha_mode, alpha_linked, interpolation):
+    """Partly transparent 8-bit sRGB texels: Cycles interpolates associated colour, divides by alpha
+    only if the Alpha output is linked (else Color stays premultiplied), then decodes."""
+    rng = np.random.default_rng(11)
+    texels = np.zeros((8, 8, 4), np.uint8)
+    texels[..., :3] = rng.choice([0, 60, 200, 255], size=(8, 8, 3))
+    texels[..., 3] = rng.choice([0, 64, 160, 255], size=(8, 8))
+    if alpha_mode == 'PREMUL':
+        texels[..., :3] = (texels[..., :3].astype(np.uint16) * texels[..., 3:] // 255).astype(np.uint8)
+
+    def image():
+        img = byte_image("alpha8", texels)
+        img.alpha_mode = alpha_mode
+        return img
+    # Premultiplied + Alpha linked divides by alpha twice (Cycles does): 1/alpha^2 varies fast
+    # inside pixels, so more samples.
+    spp = 256 if (alpha_mode == 'PREMUL' and alpha_linked) else 64
+    v, c = render_both(lambda scene: emissive_image_quad(scene, image, interpolation, alpha_linked), spp)
+    assert_blocks_match_cycles(v, c, atol=0.006)
 
 
 def checker_floor_hdri(scene, interpolation='Linear', as_emission=False):
@@ -577,71 +644,3 @@ def checker_floor_hdri(scene, interpolation='Linear', as_emission=False):
     ob = msb.quad("Floor", (-2, -2, 0), (2, -2, 0), (2, 2, 0), (-2, 2, 0), m)
     msb.add_uvs(ob)
     return scene
-
-
-def test_16bit_png_linear_interpolation_matches_cycles(empty_scene, tmp_path):
-    """A 16-bit sRGB PNG goes through Blender as float; Cycles still interpolates its sRGB codes
-    and decodes after the lookup, so must we."""
-    path = str(tmp_path / "interp16.png")
-    rng = np.random.default_rng(3)
-    texels = np.zeros((8, 8, 4), np.uint8)
-    texels[..., :3] = rng.choice([0, 20, 128, 255], size=(8, 8, 3))
-    texels[..., 3] = 255
-    _save_png(byte_image("src16", texels, 'sRGB'), path, '16')
-    imgs = {}
-    for engine in ("VXPG", "CYCLES"):
-        bpy.ops.wm.read_homefile(use_empty=True)
-        scene = bpy.context.scene
-        ob = flat_view(scene, size=64)
-        m, nt, em = emission_material("Png16")
-        tex = nt.nodes.new("ShaderNodeTexImage")
-        tex.image = bpy.data.images.load(path, check_existing=False)
-        assert tex.image.is_float and tex.image.colorspace_settings.name == 'sRGB'
-        tex.interpolation = 'Linear'
-        nt.links.new(tex.outputs["Color"], em.inputs["Color"])
-        ob.data.materials.append(m)
-        imgs[engine] = render_combined(scene, engine, samples=16, seed=1)
-    vb, cb = (x.reshape(16, 4, 16, 4, 3).mean(axis=(1, 3)) for x in (imgs["VXPG"], imgs["CYCLES"]))
-    err = np.abs(vb - cb) - (0.02 * np.abs(cb) + 0.004)
-    assert (err <= 0).all(), f"{(err > 0).sum()} block values differ from Cycles, worst {np.abs(vb - cb).max():.4f}"
-
-
-@pytest.mark.parametrize("alpha_mode,alpha_linked,interpolation", [
-    ('STRAIGHT', False, 'Linear'), ('STRAIGHT', True, 'Linear'), ('STRAIGHT', True, 'Cubic'),
-    ('PREMUL', True, 'Linear'), ('PREMUL', False, 'Closest')])
-def test_image_alpha_order_matches_cycles(empty_scene, alpha_mode, alpha_linked, interpolation):
-    """Partly transparent 8-bit sRGB texels: Cycles interpolates associated colour, divides by alpha
-    only if the Alpha output is linked (else Color stays premultiplied), then decodes."""
-    rng = np.random.default_rng(11)
-    texels = np.zeros((8, 8, 4), np.uint8)
-    texels[..., :3] = rng.choice([0, 60, 200, 255], size=(8, 8, 3))
-    texels[..., 3] = rng.choice([0, 64, 160, 255], size=(8, 8))
-    if alpha_mode == 'PREMUL':
-        texels[..., :3] = (texels[..., :3].astype(np.uint16) * texels[..., 3:] // 255).astype(np.uint8)
-    imgs = {}
-    for engine in ("VXPG", "CYCLES"):
-        bpy.ops.wm.read_homefile(use_empty=True)
-        scene = bpy.context.scene
-        ob = flat_view(scene, size=64)
-        m, nt, em = emission_material("AlphaTex")
-        tex = nt.nodes.new("ShaderNodeTexImage")
-        tex.image = byte_image("alpha8", texels)
-        tex.image.alpha_mode = alpha_mode
-        tex.interpolation = interpolation
-        nt.links.new(tex.outputs["Color"], em.inputs["Color"])
-        if alpha_linked:  # emission strength = 0.25 + alpha: the Alpha output is used
-            add = nt.nodes.new("ShaderNodeMath")
-            add.inputs[1].default_value = 0.25
-            nt.links.new(tex.outputs["Alpha"], add.inputs[0])
-            nt.links.new(add.outputs[0], em.inputs["Strength"])
-        ob.data.materials.append(m)
-        # Premultiplied + Alpha linked divides by alpha twice (Cycles does): 1/alpha^2 varies fast
-        # inside pixels, so more samples.
-        spp = 256 if (alpha_mode == 'PREMUL' and alpha_linked) else 64
-        imgs[engine] = render_combined(scene, engine, samples=spp, seed=1)
-    vb, cb = (x.reshape(16, 4, 16, 4, 3).mean(axis=(1, 3)) for x in (imgs["VXPG"], imgs["CYCLES"]))
-    err = np.abs(vb - cb) - (0.02 * np.abs(cb) + 0.006)
-    bad = np.argwhere(err > 0)[:5]
-    assert (err <= 0).all(), (f"{(err > 0).sum()} of {err.size} block values differ from Cycles, worst "
-                              f"{np.abs(vb - cb).max():.4f}; means {vb.mean():.4f} vs Cycles {cb.mean():.4f}; "
-                              f"e.g. {[(tuple(b), vb[tuple(b)], cb[tuple(b)]) for b in bad]}")
