@@ -48,8 +48,8 @@ def _legacy_voronoi_hash():
 def image_alpha_flags(node, img):
     """The IMAGE op's alpha flags, Cycles' rules for 8-bit images (measured against Cycles):
     straight texels are associated (colour x alpha) before interpolation; Premultiplied ones are
-    not (Blender's Image.pixels has already unpremultiplied their bytes, and Cycles takes them as
-    they are); the result is divided by alpha only when the node's Alpha output is linked, so an
+    not (they are stored as Cycles of this Blender version reads them, textures.PREMUL_BYTES_AS_FILE);
+    the result is divided by alpha only when the node's Alpha output is linked, so an
     unlinked Alpha leaves a straight image's Color premultiplied. Non-Color, Channel Packed and
     None images keep their values. Float images (flag 2) divide premultiplied data."""
     cs = img.colorspace_settings

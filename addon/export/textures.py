@@ -11,6 +11,7 @@ in scene-linear. Two paths:
 """
 import os
 
+import bpy
 import numpy as np
 
 from .images import _LINEAR_EXACT, _SRGB_EXACT, _SRGB_LUT, MISSING_RGBA, _is_linear_name, linear_to_srgb
@@ -33,6 +34,12 @@ def decode_table(colorspace):
     if _is_linear_name(colorspace):
         return codes, True, False
     return _SRGB_LUT, True, False
+
+
+# Premultiplied 8-bit images: Blender's Image.pixels returns them unpremultiplied. Cycles up to 5.0
+# renders the file's premultiplied bytes; from 5.1 on it takes Blender's unpremultiplied bytes as
+# they are (both measured: tests/test_textures.py::test_image_alpha_order_matches_cycles).
+PREMUL_BYTES_AS_FILE = bpy.app.version < (5, 1, 0)
 
 
 class TextureTable:
@@ -76,7 +83,7 @@ class TextureTable:
             # (is_float would load the image: only ask it of images Blender has loaded anyway)
             if image.is_dirty or image.source != 'FILE' or (image.has_data and image.is_float):
                 return None
-            if image.alpha_mode == 'PREMUL':  # Blender unpremultiplies these bytes on load; so must we
+            if image.alpha_mode == 'PREMUL':  # Blender unpremultiplies these bytes (see PREMUL_BYTES_AS_FILE)
                 return None
             if image.packed_file is not None:
                 return bytes(image.packed_file.data)
@@ -151,10 +158,11 @@ class TextureTable:
             rgba = np.ones((h, w, 4), dtype=np.float32)
             rgba[..., :3] = px[..., :1] if image.channels == 1 else px[..., :3]
             px = rgba
-        if image.alpha_mode in ('NONE', 'CHANNEL_PACKED'):
-            if image.alpha_mode == 'NONE':
-                px[..., 3] = 1.0
+        if image.alpha_mode == 'NONE':
+            px[..., 3] = 1.0
         cs = image.colorspace_settings.name
+        if image.alpha_mode == 'PREMUL' and not image.is_float and PREMUL_BYTES_AS_FILE:
+            px[..., :3] *= px[..., 3:4]  # back to the file's premultiplied bytes (Image.pixels unpremultiplies)
         if image.is_float:  # Blender linearised it by its colour space when loading it
             px = np.ascontiguousarray(px, dtype=np.float32)
             if cs in _SRGB_EXACT:  # e.g. a 16-bit PNG: Cycles interpolates its sRGB codes, decodes after
