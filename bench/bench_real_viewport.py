@@ -1,7 +1,8 @@
 """Rendered viewport in a real Blender window: Debian's Blender 4.3 under Xvfb (Mesa llvmpipe),
 door_ajar.blend, the 3D view maximised to the 1280x800 screen, guiding on (the file's settings).
 
-    build/venv313/bin/python bench/bench_real_viewport.py [--reps 3] [--samples 16] [--zip A.zip --zip B.zip]
+    build/venv313/bin/python bench/bench_real_viewport.py [--reps 3] [--samples 16] [--screen 1280x800]
+                                                          [--zip A.zip --zip B.zip]
 
 Needs `make test-blender`'s chroot (tools/blender_chroot.sh ensure) and `make extension`. Each run
 installs the zip into a fresh user directory, runs tests_blender/gui_viewport.py (a 12-step drag,
@@ -29,7 +30,7 @@ RUN = r'''
 set -e
 d=/scratch/$2; rm -rf $d && mkdir -p $d
 BLENDER_USER_RESOURCES=$d/user blender --command extension install-file -r user_default -e $1 >$d/install.log 2>&1
-Xvfb :79 -screen 0 1280x800x24 -nolisten tcp >/dev/null 2>&1 & XPID=$!
+Xvfb :79 -screen 0 ${4}x24 -nolisten tcp >/dev/null 2>&1 & XPID=$!
 for i in $(seq 50); do [ -e /tmp/.X11-unix/X79 ] && break; sleep 0.1; done
 DISPLAY=:79 BLENDER_USER_RESOURCES=$d/user timeout 600 blender /vxpg/sample_blends/door_ajar.blend \
   --python /vxpg/tests_blender/gui_viewport.py -- $d $3 >$d/blender.log 2>&1 || true
@@ -37,11 +38,11 @@ kill $XPID
 '''
 
 
-def one(zip_path, tag, samples):
+def one(zip_path, tag, samples, screen):
     name = tag + ".zip"
     shutil.copy(zip_path, os.path.join(SCRATCH, name))
     env = dict(os.environ, VXPG_SCRATCH=SCRATCH)
-    subprocess.run([CHROOT, "run", "bash", "-c", RUN, "run", f"/scratch/{name}", tag, str(samples)], env=env,
+    subprocess.run([CHROOT, "run", "bash", "-c", RUN, "run", f"/scratch/{name}", tag, str(samples), screen], env=env,
                    check=True, timeout=900)
     with open(os.path.join(SCRATCH, tag, "result.json")) as f:
         res = json.load(f)
@@ -54,6 +55,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--reps", type=int, default=3)
     ap.add_argument("--samples", type=int, default=16)
+    ap.add_argument("--screen", default="1280x800", help="Xvfb screen = the maximised 3D view's region")
     ap.add_argument("--zip", action="append", help="extension zips to compare (default: dist/vxpg-0.1.0.zip)")
     args = ap.parse_args()
     zips = args.zip or [os.path.join(ROOT, "dist", "vxpg-0.1.0.zip")]
@@ -61,7 +63,7 @@ def main():
     runs = {z: [] for z in zips}
     for rep in range(args.reps):
         for k, z in enumerate(zips):
-            runs[z].append(one(z, f"run{k}_{rep}", args.samples))
+            runs[z].append(one(z, f"run{k}_{rep}", args.samples, args.screen))
     rows = []
     for z, rs in runs.items():
         rate = [r["pixel_samples_per_second"] / 1e6 for r in rs]
@@ -73,13 +75,14 @@ def main():
                      f"{np.median(lat):.1f} (max {max(lat):.1f})", "yes" if prev else "NO",
                      f"{np.median([r['first_image_seconds'] for r in rs]):.2f}"])
     md = ["# Rendered viewport in a real Blender (Debian 4.3.2, Xvfb + llvmpipe)", "",
-          f"Machine: {machine()['cpu']}, {machine()['cores']} cores. door_ajar.blend, 3D view maximised (1280x800 region), guiding on, "
+          f"Machine: {machine()['cpu']}, {machine()['cores']} cores. door_ajar.blend, 3D view maximised to the "
+          f"{args.screen} screen, guiding on, "
           f"{args.reps} runs per build, interleaved; medians (range). Rerun: "
           "`build/venv313/bin/python bench/bench_real_viewport.py`.", "",
           md_table(["build", "region", "Msamples/s (full-res passes)", f"s to {args.samples} samples",
                     "drag: change -> preview (ms)", "every drag step a preview", "first image after Rendered (s)"],
                    rows), ""]
-    write_report("viewport_real_blender", md)
+    write_report("viewport_real_blender" + ("" if args.screen == "1280x800" else "_" + args.screen), md)
 
 
 if __name__ == "__main__":
