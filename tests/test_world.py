@@ -353,7 +353,8 @@ SKY_ROT = (0.3, -0.5, 1.2)
 # name: (interpolation, image kind): packed float, packed 8-bit sRGB, external EXR tagged sRGB
 # (Blender linearises float buffers on load by their colour space; the exporter passes them on).
 SKY_CASES = {"closest_float": ("Closest", "float"), "linear_float": ("Linear", "float"),
-             "closest_byte_srgb": ("Closest", "byte"), "closest_exr_tagged_srgb": ("Closest", "exr_srgb")}
+             "closest_byte_srgb": ("Closest", "byte"), "linear_byte_srgb": ("Linear", "byte"),
+             "closest_exr_tagged_srgb": ("Closest", "exr_srgb")}
 
 
 def srgb_eotf64(c):
@@ -387,7 +388,7 @@ def sky_scene(interp, kind, tmpdir):
     msb.camera((0, 0, 0), (1, 0.3, 0.2), lens=12)
     scene.vxpg.filter_type = 'BOX'
     scene.vxpg.filter_width = 0.01  # every sample at the pixel centre
-    return scene, linear
+    return scene, linear, (px if kind == "byte" else None)
 
 
 def pixel_center_directions(scene):
@@ -408,11 +409,12 @@ def test_camera_rays_see_the_texels(case, tmp_path):
     """Escaped camera rays show the texel the convention predicts, in VXPG and in Cycles (which
     anchors the convention, the Euler order and the colour decoding of the images)."""
     interp, kind = SKY_CASES[case]
-    scene, linear = sky_scene(interp, kind, str(tmp_path))
+    scene, linear, codes = sky_scene(interp, kind, str(tmp_path))
     u, v = dir_to_uv(pixel_center_directions(scene) @ world_mod.euler_xyz_matrix(*SKY_ROT).T)
-    expected = lookup(linear, u, v, interp)
+    # 8-bit sRGB: Cycles interpolates the codes and decodes after the lookup.
+    expected = lookup(linear, u, v, interp) if codes is None else srgb_eotf64(lookup(codes, u, v, interp))
     vxpg = render_combined(scene, 'VXPG', samples=2)
-    scene, _ = sky_scene(interp, kind, str(tmp_path))
+    scene, _, _ = sky_scene(interp, kind, str(tmp_path))
     # Cycles' box filter is always 1 px wide: a narrow Gaussian puts its samples at the centre too.
     cycles = render_combined(scene, 'CYCLES', samples=2, pixel_filter_type='GAUSSIAN', filter_width=0.01)
     # Closest: pixels on texel edges may differ; Linear: the samples' +-0.005 px filter offsets

@@ -531,7 +531,8 @@ NB_MODULE(_core, m) {
       // HDRI world: pixels (h, w, 3|4) float32, rows bottom-up (Blender's Image.pixels layout),
       // linear; rotation: 3x3 world->map (orthogonal); strength multiplies the texels.
       .def("set_world_texture",
-           [](Scene& s, Arr<float> px, std::vector<std::vector<float>> rot, float strength, const std::string& interp) {
+           [](Scene& s, Arr<float> px, std::vector<std::vector<float>> rot, float strength, const std::string& interp,
+              bool srgb_encoded) {
              if (px.ndim() != 3 || (px.shape(2) != 3 && px.shape(2) != 4))
                throw std::invalid_argument("world texture pixels must be (h, w, 3 or 4) float32");
              float R[9];
@@ -555,11 +556,11 @@ NB_MODULE(_core, m) {
              std::shared_ptr<const EnvMap> env;
              {
                nb::gil_scoped_release nogil;  // building the distribution of a large map takes a while
-               env = std::make_shared<EnvMap>(px.data(), w, h, ch, R, ip);
+               env = std::make_shared<EnvMap>(px.data(), w, h, ch, R, ip, srgb_encoded);
              }
              s.set_world_texture(std::move(env), Color(strength));
            },
-           "pixels"_a, "rotation"_a, "strength"_a, "interpolation"_a = "Linear")
+           "pixels"_a, "rotation"_a, "strength"_a, "interpolation"_a = "Linear", "srgb_encoded"_a = false)
       .def_prop_ro("has_world_texture", [](const Scene& s) { return s.world_texture() != nullptr; })
       .def("set_camera", [](Scene& s, nb::dict d) { s.set_camera(parse_camera(d)); })
       .def("commit", [](Scene& s) { nb::gil_scoped_release nogil; s.commit(); })

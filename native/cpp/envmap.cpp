@@ -1,4 +1,5 @@
 #include "envmap.h"
+#include "texture.h"
 
 #include <stdexcept>
 
@@ -32,8 +33,9 @@ void build_cdf(const float* f, int n, float* cdf) {
 
 }  // namespace
 
-EnvMap::EnvMap(const float* pixels, int width, int height, int channels, const float world_to_map[9], Interp interp)
-    : w_(width), h_(height), interp_(interp) {
+EnvMap::EnvMap(const float* pixels, int width, int height, int channels, const float world_to_map[9], Interp interp,
+               bool srgb_encoded)
+    : w_(width), h_(height), interp_(interp), srgb_encoded_(srgb_encoded) {
   if (width <= 0 || height <= 0) throw std::invalid_argument("environment map: empty image");
   if (channels != 3 && channels != 4) throw std::invalid_argument("environment map: expected 3 or 4 channels");
   for (int i = 0; i < 9; ++i) R_[i] = world_to_map[i];
@@ -48,7 +50,13 @@ EnvMap::EnvMap(const float* pixels, int width, int height, int channels, const f
   // Luminance per texel; for Linear, averaged over the texel's cell as the bilinear lookup
   // reconstructs it: the separable [1/8, 3/4, 1/8] filter (wrapping in u, clamped in v).
   func_.resize(n);
-  for (size_t i = 0; i < n; ++i) func_[i] = std::max(0.0f, luminance(Color(rgb_[3 * i], rgb_[3 * i + 1], rgb_[3 * i + 2])));
+  // (Decoded texels: decoding after interpolation keeps the bilinear support, so the same
+  // filter bounds where eval() is non-zero.)
+  std::vector<float> lin(srgb_encoded_ ? 3 * n : 0);
+  for (size_t i = 0; i < lin.size(); ++i) lin[i] = srgb_code_to_linear(rgb_[i]);
+  const std::vector<float>& linear = srgb_encoded_ ? lin : rgb_;
+  for (size_t i = 0; i < n; ++i)
+    func_[i] = std::max(0.0f, luminance(Color(linear[3 * i], linear[3 * i + 1], linear[3 * i + 2])));
   if (interp_ == Interp::Linear) {
     std::vector<float> tmp(n);
     for (int y = 0; y < h_; ++y)
@@ -77,7 +85,7 @@ EnvMap::EnvMap(const float* pixels, int width, int height, int channels, const f
       size_t i = size_t(y) * w_ + x;
       func_[i] *= sin_t;
       row += func_[i];
-      for (int k = 0; k < 3; ++k) avg[k] += double(rgb_[3 * i + k]) * sin_t;
+      for (int k = 0; k < 3; ++k) avg[k] += double(linear[3 * i + k]) * sin_t;
     }
     sin_sum += double(sin_t) * w_;
     row_func_[y] = float(row);
@@ -116,10 +124,15 @@ Color EnvMap::texel(int x, int y) const {
   return {c[0], c[1], c[2]};
 }
 
+Color EnvMap::decode(const Color& c) const {
+  if (!srgb_encoded_) return c;
+  return {srgb_code_to_linear(c.x), srgb_code_to_linear(c.y), srgb_code_to_linear(c.z)};
+}
+
 Color EnvMap::eval(const Vec3& d) const {
   Vec2 uv = direction_to_uv(normalize(to_map(d)));
   if (interp_ == Interp::Closest)
-    return texel(int(std::floor(uv.x * w_)), int(std::floor(uv.y * h_)));
+    return decode(texel(int(std::floor(uv.x * w_)), int(std::floor(uv.y * h_))));
   // Bilinear between texel centres ((i + 0.5) / n), as Cycles' Linear interpolation.
   float fx = uv.x * w_ - 0.5f, fy = uv.y * h_ - 0.5f;
   float x0 = std::floor(fx), y0 = std::floor(fy);
@@ -127,7 +140,7 @@ Color EnvMap::eval(const Vec3& d) const {
   int ix = int(x0), iy = int(y0);
   Color c0 = texel(ix, iy) * (1 - tx) + texel(ix + 1, iy) * tx;
   Color c1 = texel(ix, iy + 1) * (1 - tx) + texel(ix + 1, iy + 1) * tx;
-  return c0 * (1 - ty) + c1 * ty;
+  return decode(c0 * (1 - ty) + c1 * ty);
 }
 
 int EnvMap::find_bin(const float* cdf, int n, float u) {

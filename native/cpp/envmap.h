@@ -4,7 +4,8 @@
 // Convention (Cycles' direction_to_equirectangular, range (-2pi, pi, -pi, pi)):
 //   u = (atan2(d.y, d.x) - pi) / (-2 pi),   v = (acos(d.z / |d|) - pi) / (-pi)
 // so v = 1 at +Z (the top row of the image), u = 0.5 looks along +X, u = 0.25 along +Y.
-// Texels are linear float RGB, rows bottom-up like Blender's Image.pixels (row 0 is v in
+// Texels are linear float RGB — or sRGB codes (srgb_encoded: sRGB images, which Cycles
+// interpolates in their stored codes and decodes after the lookup) — rows bottom-up like Blender's Image.pixels (row 0 is v in
 // [0, 1/h), around -Z). Lookups wrap in u (the map is periodic in longitude) and clamp in v.
 // A world->map rotation (Blender's Mapping node) is applied to the direction before lookup.
 //
@@ -26,8 +27,9 @@ class EnvMap {
 
   // pixels: height rows of width texels with `channels` floats each (3 or 4; alpha ignored),
   // rows bottom-up. Non-finite and negative values are clamped to 0. world_to_map: row-major
-  // 3x3 orthogonal matrix.
-  EnvMap(const float* pixels, int width, int height, int channels, const float world_to_map[9], Interp interp);
+  // 3x3 orthogonal matrix. srgb_encoded: the texels are sRGB codes, decoded after interpolating.
+  EnvMap(const float* pixels, int width, int height, int channels, const float world_to_map[9], Interp interp,
+         bool srgb_encoded = false);
 
   // Texture lookup in world direction d (any length > 0).
   Color eval(const Vec3& d) const;
@@ -51,13 +53,15 @@ class EnvMap {
  private:
   Vec3 to_map(const Vec3& d) const;
   Vec3 to_world(const Vec3& m) const;
-  Color texel(int x, int y) const;  // x wrapped, y clamped
+  Color texel(int x, int y) const;  // x wrapped, y clamped; stored values
+  Color decode(const Color& c) const;  // stored (interpolated) value -> linear
   // Index of the piecewise-constant bin that contains u of a cdf with n bins (cdf has n + 1
   // entries, cdf[0] = 0, cdf[n] = 1); never a zero-width bin.
   static int find_bin(const float* cdf, int n, float u);
 
   int w_ = 0, h_ = 0;
   Interp interp_ = Interp::Linear;
+  bool srgb_encoded_ = false;
   float R_[9];                 // world -> map, row-major
   std::vector<float> rgb_;     // 3 floats per texel
   std::vector<float> func_;    // sampling weight per texel (luminance * sin theta)

@@ -55,6 +55,8 @@ inline void bspline_weights(float t, float w[4]) {
 
 }  // namespace
 
+float srgb_code_to_linear(float c) { return srgb_decode(c); }
+
 Vec3 ImageTexture::decode(const Vec3& c) const {
   return srgb_encoded ? Vec3(srgb_decode(c.x), srgb_decode(c.y), srgb_decode(c.z)) : c;
 }

@@ -18,6 +18,9 @@ namespace vxpg {
 enum class TexInterp : uint8_t { Closest = 0, Linear = 1, Cubic = 2 };
 enum class TexExtend : uint8_t { Repeat = 0, Extend = 1, Clip = 2, Mirror = 3 };
 
+// sRGB code in [0, 1] (or above, interpolated) -> linear; negative -> 0 (Cycles' color_srgb_to_linear).
+float srgb_code_to_linear(float c);
+
 struct Rgba {
   Vec3 rgb;
   float a = 1;
