@@ -203,3 +203,26 @@ def test_sample_generator_runs_under_blender_binary(blender):
     r = blender.run(["blender", "-b", "/scratch/gen/door_ajar.blend", "--python-expr",
                      "import bpy; print('ENGINE', bpy.context.scene.render.engine, bpy.context.scene.vxpg.samples)"])
     assert "ENGINE VXPG 64" in r.stdout, r.stdout[-1500:]
+
+
+NO_NUMPY = r'''
+import sys, addon_utils
+class NoNumpy:  # this Blender's Python without numpy (Debian's blender without python3-numpy)
+    def find_spec(self, name, path=None, target=None):
+        if name == "numpy" or name.startswith("numpy."):
+            raise ModuleNotFoundError("No module named 'numpy'")
+for m in [m for m in sys.modules if m == "numpy" or m.startswith("numpy.")]:
+    del sys.modules[m]
+sys.meta_path.insert(0, NoNumpy())
+mod = addon_utils.enable("bl_ext.user_default.vxpg", default_set=False, handle_error=lambda e: print("ENABLE-ERROR", e))
+print("ENABLED" if mod is not None else "NOT-ENABLED")
+'''
+
+
+def test_missing_numpy_is_reported_clearly(blender):
+    """Debian's Blender without python3-numpy: enabling the add-on fails with the fix in the message
+    (no crash, no half-registered engine)."""
+    r = blender.run(["blender", "-b", "--factory-startup", "--python-expr", NO_NUMPY], timeout=120)
+    out = r.stdout + r.stderr
+    assert r.returncode == 0, out[-2000:]
+    assert "NOT-ENABLED" in out and "apt-get install python3-numpy" in out, out[-2000:]
