@@ -38,6 +38,13 @@ def linear_to_srgb(c):
     return np.where(c <= 0.0031308, c * 12.92, 1.055 * np.maximum(c, 0) ** (1 / 2.4) - 0.055).astype(np.float32)
 
 
+def interpolates_srgb_codes(colorspace_settings):
+    """Cycles keeps images in this colour space sRGB-encoded and decodes after interpolating
+    (Image and Environment Texture alike)."""
+    cs = colorspace_settings
+    return cs.name in _SRGB_EXACT and not getattr(cs, "is_data", False)
+
+
 # Byte images hold k / 255 exactly: decoding is a lookup of the 256 values (float64 EOTF).
 _SRGB_LUT = srgb_to_linear(np.arange(256) / 255.0)
 

@@ -14,7 +14,8 @@ import os
 import bpy
 import numpy as np
 
-from .images import _LINEAR_EXACT, _SRGB_EXACT, _SRGB_LUT, MISSING_RGBA, _is_linear_name, linear_to_srgb
+from .images import (_LINEAR_EXACT, _SRGB_EXACT, _SRGB_LUT, MISSING_RGBA, _is_linear_name, interpolates_srgb_codes,
+                     linear_to_srgb)
 
 
 
@@ -87,7 +88,6 @@ class TextureTable:
                 return None
             if image.packed_file is not None:
                 return bytes(image.packed_file.data)
-            import bpy
             path = bpy.path.abspath(image.filepath, library=image.library)
             if os.path.splitext(path)[1].lower() in self.NATIVE_FORMATS and os.path.isfile(path):
                 return path
@@ -165,7 +165,7 @@ class TextureTable:
             px[..., :3] *= px[..., 3:4]  # back to the file's premultiplied bytes (Image.pixels unpremultiplies)
         if image.is_float:  # Blender linearised it by its colour space when loading it
             px = np.ascontiguousarray(px, dtype=np.float32)
-            if cs in _SRGB_EXACT:  # e.g. a 16-bit PNG: Cycles interpolates its sRGB codes, decodes after
+            if interpolates_srgb_codes(image.colorspace_settings):  # e.g. a 16-bit PNG
                 px[..., :3] = linear_to_srgb(px[..., :3])
                 return self._add(px, into=into, srgb_encoded=True)
             return self._add(px, into=into)

@@ -18,7 +18,7 @@ import subprocess
 
 import numpy as np
 
-from .images import _SRGB_EXACT, ImageCache, linear_to_srgb
+from .images import ImageCache, interpolates_srgb_codes, linear_to_srgb
 
 
 def _link_source(socket):
@@ -123,13 +123,8 @@ def _export_environment(scn, env, strength, report, images, wname):
                     "using Linear")
         interp = 'Linear'
     R = _vector_rotation(env, report, wname)
-    cs = image.colorspace_settings
-    if cs.name in _SRGB_EXACT and not getattr(cs, "is_data", False):
-        # Cycles interpolates sRGB images in their sRGB codes and decodes after the lookup
-        # (textures.py does the same for Image Texture nodes): hand over the codes.
-        codes = np.array(px[..., :3], dtype=np.float32)
-        codes[...] = linear_to_srgb(codes)
-        scn.set_world_texture(codes, R.tolist(), float(strength), interp, srgb_encoded=True)
+    if interpolates_srgb_codes(image.colorspace_settings):  # hand over the sRGB codes
+        scn.set_world_texture(linear_to_srgb(px[..., :3]), R.tolist(), float(strength), interp, srgb_encoded=True)
         return
     scn.set_world_texture(np.ascontiguousarray(px, dtype=np.float32), R.tolist(), float(strength), interp)
 

@@ -124,10 +124,7 @@ Color EnvMap::texel(int x, int y) const {
   return {c[0], c[1], c[2]};
 }
 
-Color EnvMap::decode(const Color& c) const {
-  if (!srgb_encoded_) return c;
-  return {srgb_code_to_linear(c.x), srgb_code_to_linear(c.y), srgb_code_to_linear(c.z)};
-}
+Color EnvMap::decode(const Color& c) const { return srgb_encoded_ ? srgb_code_to_linear(c) : c; }
 
 Color EnvMap::eval(const Vec3& d) const {
   Vec2 uv = direction_to_uv(normalize(to_map(d)));

@@ -4,9 +4,9 @@
 // Convention (Cycles' direction_to_equirectangular, range (-2pi, pi, -pi, pi)):
 //   u = (atan2(d.y, d.x) - pi) / (-2 pi),   v = (acos(d.z / |d|) - pi) / (-pi)
 // so v = 1 at +Z (the top row of the image), u = 0.5 looks along +X, u = 0.25 along +Y.
-// Texels are linear float RGB — or sRGB codes (srgb_encoded: sRGB images, which Cycles
-// interpolates in their stored codes and decodes after the lookup) — rows bottom-up like Blender's Image.pixels (row 0 is v in
-// [0, 1/h), around -Z). Lookups wrap in u (the map is periodic in longitude) and clamp in v.
+// Texels are linear float RGB, or sRGB codes (srgb_encoded: sRGB images, which Cycles
+// interpolates in their stored codes and decodes after the lookup), rows bottom-up like
+// Blender's Image.pixels (row 0 is v in [0, 1/h), around -Z). Lookups wrap in u (the map is periodic in longitude) and clamp in v.
 // A world->map rotation (Blender's Mapping node) is applied to the direction before lookup.
 //
 // Sampling: a piecewise-constant 2D distribution over texels (marginal over rows, conditional

@@ -57,10 +57,6 @@ inline void bspline_weights(float t, float w[4]) {
 
 float srgb_code_to_linear(float c) { return srgb_decode(c); }
 
-Vec3 ImageTexture::decode(const Vec3& c) const {
-  return srgb_encoded ? Vec3(srgb_decode(c.x), srgb_decode(c.y), srgb_decode(c.z)) : c;
-}
-
 Rgba ImageTexture::lookup_raw(float u, float v, TexInterp interp, TexExtend ext, bool associate) const {
   if (width <= 0 || height <= 0 || !std::isfinite(u) || !std::isfinite(v)) return {Vec3(0), 0};
   float fx = u * width, fy = v * height;

@@ -20,6 +20,9 @@ enum class TexExtend : uint8_t { Repeat = 0, Extend = 1, Clip = 2, Mirror = 3 };
 
 // sRGB code in [0, 1] (or above, interpolated) -> linear; negative -> 0 (Cycles' color_srgb_to_linear).
 float srgb_code_to_linear(float c);
+inline Vec3 srgb_code_to_linear(const Vec3& c) {
+  return Vec3(srgb_code_to_linear(c.x), srgb_code_to_linear(c.y), srgb_code_to_linear(c.z));
+}
 
 struct Rgba {
   Vec3 rgb;
@@ -43,12 +46,7 @@ struct ImageTexture {
   // stores straight-alpha images associated).
   Rgba lookup_raw(float u, float v, TexInterp interp, TexExtend ext, bool associate = false) const;
   // Stored (interpolated) colour -> scene linear.
-  Vec3 decode(const Vec3& c) const;
-  Rgba lookup(float u, float v, TexInterp interp, TexExtend ext) const {
-    Rgba r = lookup_raw(u, v, interp, ext);
-    r.rgb = decode(r.rgb);
-    return r;
-  }
+  Vec3 decode(const Vec3& c) const { return srgb_encoded ? srgb_code_to_linear(c) : c; }
 };
 
 }  // namespace vxpg
