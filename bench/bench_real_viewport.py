@@ -29,12 +29,9 @@ SCRATCH = os.path.join(ROOT, "build", "bench-real-viewport")
 RUN = r'''
 set -e
 d=/scratch/$2; rm -rf $d && mkdir -p $d
-BLENDER_USER_RESOURCES=$d/user blender --command extension install-file -r user_default -e $1 >$d/install.log 2>&1
-Xvfb :79 -screen 0 ${4}x24 -nolisten tcp >/dev/null 2>&1 & XPID=$!
-for i in $(seq 50); do [ -e /tmp/.X11-unix/X79 ] && break; sleep 0.1; done
-DISPLAY=:79 BLENDER_USER_RESOURCES=$d/user timeout 600 blender /vxpg/sample_blends/door_ajar.blend \
-  --python /vxpg/tests_blender/gui_viewport.py -- $d $3 >$d/blender.log 2>&1 || true
-kill $XPID
+export BLENDER_USER_RESOURCES=$d/user
+blender --command extension install-file -r user_default -e $1 >$d/install.log 2>&1
+bash /vxpg/tests_blender/gui_session.sh 79 $d $3 $4 || true
 '''
 
 

@@ -4,12 +4,16 @@ directory, and a scratch directory mounted at /scratch inside the chroot."""
 import os
 import shutil
 import subprocess
+import tomllib
 
 import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CHROOT = os.path.join(ROOT, "tools", "blender_chroot.sh")
-ZIP = os.path.join(ROOT, "dist", "vxpg-0.1.0.zip")
+with open(os.path.join(ROOT, "blender_manifest.toml"), "rb") as _f:
+    _MANIFEST = tomllib.load(_f)
+ZIP_NAME = f"{_MANIFEST['id']}-{_MANIFEST['version']}.zip"  # what `make extension` writes to dist/
+ZIP = os.path.join(ROOT, "dist", ZIP_NAME)
 ARTIFACTS = os.path.join(ROOT, "build", "test-blender")  # screenshots and logs are kept here
 
 
@@ -20,11 +24,9 @@ class RealBlender:
         self.scratch = scratch
         self.user = "/scratch/user"
 
-    def run(self, args, timeout=300, display=None):
+    def run(self, args, timeout=300):
         env = dict(os.environ, VXPG_SCRATCH=self.scratch, BLENDER_USER_RESOURCES=self.user)
         env.pop("DISPLAY", None)
-        if display:
-            env["DISPLAY"] = display
         return subprocess.run([CHROOT, "run", *args], capture_output=True, text=True, timeout=timeout, env=env)
 
     def host(self, chroot_path):
@@ -51,6 +53,6 @@ def blender(chroot):
     b = RealBlender(ARTIFACTS)
     # The README's install line, with the chroot's view of the zip.
     r = b.run(["blender", "--command", "extension", "install-file", "-r", "user_default", "-e",
-               "/vxpg/dist/vxpg-0.1.0.zip"], timeout=300)
+               f"/vxpg/dist/{ZIP_NAME}"], timeout=300)
     assert r.returncode == 0 and 'Installed "vxpg"' in r.stdout, f"install failed:\n{r.stdout[-2000:]}\n{r.stderr[-2000:]}"
     return b

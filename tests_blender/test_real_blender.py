@@ -110,12 +110,8 @@ def srgb_display(linear):
 def viewport_session(blender):
     """door_ajar.blend in a Blender window under Xvfb: Rendered shading, a drag, then camera view
     until VIEWPORT_SAMPLES samples, screenshots, quit (tests_blender/gui_viewport.py)."""
-    os.makedirs(blender.host("/scratch/gui/"), exist_ok=True)
-    script = ("Xvfb :77 -screen 0 1280x800x24 -nolisten tcp >/scratch/gui/xvfb.log 2>&1 & XPID=$!; "
-              "for i in $(seq 50); do [ -e /tmp/.X11-unix/X77 ] && break; sleep 0.1; done; "
-              "timeout 400 blender /vxpg/sample_blends/door_ajar.blend --python /vxpg/tests_blender/gui_viewport.py "
-              f"-- /scratch/gui {VIEWPORT_SAMPLES} >/scratch/gui/blender.log 2>&1; rc=$?; kill $XPID; exit $rc")
-    r = blender.run(["bash", "-c", script], timeout=480, display=":77")
+    r = blender.run(["bash", "/vxpg/tests_blender/gui_session.sh", "77", "/scratch/gui", str(VIEWPORT_SAMPLES),
+                     "1280x800"], timeout=480)
     with open(blender.host("/scratch/gui/blender.log"), errors="replace") as f:
         log = f.read()
     res_path = blender.host("/scratch/gui/result.json")
