@@ -1,7 +1,7 @@
 """Guiding benchmark: VXPG guided / VXPG unguided / Cycles / Cycles + path guiding (Open PGL) on
 the same .blend at equal bounce settings and equal CPU time, >= 2 seeds, interleaved; relMSE,
 trimmed relMSE, FLIP, relMSE x CPU-s, samples/CPU-s, per-sample gain; ablations; log-log plots.
-Protocol: shared/design/benchmark-protocol.md. Results: bench/results/guiding.md (+ .json, .png).
+Protocol: docs/benchmark-protocol.md. Results: bench/results/guiding.md (+ .json, .png).
 
     build/venv313/bin/python bench/bench_guiding.py [--quick] [--scene door_ajar]
 """
