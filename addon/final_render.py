@@ -66,7 +66,9 @@ def settings_dict(scene, props):
             "guiding_superpixel_size": props.guiding_superpixel_size, "guiding_supervoxels": props.guiding_supervoxels,
             "guiding_fuzzy": bool(props.guiding_fuzzy), "guiding_mode": props.guiding_mode,
             "guiding_second_bounce": bool(props.guiding_second_bounce), "guiding_mis": props.guiding_mis,
-            "guiding_global_only": bool(props.guiding_global_only)}
+            "guiding_global_only": bool(props.guiding_global_only), "guiding_estimator": props.guiding_estimator,
+            "guiding_bsdf_fraction": float(props.guiding_bsdf_fraction),
+            "guiding_region_size": props.guiding_region_size}
 
 
 class FinalRender:

@@ -33,6 +33,17 @@ class VXPGRenderSettings(bpy.types.PropertyGroup):
                               "reflected direct light. Pays off where indirect light comes from a few "
                               "directly lit surfaces; costs about three extra rays per sample",
                               default=True)
+    guiding_estimator: EnumProperty(name="Estimator", default='PATH', items=[
+        ('PATH', "Whole Path", "Continue the path at every diffuse or glossy vertex from a mix of BSDF sampling and "
+         "voxels learned per scene region from earlier samples' outgoing light"),
+        ('PAPER', "Paper", "The paper's estimator: one extra guided sample for the first bounce's reflected direct "
+         "light, combined with the BSDF sample by MIS")])
+    guiding_bsdf_fraction: FloatProperty(name="BSDF Fraction", description="Whole Path: probability of continuing "
+                                         "by BSDF sampling where the guide could be used", default=0.5, min=0.05,
+                                         max=1.0, subtype='FACTOR')
+    guiding_region_size: IntProperty(name="Region Size", description="Whole Path: side of a learning region in "
+                                     "voxels (smaller regions learn finer but need more samples)", default=4,
+                                     min=1, max=32)
     guiding_resolution: IntProperty(name="Voxel Resolution", description="Guiding voxels per axis", default=64,
                                     min=32, max=256)
     guiding_fit_to_primary: BoolProperty(name="Fit to Camera Hits", description="Fit the voxel grid to the "

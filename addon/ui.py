@@ -65,10 +65,16 @@ class RENDER_PT_vxpg_guiding(VXPGPanel, bpy.types.Panel):
         layout = self.layout
         layout.use_property_split = True
         layout.active = p.use_guiding
+        layout.prop(p, "guiding_estimator")
         col = layout.column(align=True)
-        col.prop(p, "guiding_mode")
         col.prop(p, "guiding_resolution")
         col.prop(p, "guiding_fit_to_primary")
+        if p.guiding_estimator == 'PATH':
+            col = layout.column(align=True)
+            col.prop(p, "guiding_bsdf_fraction")
+            col.prop(p, "guiding_region_size")
+            return
+        col.prop(p, "guiding_mode")
         col = layout.column(align=True)
         col.prop(p, "guiding_superpixel_size")
         col.prop(p, "guiding_supervoxels")

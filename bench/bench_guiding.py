@@ -21,16 +21,22 @@ from common import (RESULTS, ROOT, bounce_sets, flip_ldr, machine, md_table, rea
 BOUNCES = 8
 NCORES = os.cpu_count() or 1
 METHODS = {
-    "VXPG guided": ("VXPG", ["use_guiding=1"]),
+    "VXPG guided (PATH)": ("VXPG", ["use_guiding=1", "guiding_estimator=PATH"]),
+    "VXPG guided (PAPER)": ("VXPG", ["use_guiding=1", "guiding_estimator=PAPER"]),
     "VXPG unguided": ("VXPG", ["use_guiding=0"]),
     "Cycles": ("CYCLES", []),
     "Cycles + guiding": ("CYCLES", ["cycles.use_guiding=1", "cycles.use_surface_guiding=1"]),
 }
+PAPER = ["use_guiding=1", "guiding_estimator=PAPER"]
+PATH = ["use_guiding=1", "guiding_estimator=PATH"]
 ABLATIONS = {
-    "VXPG global voxels only": ("VXPG", ["use_guiding=1", "guiding_global_only=1"]),
-    "VXPG no fuzzy": ("VXPG", ["use_guiding=1", "guiding_fuzzy=0"]),
-    "VXPG reference mode": ("VXPG", ["use_guiding=1", "guiding_mode=REFERENCE"]),
-    "VXPG + 2nd bounce": ("VXPG", ["use_guiding=1", "guiding_second_bounce=1"]),
+    "PATH, BSDF fraction 0.7": ("VXPG", PATH + ["guiding_bsdf_fraction=0.7"]),
+    "PATH, region size 8": ("VXPG", PATH + ["guiding_region_size=8"]),
+    "PATH, 32 voxels": ("VXPG", PATH + ["guiding_resolution=32"]),
+    "PAPER, global voxels only": ("VXPG", PAPER + ["guiding_global_only=1"]),
+    "PAPER, no fuzzy": ("VXPG", PAPER + ["guiding_fuzzy=0"]),
+    "PAPER, reference mode": ("VXPG", PAPER + ["guiding_mode=REFERENCE"]),
+    "PAPER + 2nd bounce": ("VXPG", PAPER + ["guiding_second_bounce=1"]),
 }
 
 
@@ -71,7 +77,8 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--scene", default="door_ajar")
     ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--ref-spp", type=int, default=4096)
+    ap.add_argument("--ref-spp", type=int, default=0, help="reference spp (default 4096, 1024 with --quick)")
+    ap.add_argument("--no-ablations", action="store_true")
     ap.add_argument("--bounces", type=int, default=8, help="bounce limit in every renderer (default 8)")
     args = ap.parse_args()
     global BOUNCES
@@ -83,7 +90,7 @@ def main():
     budgets = [10, 30] if args.quick else [10, 30, 60]
     seeds = [1, 2]
     t_start = time.time()
-    ref, ref_info = reference(blend, res, tmp, 1024 if args.quick else args.ref_spp)
+    ref, ref_info = reference(blend, res, tmp, args.ref_spp or (1024 if args.quick else 4096))
     print("reference", ref_info, flush=True)
     rows = []
     crops = {}
@@ -98,7 +105,7 @@ def main():
     # Per-sample quality at fixed spp (what guiding buys, ignoring its cost).
     per_sample = []
     for spp in (16, 64):
-        for name in ("VXPG guided", "VXPG unguided"):
+        for name in ("VXPG guided (PATH)", "VXPG guided (PAPER)", "VXPG unguided"):
             engine, sets = METHODS[name]
             img, r = run(blend, res, tmp, name, engine, sets, 11, spp=spp)
             m = metrics(img, ref, r)
@@ -107,7 +114,7 @@ def main():
             print(per_sample[-1], flush=True)
     # Ablations at the 30 s budget.
     abl = []
-    for seed in seeds:
+    for seed in ([] if args.no_ablations else seeds):
         for name, (engine, sets) in ABLATIONS.items():
             img, r = run(blend, res, tmp, name, engine, sets, seed, budget_cpu=30)
             abl.append({"method": name, "budget": 30, "seed": seed, **metrics(img, ref, r)})
@@ -190,7 +197,7 @@ def write_report(args, info, ref_info, rows, per_sample, abl, hd, seconds):
                      f"{np.mean([a['relmse'] for a in abl if a['method'] == n]):.4g}",
                      f"{np.mean([a['trimmed'] for a in abl if a['method'] == n]):.4g}",
                      f"{np.mean([a['flip'] for a in abl if a['method'] == n]):.4f}",
-                     f"{np.mean([a['eff'] for a in abl if a['method'] == n]):.4g}"] for n in ABLATIONS])]
+                     f"{np.mean([a['eff'] for a in abl if a['method'] == n]):.4g}"] for n in ABLATIONS if abl])]
     if hd:
         md += ["\n## 1920x1080 (30 CPU-s, one seed; reference: unguided, 480 CPU-s)\n",
                md_table(["method", "spp", "relMSE", "trimmed", "FLIP", "relMSE x CPU-s"],

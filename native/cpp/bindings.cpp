@@ -235,6 +235,11 @@ RenderSettings parse_settings(const nb::dict& d) {
   g.second_bounce = get_b("guiding_second_bounce", g.second_bounce);
   g.balance_heuristic = get_s("guiding_mis", "POWER") == "BALANCE";
   g.global_only = get_b("guiding_global_only", g.global_only);
+  std::string est = get_s("guiding_estimator", "PAPER");
+  if (est != "PAPER" && est != "PATH") throw std::invalid_argument("guiding_estimator must be 'PATH' or 'PAPER'");
+  g.estimator = est == "PATH" ? GuideEstimator::Path : GuideEstimator::Paper;
+  g.region_size = get_i(d, "guiding_region_size", g.region_size);
+  g.bsdf_fraction = get_f(d, "guiding_bsdf_fraction", g.bsdf_fraction);
   return s;
 }
 
@@ -685,6 +690,22 @@ NB_MODULE(_core, m) {
         const GuideStats& st = r.guide()->stats();
         d["rebuilds"] = st.rebuilds; d["populated_voxels"] = st.populated; d["supervoxels"] = st.clusters;
         d["superpixels"] = st.superpixels; d["build_seconds"] = st.build_seconds; d["injections"] = st.injections;
+        d["estimator"] = r.guide()->path_mode() ? "PATH" : "PAPER";
+        d["injections_per_pass"] = st.injections_per_pass;
+        if (r.guide()->path_mode()) {
+          const PathGuideCounts& c = st.path;
+          d["region_tables"] = st.region_tables;
+          d["region_entries"] = st.region_entries;
+          std::vector<double> acc;
+          std::vector<uint64_t> att;
+          for (int b = 0; b < kStatBounces; ++b) {
+            att.push_back(c.attempts[b]);
+            acc.push_back(c.attempts[b] ? double(c.accepts[b]) / double(c.attempts[b]) : 0.0);
+          }
+          d["guided_attempts_per_bounce"] = att;
+          d["acceptance_per_bounce"] = acc;
+          d["guided_fraction"] = c.continuations ? double(c.guided) / double(c.continuations) : 0.0;
+        }
         return d;
       })
       .def("guide_rebuild", [](Renderer& r) {
@@ -775,6 +796,73 @@ NB_MODULE(_core, m) {
         }
         return make_array<float>({n}, out);
       })
+      // PATH estimator test hooks at a fixed vertex x with facing normal n: the region guide alone
+      // (path_guide_sample / path_guide_pdf) and its mixture with a white Lambert BSDF
+      // (mixture=True: BSDF with the trust-weighted probability c the integrator uses).
+      .def("path_guide_sample", [](const Renderer& r, std::vector<float> xv, std::vector<float> nv, Arr<float> u,
+                                   bool mixture) {
+        const Guide* g = r.guide();
+        if (!g || !g->path_mode()) throw std::runtime_error("the PATH estimator is off");
+        const RegionGuide& R = g->regions();
+        Vec3 x(xv[0], xv[1], xv[2]), n = normalize(Vec3(nv[0], nv[1], nv[2]));
+        int64_t own = g->voxel(x);
+        int table = R.table(R.region_key(x, n));
+        float c = table >= 0 ? 1 - (1 - r.settings().guide.bsdf_fraction) * R.trust(table) : 1.0f;
+        if (!mixture) c = 0;
+        size_t m = u.shape(0);
+        std::vector<float> wi(3 * m), pdf(m);
+        std::vector<int32_t> ok(m), accepted(m);
+        const Scene& sc = *r.scene_ptr();
+        Frame fr(n);
+        for (size_t i = 0; i < m; ++i) {
+          const float* uu = u.data() + 6 * i;
+          Vec3 w;
+          int64_t target = -1;
+          float p = 0;
+          bool from_bsdf = uu[5] < c;
+          if (from_bsdf) w = fr.to_world(sample_cosine_hemisphere(Vec2{uu[3], uu[4]}));
+          else if (!R.sample(table, x, own, uu[1], uu[2], Vec2{uu[3], uu[4]}, &w, &target, &p)) continue;
+          ok[i] = 1;
+          for (int k = 0; k < 3; ++k) wi[3 * i + k] = w[k];
+          pdf[i] = p;
+          Hit h;
+          if (!sc.intersect(x, w, 1e-4f, kInf, &h)) { accepted[i] = from_bsdf; continue; }
+          SurfacePoint y = sc.surface(h, w);
+          bool opaque = !sc.material(y.material).transparent();
+          accepted[i] = from_bsdf || (opaque && g->voxel(y.p) == target);
+        }
+        nb::dict d;
+        d["wi"] = make_array<float>({m, 3}, wi); d["pdf"] = make_array<float>({m}, pdf);
+        d["ok"] = make_array<int32_t>({m}, ok); d["accepted"] = make_array<int32_t>({m}, accepted);
+        d["table"] = table; d["c"] = c;
+        return d;
+      }, "x"_a, "n"_a, "u"_a, "mixture"_a = false)
+      .def("path_guide_pdf", [](const Renderer& r, std::vector<float> xv, std::vector<float> nv, Arr<float> wi,
+                                bool mixture) {
+        const Guide* g = r.guide();
+        if (!g || !g->path_mode()) throw std::runtime_error("the PATH estimator is off");
+        const RegionGuide& R = g->regions();
+        Vec3 x(xv[0], xv[1], xv[2]), n = normalize(Vec3(nv[0], nv[1], nv[2]));
+        int64_t own = g->voxel(x);
+        int table = R.table(R.region_key(x, n));
+        float c = table >= 0 ? 1 - (1 - r.settings().guide.bsdf_fraction) * R.trust(table) : 1.0f;
+        if (!mixture) c = 0;
+        size_t m = wi.shape(0);
+        std::vector<float> out(m, 0.0f);
+        const Scene& sc = *r.scene_ptr();
+        for (size_t i = 0; i < m; ++i) {
+          Vec3 w(wi.data()[3 * i], wi.data()[3 * i + 1], wi.data()[3 * i + 2]);
+          float pb = std::max(0.0f, dot(w, n)) / kPi;
+          float pg = 0;
+          Hit h;
+          if (table >= 0 && sc.intersect(x, w, 1e-4f, kInf, &h)) {
+            SurfacePoint y = sc.surface(h, w);
+            if (!sc.material(y.material).transparent()) pg = R.pdf(table, x, own, w, g->voxel(y.p));
+          }
+          out[i] = c * pb + (1 - c) * pg;
+        }
+        return make_array<float>({m}, out);
+      }, "x"_a, "n"_a, "wi"_a, "mixture"_a = false)
       .def("guide_superpixel", [](const Renderer& r, size_t pixel, float u) {
         return r.guide() ? r.guide()->choose_superpixel(pixel, u) : -1;
       });

@@ -221,6 +221,28 @@ bool Bsdf::sample(const Vec3& wo_w, float u_lobe, Vec2 u, BsdfSample* out) const
   return true;
 }
 
+uint32_t Bsdf::label(const Vec3& wo_w, const Vec3& wi_w, float u) const {
+  Vec3 wo = frame.to_local(wo_w), wi = frame.to_local(wi_w);
+  float p[kMaxLobes], total = 0;
+  for (int i = 0; i < n_lobes; ++i) {
+    float pi = 0;
+    if (!lobes[i].singular()) lobe_eval(lobes[i], wo, wi, &pi);
+    p[i] = lobes[i].sel * pi;
+    total += p[i];
+  }
+  if (!(total > 0)) return 0;
+  float t = u * total, acc = 0;
+  int k = n_lobes - 1;
+  for (int i = 0; i < n_lobes; ++i) {
+    acc += p[i];
+    if (t < acc && p[i] > 0) { k = i; break; }
+  }
+  while (k > 0 && !(p[k] > 0)) --k;
+  const Lobe& l = lobes[k];
+  uint32_t f = (l.kind == LobeKind::Lambert || l.kind == LobeKind::CoatedDiffuse) ? kLobeDiffuse : kLobeGlossy;
+  return wo.z * wi.z < 0 ? uint32_t(kLobeTransmission) : f;
+}
+
 Color Bsdf::albedo() const {
   Color a(0);
   for (int i = 0; i < n_lobes; ++i) a += lobes[i].color * lobes[i].energy;

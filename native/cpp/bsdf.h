@@ -76,6 +76,10 @@ class Bsdf {
   Color eval(const Vec3& wo_w, const Vec3& wi_w, float* pdf) const;
   float pdf(const Vec3& wo_w, const Vec3& wi_w) const;
   bool sample(const Vec3& wo_w, float u_lobe, Vec2 u, BsdfSample* out) const;
+  // Lobe flags of a direction drawn by another technique (path guiding): lobe k with probability
+  // sel_k p_k(wi) / pdf(wi), the same conditional law by which sample() labels its own draws, so
+  // per-type bounce limits keep their meaning. 0 if no non-singular lobe has density at wi.
+  uint32_t label(const Vec3& wo_w, const Vec3& wi_w, float u) const;
   // Sum of lobe colours: the "albedo" used for the denoising albedo pass.
   Color albedo() const;
 };

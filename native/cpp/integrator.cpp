@@ -19,6 +19,7 @@ bool has_transmission(const Bsdf& b) {
 // both scaled by the BSDF sample's guiding MIS weight.
 PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 d, float tmin, float tmax, Rng& rng,
                       PathAux* aux, const GuideContext& gc) {
+  if (gc.guide && gc.guide->path_mode()) return trace_path_guided(scene, s, o, d, tmin, tmax, rng, aux, gc);
   PathResult res;
   Color beta(1);
   bool prev_singular = true;  // camera rays count as singular: no MIS against NEE

@@ -27,6 +27,7 @@ struct PathAux {     // first-hit data for the denoising / data / guiding debug 
   float guide_pdf = 0;        // guide pdf of the first-bounce BSDF direction
   int guided_attempts = 0, guided_accepts = 0;
   float importance = 0;       // E_v of the primary hit's voxel
+  int64_t region = -1;        // PATH estimator: source region of the primary hit
 };
 
 struct PathResult {
@@ -40,8 +41,12 @@ struct GuideContext {
   int tile = 0;
 };
 
+// Dispatches to trace_path_guided for the PATH estimator.
 PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 d, float tmin, float tmax, Rng& rng,
                       PathAux* aux, const GuideContext& gc = GuideContext());
+// The PATH estimator (integrator_guided.cpp): BSDF / region-guide mixture at every vertex.
+PathResult trace_path_guided(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 d, float tmin, float tmax,
+                             Rng& rng, PathAux* aux, const GuideContext& gc);
 
 // MIS weight of technique a against b; written as 1 / (1 + (b/a)^k) so extreme pdfs neither
 // underflow nor overflow.

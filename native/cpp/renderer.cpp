@@ -112,7 +112,9 @@ void Renderer::render_tile(int pass, int tile, uint64_t* invalid) {
         dn[0] += cn.x; dn[1] += cn.y; dn[2] += -cn.z;
       }
       if (guide_) {
-        Color sv = guide_->ready() ? hash_color(guide_->cluster_of(aux.bounce_voxel)) : Color(0);
+        Color sv = !guide_->ready() ? Color(0)
+                   : guide_->path_mode() ? hash_color(aux.region)
+                                         : hash_color(guide_->cluster_of(aux.bounce_voxel));
         float* s = &film_.supervoxel[3 * pix];
         s[0] += sv.x; s[1] += sv.y; s[2] += sv.z;
         film_.importance[pix] += aux.importance;

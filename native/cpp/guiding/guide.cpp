@@ -86,6 +86,7 @@ Guide::Guide(std::shared_ptr<const Scene> scene, const Camera& camera, const Gui
     }
   }
   build_geometry_boxes(cache);
+  if (path_mode()) regions_.init(grid_, boxes_, set_.region_size);
 }
 
 void Guide::build_geometry_boxes(GuideCache* cache) {
@@ -267,6 +268,13 @@ void Guide::init_pixels() {
 void Guide::begin_pass(int pass, int ntiles) {
   pass_ = pass;
   tile_records_.assign(ntiles, {});
+  if (path_mode()) {
+    tile_path_records_.assign(ntiles, {});
+    tile_counts_.assign(ntiles, PathGuideCounts());
+    // Rebuild when the records have grown by a third (and early on): O(log) rebuilds.
+    if (pass <= 4 || stats_.injections * 3 >= stats_.injections_at_last_rebuild * 4 + 3) rebuild();
+    return;
+  }
   if (set_.reference_mode) {
     reference_injection(pass);
     rebuild();
@@ -276,8 +284,22 @@ void Guide::begin_pass(int pass, int ntiles) {
 }
 
 void Guide::end_pass() {
+  if (path_mode()) {
+    uint64_t n = 0;
+    for (size_t t = 0; t < tile_path_records_.size(); ++t) {  // tile order: deterministic sums
+      regions_.add(tile_path_records_[t]);
+      n += tile_path_records_[t].size();
+      stats_.path.add(tile_counts_[t]);
+    }
+    stats_.injections += n;
+    stats_.injections_per_pass.push_back(n);
+    tile_path_records_.clear();
+    return;
+  }
   if (set_.reference_mode) return;
+  const uint64_t before = stats_.injections;
   for (size_t t = 0; t < tile_records_.size(); ++t) merge(tile_records_[t], uint64_t(pass_));
+  stats_.injections_per_pass.push_back(stats_.injections - before);
   tile_records_.clear();
 }
 
@@ -355,6 +377,17 @@ float Guide::importance_of(int64_t cell) const {
 
 void Guide::rebuild() {
   auto t0 = std::chrono::steady_clock::now();
+  if (path_mode()) {
+    regions_.rebuild();
+    ready_ = regions_.ready();
+    if (ready_) ++stats_.rebuilds;
+    stats_.last_rebuild_pass = pass_;
+    stats_.injections_at_last_rebuild = stats_.injections;
+    stats_.region_tables = regions_.num_tables();
+    stats_.region_entries = regions_.num_entries();
+    stats_.build_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return;
+  }
   const Scene& sc = *scene_;
   const uint64_t rb = uint64_t(stats_.rebuilds + 1);
   // (a) populated voxels, sorted by cell for determinism; importance E = mean * largest box face.

@@ -10,11 +10,20 @@
 #include <vector>
 #include "../scene.h"
 #include "box_sampler.h"
+#include "region_guide.h"
 
 namespace vxpg {
 
+enum class GuideEstimator : uint8_t {
+  Paper,  // the paper's extra guided sample for D(y) at the first bounce (vxpg-algorithm §10.3)
+  Path,   // one-sample MIS mixture of BSDF and region guide continuing the path at every vertex
+};
+
 struct GuideSettings {
   bool enabled = false;
+  GuideEstimator estimator = GuideEstimator::Paper;
+  int region_size = 4;          // PATH: source-region side in voxels
+  float bsdf_fraction = 0.5f;   // PATH: probability of continuing by the BSDF at a guided vertex
   int resolution = 64;
   bool fit_to_primary = false;  // fit the grid to the primary hits (plus margin) instead of the scene
   float fit_margin = 0.1f;      // relative margin around the primary-hit bounds
@@ -28,8 +37,6 @@ struct GuideSettings {
   float w_u = 3.5e-5f;          // pixel-distance weight of Eq. 2 (scene units^2 per px^2), scaled by scene size
   float w_e = 1.0f;             // importance weight of Eq. 4 (on E / mean E)
 };
-
-using BoxMap = std::unordered_map<int64_t, Box>;
 
 // Geometry boxes depend only on the scene's geometry and the grid, not on the camera or the
 // lighting: the viewport keeps one cache so that a camera or material change reuses them.
@@ -59,8 +66,25 @@ struct GuidePixel {  // primary hit through the pixel centre + fuzzy superpixel 
   int label = -1;
 };
 
+constexpr int kStatBounces = 8;  // per-bounce statistics; deeper bounces count in the last slot
+
+// Per-tile counters of the PATH estimator (written by one thread, summed at end_pass).
+struct PathGuideCounts {
+  uint64_t continuations = 0, guided = 0;  // non-delta continuations at guidable vertices; guide draws
+  uint64_t attempts[kStatBounces] = {}, accepts[kStatBounces] = {};
+  void add(const PathGuideCounts& o) {
+    continuations += o.continuations;
+    guided += o.guided;
+    for (int i = 0; i < kStatBounces; ++i) { attempts[i] += o.attempts[i]; accepts[i] += o.accepts[i]; }
+  }
+};
+
 struct GuideStats {
   int rebuilds = 0, populated = 0, clusters = 0, superpixels = 0;
+  int region_tables = 0;          // PATH: source regions that guide
+  uint64_t region_entries = 0;    // PATH: (region, voxel) entries over all tables
+  PathGuideCounts path;           // PATH: summed over finished passes
+  std::vector<uint64_t> injections_per_pass;
   double build_seconds = 0;
   uint64_t injections = 0;
   int last_rebuild_pass = -1;            // the pass whose tables were built last
@@ -83,6 +107,12 @@ class Guide {
   void end_pass();
   void record(int tile, const Injection& inj) { tile_records_[tile].push_back(inj); }
   bool records_injections() const { return !set_.reference_mode; }
+
+  // PATH estimator: tables, learning records and counters of one tile.
+  const RegionGuide& regions() const { return regions_; }
+  bool path_mode() const { return set_.estimator == GuideEstimator::Path; }
+  void record_path(int tile, const PathRecord& r) { tile_path_records_[tile].push_back(r); }
+  PathGuideCounts& tile_counts(int tile) { return tile_counts_[tile]; }
 
   // First bounce (superpixel-conditioned distribution).
   int choose_superpixel(size_t pixel, float u) const;
@@ -142,6 +172,9 @@ class Guide {
   std::shared_ptr<const BoxMap> boxes_;        // geometry box per cell holding geometry
   std::unordered_map<int64_t, VoxelAcc> acc_;  // running injection sums
   std::vector<std::vector<Injection>> tile_records_;
+  RegionGuide regions_;
+  std::vector<std::vector<PathRecord>> tile_path_records_;
+  std::vector<PathGuideCounts> tile_counts_;
   std::vector<GuidePixel> pixels_;
   int sp_x_ = 0, sp_y_ = 0, n_sp_ = 0;
   std::vector<std::vector<int>> sp_members_;

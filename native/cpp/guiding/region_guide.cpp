@@ -1,0 +1,205 @@
+#include "region_guide.h"
+
+#include <algorithm>
+
+namespace vxpg {
+
+namespace {
+constexpr int kCellBits = 24;  // grid cells < 256^3 = 2^24
+inline uint64_t acc_key(int64_t region, int64_t target) { return (uint64_t(region) << kCellBits) | uint64_t(target); }
+
+inline int sample_range(const float* cdf, int n, float total, float u) {
+  return std::min(int(std::upper_bound(cdf, cdf + n, u * total) - cdf), n - 1);
+}
+inline float range_mass(const float* cdf, int k) { return cdf[k] - (k > 0 ? cdf[k - 1] : 0.0f); }
+}  // namespace
+
+void RegionGuide::init(const VoxelGrid& grid, std::shared_ptr<const BoxMap> boxes, int region_size) {
+  grid_ = grid;
+  boxes_ = std::move(boxes);
+  region_size_ = std::max(1, region_size);
+  coarse_n_ = (grid_.n + region_size_ - 1) / region_size_;
+}
+
+int64_t RegionGuide::coarse_of(int64_t cell) const {
+  int i, j, k;
+  grid_.coords(cell, &i, &j, &k);
+  return i / region_size_ + int64_t(coarse_n_) * (j / region_size_ + int64_t(coarse_n_) * (k / region_size_));
+}
+
+int64_t RegionGuide::region_key(const Vec3& x, const Vec3& n) const {
+  int64_t v = grid_.voxel(x);
+  if (v < 0) return -1;
+  Vec3 a(std::fabs(n.x), std::fabs(n.y), std::fabs(n.z));
+  int axis = a.x >= a.y && a.x >= a.z ? 0 : (a.y >= a.z ? 1 : 2);
+  return coarse_of(v) * 6 + 2 * axis + (n[axis] < 0 ? 1 : 0);
+}
+
+int RegionGuide::table(int64_t key) const {
+  if (key < 0) return -1;
+  if (!dense_table_.empty()) return dense_table_[size_t(key)];
+  auto it = table_index_.find(key);
+  return it == table_index_.end() ? -1 : it->second;
+}
+
+int RegionGuide::voxel_slot(int64_t cell) const {
+  if (cell < 0) return -1;
+  if (!dense_slot_.empty()) return dense_slot_[size_t(cell)];
+  auto it = sparse_slot_.find(cell);
+  return it == sparse_slot_.end() ? -1 : it->second;
+}
+
+void RegionGuide::add(const std::vector<PathRecord>& recs) {
+  for (const PathRecord& r : recs) {
+    if (r.region < 0 || r.cell < 0 || !(r.value > 0) || !std::isfinite(r.value)) continue;
+    acc_[acc_key(r.region, coarse_of(r.cell))] += r.value;
+    vox_acc_[r.cell] += r.value;
+    ++counts_[r.region];
+  }
+}
+
+void RegionGuide::rebuild() {
+  // (a) Voxels with geometry and mass, grouped by coarse cell (sorted: deterministic).
+  std::vector<std::pair<int64_t, int64_t>> vox;  // (coarse, cell)
+  vox.reserve(vox_acc_.size());
+  for (const auto& kv : vox_acc_) {
+    auto b = boxes_->find(kv.first);
+    if (kv.second > 0 && b != boxes_->end() && !b->second.empty()) vox.emplace_back(coarse_of(kv.first), kv.first);
+  }
+  std::sort(vox.begin(), vox.end());
+  for (int64_t c : vox_cell_)
+    if (!dense_slot_.empty()) dense_slot_[size_t(c)] = -1;
+  sparse_slot_.clear();
+  if (dense_slot_.empty() && grid_.n <= 128) dense_slot_.assign(size_t(grid_.n) * grid_.n * grid_.n, -1);
+  coarse_.clear();
+  vox_cell_.clear();
+  vox_coarse_.clear();
+  vox_box_.clear();
+  vox_cdf_.clear();
+  std::unordered_map<int64_t, int> coarse_index;
+  for (size_t i = 0; i < vox.size();) {
+    int64_t cc = vox[i].first;
+    Coarse c{uint32_t(vox_cell_.size()), 0, 0};
+    double acc = 0;
+    for (; i < vox.size() && vox[i].first == cc; ++i) {
+      int64_t cell = vox[i].second;
+      int slot = int(vox_cell_.size());
+      if (!dense_slot_.empty()) dense_slot_[size_t(cell)] = slot;
+      else sparse_slot_[cell] = slot;
+      acc += vox_acc_[cell];
+      vox_cell_.push_back(cell);
+      vox_coarse_.push_back(int(coarse_.size()));
+      vox_box_.push_back(boxes_->at(cell));
+      vox_cdf_.push_back(float(acc));
+    }
+    c.end = uint32_t(vox_cell_.size());
+    c.total = float(acc);
+    coarse_index[cc] = int(coarse_.size());
+    coarse_.push_back(c);
+  }
+  // (b) Per source region: coarse targets by mass (only those that hold a guidable voxel).
+  struct Item { uint64_t key; double sum; };
+  std::vector<Item> items;
+  items.reserve(acc_.size());
+  for (const auto& kv : acc_) {
+    auto n = counts_.find(int64_t(kv.first >> kCellBits));
+    if (n != counts_.end() && n->second >= kMinRecords) items.push_back(Item{kv.first, kv.second});
+  }
+  std::sort(items.begin(), items.end(), [](const Item& a, const Item& b) { return a.key < b.key; });
+  tables_.clear();
+  table_index_.clear();
+  if (coarse_n_ <= 64) dense_table_.assign(size_t(coarse_n_) * coarse_n_ * coarse_n_ * 6, -1);
+  target_.clear();
+  target_coarse_.clear();
+  target_cdf_.clear();
+  const uint64_t mask = (uint64_t(1) << kCellBits) - 1;
+  for (size_t i = 0; i < items.size();) {
+    int64_t region = int64_t(items[i].key >> kCellBits);
+    Table t{uint32_t(target_.size()), 0, 0, counts_[region]};
+    double acc = 0;
+    for (; i < items.size() && int64_t(items[i].key >> kCellBits) == region; ++i) {
+      int64_t T = int64_t(items[i].key & mask);
+      auto ci = coarse_index.find(T);
+      if (ci == coarse_index.end() || !(items[i].sum > 0)) continue;
+      acc += items[i].sum;
+      target_.push_back(T);
+      target_coarse_.push_back(ci->second);
+      target_cdf_.push_back(float(acc));
+    }
+    t.end = uint32_t(target_.size());
+    t.total = float(acc);
+    if (t.end > t.begin && t.total > 0) {
+      table_index_[region] = int(tables_.size());
+      if (!dense_table_.empty()) dense_table_[size_t(region)] = int(tables_.size());
+      tables_.push_back(t);
+    } else {
+      target_.resize(t.begin);
+      target_coarse_.resize(t.begin);
+      target_cdf_.resize(t.begin);
+    }
+  }
+}
+
+bool RegionGuide::sample(int ti, const Vec3& x, int64_t own, float u_v, float u_f, Vec2 u, Vec3* wi, int64_t* target,
+                         float* pdf) const {
+  if (ti < 0) return false;
+  const Table& t = tables_[ti];
+  // One uniform picks the coarse target, its remainder the voxel within it.
+  const float* tcdf = target_cdf_.data() + t.begin;
+  int k = sample_range(tcdf, int(t.end - t.begin), t.total, u_v);
+  float pT = range_mass(tcdf, k);
+  float lo = k > 0 ? tcdf[k - 1] : 0.0f;
+  float u2 = clampf((u_v * t.total - lo) / std::max(pT, 1e-30f), 0.0f, 0.99999994f);
+  const Coarse& c = coarse_[target_coarse_[t.begin + k]];
+  const float* vcdf = vox_cdf_.data() + c.begin;
+  int m = sample_range(vcdf, int(c.end - c.begin), c.total, u2);
+  size_t e = c.begin + m;
+  if (vox_cell_[e] == own) return false;  // the own voxel is excluded on both sides
+  BoxFaces faces = box_faces(vox_box_[e], x);
+  if (faces.count == 0 || !(faces.omega > 0)) return false;
+  if (!sample_box_direction(faces, x, u_f, u, wi)) return false;
+  *target = vox_cell_[e];
+  *pdf = (pT / t.total) * (range_mass(vcdf, m) / c.total) / faces.omega;
+  return *pdf > 0;
+}
+
+float RegionGuide::pdf(int ti, const Vec3& x, int64_t own, const Vec3& wi, int64_t cell) const {
+  if (ti < 0 || cell < 0 || cell == own) return 0;
+  int slot = voxel_slot(cell);
+  if (slot < 0) return 0;
+  const Table& t = tables_[ti];
+  const int ci = vox_coarse_[slot];
+  // The region's entry for this voxel's coarse cell (targets sorted by cell = by Coarse index).
+  auto first = target_coarse_.begin() + t.begin, last = target_coarse_.begin() + t.end;
+  auto it = std::lower_bound(first, last, ci);
+  if (it == last || *it != ci) return 0;
+  if (!ray_hits_box(vox_box_[slot], x, wi)) return 0;
+  BoxFaces faces = box_faces(vox_box_[slot], x);
+  if (faces.count == 0 || !(faces.omega > 0)) return 0;
+  int k = int(it - target_coarse_.begin()) - int(t.begin);
+  const Coarse& c = coarse_[ci];
+  float pT = range_mass(target_cdf_.data() + t.begin, k) / t.total;
+  float pv = range_mass(vox_cdf_.data() + c.begin, slot - int(c.begin)) / c.total;
+  return pT * pv / faces.omega;
+}
+
+std::vector<int64_t> RegionGuide::table_keys() const {
+  std::vector<int64_t> keys(tables_.size());
+  for (const auto& kv : table_index_) keys[kv.second] = kv.first;
+  return keys;
+}
+
+std::vector<std::pair<int64_t, float>> RegionGuide::table_entries(int ti) const {
+  std::vector<std::pair<int64_t, float>> out;
+  if (ti < 0 || ti >= int(tables_.size())) return out;
+  const Table& t = tables_[ti];
+  for (uint32_t k = t.begin; k < t.end; ++k) {
+    float pT = range_mass(target_cdf_.data() + t.begin, int(k - t.begin)) / t.total;
+    const Coarse& c = coarse_[target_coarse_[k]];
+    for (uint32_t e = c.begin; e < c.end; ++e)
+      out.emplace_back(vox_cell_[e], pT * range_mass(vox_cdf_.data() + c.begin, int(e - c.begin)) / c.total);
+  }
+  return out;
+}
+
+}  // namespace vxpg

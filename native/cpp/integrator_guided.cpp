@@ -1,0 +1,249 @@
+// The PATH guiding estimator: at every guidable vertex (non-delta, no transmission lobe) the path
+// continues from a one-sample MIS mixture of the BSDF (probability c) and the region guide
+// (guiding/region_guide.h). The throughput is f·cos / p_mix with
+//   p_mix(w) = c p_bsdf(w) + (1 - c) p_guide(w),
+// p_guide being the guide's defective density, which depends on the first opaque hit of w; so the
+// update waits until the continuation ray is traced (PendingContinuation). A guided draw whose hit
+// is not in its target voxel ends the path: E = Σ_t c_t ∫ p_t f L / p_mix = ∫ f L wherever
+// c p_bsdf > 0, unbiased. Light MIS at the vertex and for emission the continuation reaches uses
+// the mixture pdf as the "BSDF side" (for analytic lights the guide term is evaluated at the light
+// point: any partition of unity evaluated identically by both techniques is unbiased).
+// Learning: after the path ends, each continuation records (f·cos/p)·L_i = ΔL / β into its region.
+#include "integrator.h"
+
+namespace vxpg {
+namespace {
+
+constexpr int kMaxRecorded = 64;
+
+bool guidable(const Bsdf& b) {
+  if (!b.has_non_singular()) return false;
+  for (int i = 0; i < b.n_lobes; ++i)
+    if (b.lobes[i].kind == LobeKind::Dielectric) return false;
+  return true;
+}
+
+// The mixture at one vertex.
+struct MixVertex {
+  int table = -1;  // region table; -1: BSDF only (c = 1)
+  float c = 1;     // BSDF selection probability
+  Vec3 x;
+  int64_t own = -1;
+
+  // Continuation-technique pdf of direction w whose first opaque hit lies in `cell`.
+  float pdf(const RegionGuide& R, float p_bsdf, const Vec3& w, int64_t cell) const {
+    if (table < 0) return p_bsdf;
+    return c * p_bsdf + (1 - c) * R.pdf(table, x, own, w, cell);
+  }
+};
+
+// A continuation whose throughput update waits for its ray's hit.
+struct PendingContinuation {
+  bool active = false, guided = false;
+  int64_t target = -1;  // guided draws: the voxel aimed at
+  float p_guide = 0;    // guided draws: the guide pdf of the drawn direction (= pdf() if accepted)
+  Color f{0};           // f·cos at the direction
+  float p_bsdf = 0;
+  int bounce = 0;       // index of the vertex it leaves from (statistics)
+  int record = -1;      // its learning record, if any
+};
+
+struct LearningRecord {
+  int64_t region, cell;
+  Color beta;    // throughput at the vertex, before f·cos/p
+  Color L_mark;  // radiance gathered before the continuation's contributions
+};
+
+}  // namespace
+
+PathResult trace_path_guided(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 d, float tmin, float tmax,
+                             Rng& rng, PathAux* aux, const GuideContext& gc) {
+  Guide& G = *gc.guide;
+  const RegionGuide& R = G.regions();
+  PathGuideCounts& counts = G.tile_counts(gc.tile);
+  const float c_bsdf = clampf(s.guide.bsdf_fraction, 0.05f, 1.0f);
+  PathResult res;
+  Color beta(1);
+  bool prev_singular = true;  // camera rays: no MIS against NEE
+  float prev_pdf = 0;
+  Vec3 prev_p = o;
+  MixVertex prev;  // the vertex the current ray left from
+  PendingContinuation pend;
+  LearningRecord rec[kMaxRecorded];
+  int nrec = 0;
+  int bounce = 0, n_diffuse = 0, n_glossy = 0, n_transmission = 0;
+  bool terminal = false;
+  float t_acc = 0;
+  int transparent_hits = 0;
+
+  auto mis_emitter = [&](int li, const Vec3& dir, float t) -> float {
+    if (prev_singular || li < 0) return 1.0f;
+    float tt = t + t_acc;
+    int64_t cell = tt < kInf ? G.voxel(prev_p + dir * tt) : -1;
+    return emitter_mis(scene, li, prev_p, dir, tt, prev.pdf(R, prev_pdf, dir, cell), false);
+  };
+
+  for (;;) {
+    Hit h;
+    bool hit = scene.intersect(o, d, tmin, tmax, &h);
+    SurfacePoint sp_hit;
+    if (hit) sp_hit = scene.surface(h, d);
+    if (pend.active) {
+      pend.active = false;
+      bool opaque = hit && !scene.material(sp_hit.material).transparent();
+      int64_t cell = opaque ? G.voxel(sp_hit.p) : -1;
+      if (pend.guided) {
+        int b = std::min(pend.bounce, kStatBounces - 1);
+        ++counts.attempts[b];
+        if (aux) ++aux->guided_attempts;
+        if (cell < 0 || cell != pend.target) break;  // rejected: the defective density ends the path
+        ++counts.accepts[b];
+        if (aux) ++aux->guided_accepts;
+      }
+      // An accepted draw's guide pdf is the one sample() returned (same faces, same voxel).
+      float p_guide = pend.guided ? pend.p_guide : prev.table >= 0 ? R.pdf(prev.table, prev.x, prev.own, d, cell) : 0;
+      float p_mix = prev.table >= 0 ? prev.c * pend.p_bsdf + (1 - prev.c) * p_guide : pend.p_bsdf;
+      if (aux && pend.bounce == 0) {
+        aux->bounce_voxel = cell;
+        aux->guide_pdf = p_guide;
+      }
+      if (!(p_mix > 0)) break;
+      if (pend.record >= 0) {
+        rec[pend.record].cell = cell;
+        rec[pend.record].L_mark = res.L;
+      }
+      beta *= pend.f / p_mix;
+      if (!is_finite(beta) || is_black(beta)) break;
+    }
+    const bool camera_ray = bounce == 0;
+    const bool transparent_bg = camera_ray && s.film_transparent;
+    res.L += beta * emission_along_ray(scene, o, d, tmin, hit ? h.t : kInf, camera_ray, !transparent_bg,
+                                       [&](int li, float t) { return mis_emitter(li, d, t); });
+    if (!hit) {
+      if (transparent_bg) res.alpha = 0;
+      break;
+    }
+    Vec3 wo = -d;
+    Bsdf bsdf;
+    Shaded sh;
+    shade_surface(scene, sp_hit, wo, &bsdf, &sh);
+    if (!is_black(sh.emission)) res.L += beta * sh.emission * mis_emitter(sp_hit.light, d, h.t);
+
+    // Transparent BSDF / alpha: pass through with probability of the transparency (Cycles' rule).
+    if (!is_black(sh.transparency)) {
+      float pt = clampf((sh.transparency.x + sh.transparency.y + sh.transparency.z) * (1.0f / 3), 0, 1);
+      if (rng.uniform() < pt) {
+        beta *= sh.transparency / pt;
+        if (++transparent_hits > kMaxTransparentHits) break;
+        t_acc += h.t;
+        o = offset_ray_origin(sp_hit.p, sp_hit.ng, d);
+        tmin = 0;
+        tmax = tmax >= kInf ? kInf : tmax - h.t;
+        continue;
+      }
+      beta = beta / (1 - pt);
+    }
+    if (terminal) break;
+    const Vec3 n_face = sh.front ? sp_hit.ng : -sp_hit.ng;
+    if (bounce == 0 && aux) {
+      aux->hit = true;
+      aux->normal = sh.front ? sp_hit.ns : -sp_hit.ns;
+      aux->albedo = bsdf.albedo();
+      aux->region = R.region_key(sp_hit.p, n_face);
+    }
+    if (bsdf.empty()) break;
+
+    // Russian roulette from bounce 2 on (Cycles: p = min(sqrt(max(throughput)), 1)).
+    if (bounce >= 2) {
+      float q = std::min(std::sqrt(std::max(0.0f, max_comp(beta))), 1.0f);
+      if (!(rng.uniform() < q)) break;
+      beta = beta / q;
+    }
+
+    // This vertex's mixture: guided only where its region has learned a table.
+    MixVertex here;
+    // Not at the last vertex before the bounce limit: its continuation only collects emission,
+    // which NEE already samples better.
+    const bool last = bounce + 1 > s.max_bounces;
+    const int64_t region = guidable(bsdf) && !last ? R.region_key(sp_hit.p, n_face) : -1;
+    here.x = sp_hit.p;
+    here.own = G.voxel(sp_hit.p);
+    here.table = G.ready() && region >= 0 && c_bsdf < 1 ? R.table(region) : -1;
+    here.c = here.table >= 0 ? 1 - (1 - c_bsdf) * R.trust(here.table) : 1.0f;
+
+    res.L += beta * direct_light_nee(scene, sp_hit, bsdf, wo, rng, [&](float pb, const Vec3& wi, float dist) {
+      return here.pdf(R, pb, wi, dist < kInf ? G.voxel(here.x + wi * dist) : -1);
+    });
+
+    // Continuation: BSDF with probability c, else the guide.
+    float u_sel = rng.uniform(), u_lobe = rng.uniform();
+    Vec2 u2{rng.uniform(), rng.uniform()};
+    uint32_t flags;
+    Vec3 wi;
+    pend = PendingContinuation();
+    pend.bounce = bounce;
+    if (here.table >= 0 && u_sel >= here.c) {
+      ++counts.guided;
+      float u_f = rng.uniform();
+      Vec2 ug{rng.uniform(), rng.uniform()};
+      bool drawn = R.sample(here.table, here.x, here.own, u_lobe, u_f, ug, &wi, &pend.target, &pend.p_guide);
+      Color f = drawn ? bsdf.eval(wo, wi, &pend.p_bsdf) : Color(0);
+      flags = drawn ? bsdf.label(wo, wi, u2.x) : 0;
+      if (is_black(f) || flags == 0) {  // a draw behind the surface or a failed one: zero, path ends
+        ++counts.attempts[std::min(bounce, kStatBounces - 1)];
+        if (aux) ++aux->guided_attempts;
+        break;
+      }
+      pend.active = pend.guided = true;
+      pend.f = f;
+    } else {
+      BsdfSample bs;
+      if (!bsdf.sample(wo, u_lobe, u2, &bs)) break;
+      wi = bs.wi;
+      flags = bs.flags;
+      if (flags & kLobeSingular) {
+        beta *= bs.weight / here.c;  // the guide has no density on a delta direction
+        if (!is_finite(beta) || is_black(beta)) break;
+      } else {
+        pend.active = true;
+        pend.f = bs.weight * bs.pdf;
+        pend.p_bsdf = bs.pdf;
+      }
+    }
+    if (region >= 0) ++counts.continuations;
+    if (pend.active && region >= 0 && nrec < kMaxRecorded) {
+      rec[nrec] = LearningRecord{region, -1, beta, Color(0)};
+      pend.record = nrec++;
+    }
+    if (flags & kLobeDiffuse) ++n_diffuse;
+    if (flags & kLobeGlossy) ++n_glossy;
+    if (flags & kLobeTransmission) ++n_transmission;
+    ++bounce;
+    if (bounce > s.max_bounces || n_diffuse > s.diffuse_bounces || n_glossy > s.glossy_bounces ||
+        n_transmission > s.transmission_bounces)
+      terminal = true;
+    prev_singular = (flags & kLobeSingular) != 0;
+    prev_pdf = pend.p_bsdf;
+    prev_p = sp_hit.p;
+    prev = here;
+    t_acc = 0;
+    o = offset_ray_origin(sp_hit.p, sp_hit.ng, wi);
+    d = wi;
+    tmin = 0;
+    tmax = kInf;
+  }
+
+  // Learning: what each continuation brought back, per unit throughput at its vertex.
+  for (int i = 0; i < nrec; ++i) {
+    const LearningRecord& r = rec[i];
+    if (r.cell < 0) continue;
+    Color dL = res.L - r.L_mark;
+    float v = 0;
+    for (int k = 0; k < 3; ++k)
+      if (r.beta[k] > 0) v = std::max(v, dL[k] / r.beta[k]);
+    if (v > 0 && std::isfinite(v)) G.record_path(gc.tile, PathRecord{r.region, r.cell, v});
+  }
+  return res;
+}
+
+}  // namespace vxpg
