@@ -240,6 +240,7 @@ RenderSettings parse_settings(const nb::dict& d) {
   g.estimator = est == "PATH" ? GuideEstimator::Path : GuideEstimator::Paper;
   g.region_size = get_i(d, "guiding_region_size", g.region_size);
   g.bsdf_fraction = get_f(d, "guiding_bsdf_fraction", g.bsdf_fraction);
+  g.learn_bsdf_fraction = get_b("guiding_learn_bsdf_fraction", g.learn_bsdf_fraction);
   return s;
 }
 
@@ -798,7 +799,7 @@ NB_MODULE(_core, m) {
       })
       // PATH estimator test hooks at a fixed vertex x with facing normal n: the region guide alone
       // (path_guide_sample / path_guide_pdf) and its mixture with a white Lambert BSDF
-      // (mixture=True: BSDF with the trust-weighted probability c the integrator uses).
+      // (mixture=True: BSDF with the region's probability c, as the integrator uses it).
       .def("path_guide_sample", [](const Renderer& r, std::vector<float> xv, std::vector<float> nv, Arr<float> u,
                                    bool mixture) {
         const Guide* g = r.guide();
@@ -807,7 +808,7 @@ NB_MODULE(_core, m) {
         Vec3 x(xv[0], xv[1], xv[2]), n = normalize(Vec3(nv[0], nv[1], nv[2]));
         int64_t own = g->voxel(x);
         int table = R.table(R.region_key(x, n));
-        float c = table >= 0 ? 1 - (1 - r.settings().guide.bsdf_fraction) * R.trust(table) : 1.0f;
+        float c = table >= 0 ? R.bsdf_fraction(table) : 1.0f;
         if (!mixture) c = 0;
         size_t m = u.shape(0);
         std::vector<float> wi(3 * m), pdf(m);
@@ -845,7 +846,7 @@ NB_MODULE(_core, m) {
         Vec3 x(xv[0], xv[1], xv[2]), n = normalize(Vec3(nv[0], nv[1], nv[2]));
         int64_t own = g->voxel(x);
         int table = R.table(R.region_key(x, n));
-        float c = table >= 0 ? 1 - (1 - r.settings().guide.bsdf_fraction) * R.trust(table) : 1.0f;
+        float c = table >= 0 ? R.bsdf_fraction(table) : 1.0f;
         if (!mixture) c = 0;
         size_t m = wi.shape(0);
         std::vector<float> out(m, 0.0f);

@@ -49,9 +49,11 @@ struct PendingContinuation {
 };
 
 struct LearningRecord {
-  int64_t region, cell;
+  int64_t region, cell, target;
   Color beta;    // throughput at the vertex, before f·cos/p
   Color L_mark;  // radiance gathered before the continuation's contributions
+  float c, p_bsdf, p_guide;  // the mixture that drew it (for learning c)
+  float weight;              // 1 / recording probability
 };
 
 }  // namespace
@@ -61,7 +63,6 @@ PathResult trace_path_guided(const Scene& scene, const RenderSettings& s, Vec3 o
   Guide& G = *gc.guide;
   const RegionGuide& R = G.regions();
   PathGuideCounts& counts = G.tile_counts(gc.tile);
-  const float c_bsdf = clampf(s.guide.bsdf_fraction, 0.05f, 1.0f);
   PathResult res;
   Color beta(1);
   bool prev_singular = true;  // camera rays: no MIS against NEE
@@ -69,7 +70,10 @@ PathResult trace_path_guided(const Scene& scene, const RenderSettings& s, Vec3 o
   Vec3 prev_p = o;
   MixVertex prev;  // the vertex the current ray left from
   PendingContinuation pend;
-  LearningRecord rec[kMaxRecorded];
+  union RecordSlot {  // uninitialised storage: no per-path clearing of kMaxRecorded records
+    LearningRecord r;
+    RecordSlot() {}
+  } rec[kMaxRecorded];
   int nrec = 0;
   int bounce = 0, n_diffuse = 0, n_glossy = 0, n_transmission = 0;
   bool terminal = false;
@@ -109,8 +113,13 @@ PathResult trace_path_guided(const Scene& scene, const RenderSettings& s, Vec3 o
       }
       if (!(p_mix > 0)) break;
       if (pend.record >= 0) {
-        rec[pend.record].cell = cell;
-        rec[pend.record].L_mark = res.L;
+        LearningRecord& lr = rec[pend.record].r;
+        lr.cell = cell;
+        lr.target = cell >= 0 ? R.coarse_key(sp_hit.p) : -1;
+        lr.L_mark = res.L;
+        lr.c = prev.c;
+        lr.p_bsdf = pend.p_bsdf;
+        lr.p_guide = p_guide;
       }
       beta *= pend.f / p_mix;
       if (!is_finite(beta) || is_black(beta)) break;
@@ -168,8 +177,9 @@ PathResult trace_path_guided(const Scene& scene, const RenderSettings& s, Vec3 o
     const int64_t region = guidable(bsdf) && !last ? R.region_key(sp_hit.p, n_face) : -1;
     here.x = sp_hit.p;
     here.own = G.voxel(sp_hit.p);
-    here.table = G.ready() && region >= 0 && c_bsdf < 1 ? R.table(region) : -1;
-    here.c = here.table >= 0 ? 1 - (1 - c_bsdf) * R.trust(here.table) : 1.0f;
+    here.table = G.ready() && region >= 0 ? R.table(region) : -1;
+    here.c = here.table >= 0 ? R.bsdf_fraction(here.table) : 1.0f;
+    if (here.c >= 1) here.table = -1;  // the guide is off in this region
 
     res.L += beta * direct_light_nee(scene, sp_hit, bsdf, wo, rng, [&](float pb, const Vec3& wi, float dist) {
       return here.pdf(R, pb, wi, dist < kInf ? G.voxel(here.x + wi * dist) : -1);
@@ -212,8 +222,12 @@ PathResult trace_path_guided(const Scene& scene, const RenderSettings& s, Vec3 o
     }
     if (region >= 0) ++counts.continuations;
     if (pend.active && region >= 0 && nrec < kMaxRecorded) {
-      rec[nrec] = LearningRecord{region, -1, beta, Color(0)};
-      pend.record = nrec++;
+      const int table = G.ready() ? R.table(region) : -1;
+      const float p_rec = R.record_probability(table);
+      if (p_rec >= 1 || rng.uniform() < p_rec) {
+        rec[nrec].r = LearningRecord{region, -1, -1, beta, Color(0), 1, 0, 0, 1 / p_rec};
+        pend.record = nrec++;
+      }
     }
     if (flags & kLobeDiffuse) ++n_diffuse;
     if (flags & kLobeGlossy) ++n_glossy;
@@ -235,13 +249,13 @@ PathResult trace_path_guided(const Scene& scene, const RenderSettings& s, Vec3 o
 
   // Learning: what each continuation brought back, per unit throughput at its vertex.
   for (int i = 0; i < nrec; ++i) {
-    const LearningRecord& r = rec[i];
+    const LearningRecord& r = rec[i].r;
     if (r.cell < 0) continue;
     Color dL = res.L - r.L_mark;
     float v = 0;
     for (int k = 0; k < 3; ++k)
       if (r.beta[k] > 0) v = std::max(v, dL[k] / r.beta[k]);
-    if (v > 0 && std::isfinite(v)) G.record_path(gc.tile, PathRecord{r.region, r.cell, v});
+    if (v > 0 && std::isfinite(v)) G.record_path(gc.tile, PathRecord{r.region, r.cell, r.target, v, r.c, r.p_bsdf, r.p_guide, r.weight});
   }
   return res;
 }

@@ -166,20 +166,27 @@ RenderStats Renderer::render(int samples, double time_limit, int threads, const 
     const int pass = samples_done_;
     if (guide_) guide_->begin_pass(pass, ntiles);  // rebuild on schedule from passes < this one
     std::atomic<int> next{0}, done_tiles{0}, finished{0};
+    std::unique_ptr<std::atomic<bool>[]> tile_done(new std::atomic<bool>[ntiles]);
+    for (int i = 0; i < ntiles; ++i) tile_done[i] = false;
     std::vector<std::thread> pool;
     pool.reserve(nthreads);
     for (int t = 0; t < nthreads; ++t) {
       pool.emplace_back([&, t] {
         for (int tile; !stopped() && (tile = next.fetch_add(1)) < ntiles;) {
           render_tile(pass, tile, &invalid[t]);
+          tile_done[tile].store(true, std::memory_order_release);
           done_tiles.fetch_add(1);
         }
         finished.fetch_add(1);
       });
     }
     // The controlling thread polls (no condition_variable::wait_for: keeps the glibc floor low)
-    // so that cancellation and progress stay responsive during long passes.
+    // so that cancellation and progress stay responsive during long passes; meanwhile it merges
+    // the guide's learning records of the tiles already finished, in tile order.
     while (finished.load() < nthreads) {
+      if (guide_)
+        while (guide_->merged_tiles() < ntiles && tile_done[guide_->merged_tiles()].load(std::memory_order_acquire) &&
+               guide_->merge_next_tile()) {}
       std::this_thread::sleep_for(std::chrono::milliseconds(2));
       if (Clock::now() - last_cb > std::chrono::milliseconds(100)) {
         last_cb = Clock::now();

@@ -86,7 +86,7 @@ Guide::Guide(std::shared_ptr<const Scene> scene, const Camera& camera, const Gui
     }
   }
   build_geometry_boxes(cache);
-  if (path_mode()) regions_.init(grid_, boxes_, set_.region_size);
+  if (path_mode()) regions_.init(grid_, boxes_, set_.region_size, set_.bsdf_fraction, set_.learn_bsdf_fraction);
 }
 
 void Guide::build_geometry_boxes(GuideCache* cache) {
@@ -271,8 +271,10 @@ void Guide::begin_pass(int pass, int ntiles) {
   if (path_mode()) {
     tile_path_records_.assign(ntiles, {});
     tile_counts_.assign(ntiles, PathGuideCounts());
-    // Rebuild when the records have grown by a third (and early on): O(log) rebuilds.
-    if (pass <= 4 || stats_.injections * 3 >= stats_.injections_at_last_rebuild * 4 + 3) rebuild();
+    merged_tiles_ = 0;
+    pass_records_ = 0;
+    // Rebuild when the records have doubled (and early on): O(log) rebuilds.
+    if (pass <= 4 || stats_.injections >= stats_.injections_at_last_rebuild * 2 + 1) rebuild();
     return;
   }
   if (set_.reference_mode) {
@@ -283,16 +285,22 @@ void Guide::begin_pass(int pass, int ntiles) {
   }
 }
 
+bool Guide::merge_next_tile() {
+  if (!path_mode() || merged_tiles_ >= int(tile_path_records_.size())) return false;
+  std::vector<PathRecord>& recs = tile_path_records_[merged_tiles_];
+  regions_.add(recs);
+  pass_records_ += recs.size();
+  stats_.path.add(tile_counts_[merged_tiles_]);
+  std::vector<PathRecord>().swap(recs);
+  ++merged_tiles_;
+  return true;
+}
+
 void Guide::end_pass() {
   if (path_mode()) {
-    uint64_t n = 0;
-    for (size_t t = 0; t < tile_path_records_.size(); ++t) {  // tile order: deterministic sums
-      regions_.add(tile_path_records_[t]);
-      n += tile_path_records_[t].size();
-      stats_.path.add(tile_counts_[t]);
-    }
-    stats_.injections += n;
-    stats_.injections_per_pass.push_back(n);
+    while (merge_next_tile()) {}
+    stats_.injections += pass_records_;
+    stats_.injections_per_pass.push_back(pass_records_);
     tile_path_records_.clear();
     return;
   }

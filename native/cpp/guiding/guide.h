@@ -23,7 +23,8 @@ struct GuideSettings {
   bool enabled = false;
   GuideEstimator estimator = GuideEstimator::Paper;
   int region_size = 4;          // PATH: source-region side in voxels
-  float bsdf_fraction = 0.5f;   // PATH: probability of continuing by the BSDF at a guided vertex
+  float bsdf_fraction = 0.5f;   // PATH: BSDF selection probability (fixed, or the start of learning)
+  bool learn_bsdf_fraction = true;  // PATH: learn it per region (region_guide.h)
   int resolution = 64;
   bool fit_to_primary = false;  // fit the grid to the primary hits (plus margin) instead of the scene
   float fit_margin = 0.1f;      // relative margin around the primary-hit bounds
@@ -113,6 +114,11 @@ class Guide {
   bool path_mode() const { return set_.estimator == GuideEstimator::Path; }
   void record_path(int tile, const PathRecord& r) { tile_path_records_[tile].push_back(r); }
   PathGuideCounts& tile_counts(int tile) { return tile_counts_[tile]; }
+  // Merge the next finished tile's records (tiles in order: deterministic sums). The renderer's
+  // controlling thread calls it during the pass for tiles already rendered, so learning overlaps
+  // rendering; end_pass merges the rest. Returns false when no tile is left.
+  bool merge_next_tile();
+  int merged_tiles() const { return merged_tiles_; }
 
   // First bounce (superpixel-conditioned distribution).
   int choose_superpixel(size_t pixel, float u) const;
@@ -175,6 +181,8 @@ class Guide {
   RegionGuide regions_;
   std::vector<std::vector<PathRecord>> tile_path_records_;
   std::vector<PathGuideCounts> tile_counts_;
+  int merged_tiles_ = 0;
+  uint64_t pass_records_ = 0;
   std::vector<GuidePixel> pixels_;
   int sp_x_ = 0, sp_y_ = 0, n_sp_ = 0;
   std::vector<std::vector<int>> sp_members_;

@@ -5,8 +5,6 @@
 namespace vxpg {
 
 namespace {
-constexpr int kCellBits = 24;  // grid cells < 256^3 = 2^24
-inline uint64_t acc_key(int64_t region, int64_t target) { return (uint64_t(region) << kCellBits) | uint64_t(target); }
 
 inline int sample_range(const float* cdf, int n, float total, float u) {
   return std::min(int(std::upper_bound(cdf, cdf + n, u * total) - cdf), n - 1);
@@ -14,11 +12,16 @@ inline int sample_range(const float* cdf, int n, float total, float u) {
 inline float range_mass(const float* cdf, int k) { return cdf[k] - (k > 0 ? cdf[k - 1] : 0.0f); }
 }  // namespace
 
-void RegionGuide::init(const VoxelGrid& grid, std::shared_ptr<const BoxMap> boxes, int region_size) {
+void RegionGuide::init(const VoxelGrid& grid, std::shared_ptr<const BoxMap> boxes, int region_size,
+                       float default_fraction, bool learn_fraction) {
   grid_ = grid;
+  default_fraction_ = clampf(default_fraction, 0.05f, 1.0f);
+  learn_fraction_ = learn_fraction;
   boxes_ = std::move(boxes);
   region_size_ = std::max(1, region_size);
   coarse_n_ = (grid_.n + region_size_ - 1) / region_size_;
+  vox_acc_.init(int64_t(grid_.n) * grid_.n * grid_.n);
+  stats_.init(int64_t(coarse_n_) * coarse_n_ * coarse_n_ * 6);
 }
 
 int64_t RegionGuide::coarse_of(int64_t cell) const {
@@ -27,12 +30,22 @@ int64_t RegionGuide::coarse_of(int64_t cell) const {
   return i / region_size_ + int64_t(coarse_n_) * (j / region_size_ + int64_t(coarse_n_) * (k / region_size_));
 }
 
-int64_t RegionGuide::region_key(const Vec3& x, const Vec3& n) const {
-  int64_t v = grid_.voxel(x);
-  if (v < 0) return -1;
+int64_t RegionGuide::coarse_key(const Vec3& x) const {
+  // The cell coordinates exactly as VoxelGrid::voxel computes them, without the flat index.
+  float fx = (x.x - grid_.origin.x) / grid_.cell, fy = (x.y - grid_.origin.y) / grid_.cell,
+        fz = (x.z - grid_.origin.z) / grid_.cell;
+  if (!(fx >= 0 && fy >= 0 && fz >= 0)) return -1;
+  int64_t i = int64_t(fx), j = int64_t(fy), k = int64_t(fz);
+  if (i >= grid_.n || j >= grid_.n || k >= grid_.n) return -1;
+  int32_t rs = region_size_;
+  return int32_t(i) / rs + int64_t(coarse_n_) * (int32_t(j) / rs + int64_t(coarse_n_) * (int32_t(k) / rs));
+}
+
+int64_t RegionGuide::region_key(int64_t coarse, const Vec3& n) const {
+  if (coarse < 0) return -1;
   Vec3 a(std::fabs(n.x), std::fabs(n.y), std::fabs(n.z));
   int axis = a.x >= a.y && a.x >= a.z ? 0 : (a.y >= a.z ? 1 : 2);
-  return coarse_of(v) * 6 + 2 * axis + (n[axis] < 0 ? 1 : 0);
+  return coarse * 6 + 2 * axis + (n[axis] < 0 ? 1 : 0);
 }
 
 int RegionGuide::table(int64_t key) const {
@@ -51,21 +64,35 @@ int RegionGuide::voxel_slot(int64_t cell) const {
 
 void RegionGuide::add(const std::vector<PathRecord>& recs) {
   for (const PathRecord& r : recs) {
-    if (r.region < 0 || r.cell < 0 || !(r.value > 0) || !std::isfinite(r.value)) continue;
-    acc_[acc_key(r.region, coarse_of(r.cell))] += r.value;
-    vox_acc_[r.cell] += r.value;
-    ++counts_[r.region];
+    if (r.region < 0 || r.cell < 0 || r.target < 0 || !(r.value > 0) || !std::isfinite(r.value)) continue;
+    const double v = double(r.value) * r.weight;
+    vox_acc_[r.cell] += v;
+    RegionStats& st = stats_[r.region];
+    // Sorted (target, sum) pairs: a binary search per record, no hashing, no sort at rebuild.
+    const int64_t T = r.target;
+    auto it = std::lower_bound(st.targets.begin(), st.targets.end(), T,
+                               [](const std::pair<int64_t, double>& e, int64_t t) { return e.first < t; });
+    if (it == st.targets.end() || it->first != T) it = st.targets.insert(it, {T, 0.0});
+    it->second += v;
+    ++st.records;
+    if (r.c < 1) {  // drawn from a mixture: evidence for choosing c
+      double p_used = r.c * r.p_bsdf + (1 - r.c) * r.p_guide, q2 = double(r.value) * r.value * r.weight;
+      for (int k = 0; k < kFractions; ++k) {
+        double p_k = kFractionCandidates[k] * r.p_bsdf + (1 - kFractionCandidates[k]) * r.p_guide;
+        st.moment[k] += p_k > 0 ? q2 * p_used / p_k : 1e30;
+      }
+      ++st.moment_records;
+    }
   }
 }
 
 void RegionGuide::rebuild() {
   // (a) Voxels with geometry and mass, grouped by coarse cell (sorted: deterministic).
   std::vector<std::pair<int64_t, int64_t>> vox;  // (coarse, cell)
-  vox.reserve(vox_acc_.size());
-  for (const auto& kv : vox_acc_) {
-    auto b = boxes_->find(kv.first);
-    if (kv.second > 0 && b != boxes_->end() && !b->second.empty()) vox.emplace_back(coarse_of(kv.first), kv.first);
-  }
+  vox_acc_.for_each([&](int64_t cell, double sum) {
+    auto b = boxes_->find(cell);
+    if (sum > 0 && b != boxes_->end() && !b->second.empty()) vox.emplace_back(coarse_of(cell), cell);
+  });
   std::sort(vox.begin(), vox.end());
   for (int64_t c : vox_cell_)
     if (!dense_slot_.empty()) dense_slot_[size_t(c)] = -1;
@@ -86,7 +113,7 @@ void RegionGuide::rebuild() {
       int slot = int(vox_cell_.size());
       if (!dense_slot_.empty()) dense_slot_[size_t(cell)] = slot;
       else sparse_slot_[cell] = slot;
-      acc += vox_acc_[cell];
+      acc += *vox_acc_.find(cell);
       vox_cell_.push_back(cell);
       vox_coarse_.push_back(int(coarse_.size()));
       vox_box_.push_back(boxes_->at(cell));
@@ -97,32 +124,27 @@ void RegionGuide::rebuild() {
     coarse_index[cc] = int(coarse_.size());
     coarse_.push_back(c);
   }
-  // (b) Per source region: coarse targets by mass (only those that hold a guidable voxel).
-  struct Item { uint64_t key; double sum; };
-  std::vector<Item> items;
-  items.reserve(acc_.size());
-  for (const auto& kv : acc_) {
-    auto n = counts_.find(int64_t(kv.first >> kCellBits));
-    if (n != counts_.end() && n->second >= kMinRecords) items.push_back(Item{kv.first, kv.second});
-  }
-  std::sort(items.begin(), items.end(), [](const Item& a, const Item& b) { return a.key < b.key; });
+  // (b) Per source region (in key order): coarse targets by mass, those holding a guidable voxel.
+  std::vector<int64_t> regions;
+  stats_.for_each([&](int64_t region, const RegionStats& st) {
+    if (st.records >= uint32_t(kMinRecords)) regions.push_back(region);
+  });
+  std::sort(regions.begin(), regions.end());
   tables_.clear();
   table_index_.clear();
   if (coarse_n_ <= 64) dense_table_.assign(size_t(coarse_n_) * coarse_n_ * coarse_n_ * 6, -1);
   target_.clear();
   target_coarse_.clear();
   target_cdf_.clear();
-  const uint64_t mask = (uint64_t(1) << kCellBits) - 1;
-  for (size_t i = 0; i < items.size();) {
-    int64_t region = int64_t(items[i].key >> kCellBits);
-    Table t{uint32_t(target_.size()), 0, 0, counts_[region]};
+  for (int64_t region : regions) {
+    RegionStats& st = stats_[region];
+    Table t{uint32_t(target_.size()), 0, 0, choose_fraction(&st), st.records};
     double acc = 0;
-    for (; i < items.size() && int64_t(items[i].key >> kCellBits) == region; ++i) {
-      int64_t T = int64_t(items[i].key & mask);
-      auto ci = coarse_index.find(T);
-      if (ci == coarse_index.end() || !(items[i].sum > 0)) continue;
-      acc += items[i].sum;
-      target_.push_back(T);
+    for (const auto& e : st.targets) {
+      auto ci = coarse_index.find(e.first);
+      if (ci == coarse_index.end() || !(e.second > 0)) continue;
+      acc += e.second;
+      target_.push_back(e.first);
       target_coarse_.push_back(ci->second);
       target_cdf_.push_back(float(acc));
     }
@@ -138,6 +160,27 @@ void RegionGuide::rebuild() {
       target_cdf_.resize(t.begin);
     }
   }
+}
+
+float RegionGuide::choose_fraction(RegionStats* st) const {
+  if (!learn_fraction_) return default_fraction_;
+  float n = float(st->records);
+  float c = 1 - (1 - default_fraction_) * n / (n + kTrustRecords);  // before any evidence
+  if (st->moment_records >= uint32_t(kMinMomentRecords)) {
+    int best = 0;
+    double best_m = kInf;
+    for (int k = 0; k < kFractions; ++k) {
+      double m = st->moment[k] * (1 + kGuideDrawCost * (1 - kFractionCandidates[k]));
+      if (m < best_m) { best_m = m; best = k; }
+    }
+    c = kFractionCandidates[best];
+  } else if (st->moment_records > 0 || n >= kTrustRecords) {
+    c = std::min(c, kProbeFraction);  // was off (or barely tried): probe again
+  }
+  // Each generation of tables is judged on its own samples.
+  st->moment_records = 0;
+  for (double& m : st->moment) m = 0;
+  return c;
 }
 
 bool RegionGuide::sample(int ti, const Vec3& x, int64_t own, float u_v, float u_f, Vec2 u, Vec3* wi, int64_t* target,

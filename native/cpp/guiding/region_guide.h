@@ -29,14 +29,77 @@ using BoxMap = std::unordered_map<int64_t, Box>;
 struct PathRecord {  // one continuation: from region `region` it reached voxel `cell` with `value`
   int64_t region;
   int64_t cell;
+  int64_t target;    // coarse cell of `cell` (coarse_key of the hit point)
   float value;       // max RGB of (f·cos/p)·L_i
+  float c;           // BSDF selection probability used (1: no table)
+  float p_bsdf, p_guide;  // the two densities of the drawn direction
+  float weight;      // 1 / probability that this continuation was recorded
+};
+
+// The BSDF selection probability c of a region is learned from its own records (guiding_bsdf_
+// fraction fixes it instead). For each candidate c' the second moment of the continuation
+// estimator, ∫ (f L)² / p_c', is estimated from samples drawn with the c in use:
+//   M(c') = Σ value² · p_c / p_c'   (value = f L / p_c),
+// and the candidate with the least M · cost wins (a guided draw costs more than a BSDF draw).
+// c' = 1 switches the region's guide off; such a region probes with kProbeFraction in the next
+// generation of tables so that it can switch back on once its table has improved.
+constexpr int kFractions = 5;
+constexpr float kFractionCandidates[kFractions] = {1.0f, 0.85f, 0.7f, 0.5f, 0.3f};
+constexpr float kProbeFraction = 0.85f;
+constexpr float kGuideDrawCost = 0.3f;  // extra cost of a guided continuation (relative)
+
+// Values by a non-negative integer key: a flat array while the key range is small (fast, no
+// hashing on the per-record path), a hash map beyond.
+template <class T>
+class KeyedStore {
+ public:
+  void init(int64_t range) {
+    dense_ = range <= (int64_t(1) << 22);
+    flat_.clear();
+    used_.clear();
+    map_.clear();
+    if (dense_) flat_.assign(size_t(range), T());
+  }
+  T& operator[](int64_t k) {
+    if (!dense_) return map_[k];
+    if (!used_flag(k)) used_.push_back(k);
+    return flat_[size_t(k)];
+  }
+  const T* find(int64_t k) const {
+    if (dense_) return &flat_[size_t(k)];
+    auto it = map_.find(k);
+    return it == map_.end() ? nullptr : &it->second;
+  }
+  template <class F>
+  void for_each(F f) const {  // every key written so far (any order)
+    if (dense_) for (int64_t k : used_) f(k, flat_[size_t(k)]);
+    else for (const auto& kv : map_) f(kv.first, kv.second);
+  }
+
+ private:
+  bool used_flag(int64_t k) {  // first write to k?
+    if (size_t(k) >= seen_.size()) seen_.resize(flat_.size(), 0);
+    if (seen_[size_t(k)]) return true;
+    seen_[size_t(k)] = 1;
+    return false;
+  }
+  bool dense_ = false;
+  std::vector<T> flat_;
+  std::vector<uint8_t> seen_;
+  std::vector<int64_t> used_;
+  std::unordered_map<int64_t, T> map_;
 };
 
 class RegionGuide {
  public:
-  void init(const VoxelGrid& grid, std::shared_ptr<const BoxMap> boxes, int region_size);
+  // fixed_fraction in (0, 1]: use it everywhere instead of learning c per region.
+  void init(const VoxelGrid& grid, std::shared_ptr<const BoxMap> boxes, int region_size, float default_fraction,
+            bool learn_fraction);
   // Region key of a vertex at x with facing geometric normal n (-1 outside the grid).
-  int64_t region_key(const Vec3& x, const Vec3& n) const;
+  int64_t region_key(const Vec3& x, const Vec3& n) const { return region_key(coarse_key(x), n); }
+  int64_t region_key(int64_t coarse, const Vec3& n) const;
+  // Coarse cell holding point p (-1 outside the grid); the same cell as coarse_of(voxel(p)).
+  int64_t coarse_key(const Vec3& p) const;
   // Table index of a region, -1 if it has not learned enough to guide.
   int table(int64_t key) const;
   bool sample(int table, const Vec3& x, int64_t own, float u_v, float u_f, Vec2 u, Vec3* wi, int64_t* target,
@@ -53,36 +116,50 @@ class RegionGuide {
   std::vector<int64_t> table_keys() const;
   std::vector<std::pair<int64_t, float>> table_entries(int table) const;
 
-  // Trust in a table, records / (records + kTrustRecords): the guide's share of the mixture
-  // grows with the evidence, so a region with a handful of records stays close to BSDF sampling.
-  float trust(int table) const {
-    float n = float(tables_[table].records);
-    return n / (n + kTrustRecords);
+  // BSDF selection probability of a table (1: the guide is off there).
+  float bsdf_fraction(int table) const { return tables_[table].c; }
+  // Probability of recording a continuation from a region (-1: no table): once a region has
+  // learned from many records, later ones are subsampled (and weighted), so learning costs
+  // O(kRecordBudget) per region and pass generation instead of one record per vertex.
+  float record_probability(int table) const {
+    if (table < 0) return 1.0f;
+    return std::min(1.0f, kRecordBudget / float(std::max<uint32_t>(1, tables_[table].records)));
   }
+  static constexpr float kRecordBudget = 4096.0f;
 
   static constexpr int kMinRecords = 16;       // nonzero records a region needs before it guides
-  static constexpr float kTrustRecords = 64.0f;
+  static constexpr float kTrustRecords = 64.0f;  // unlearned c: 1 - (1 - c0) n / (n + this)
+  static constexpr int kMinMomentRecords = 32;   // guided-era records before c is learned
 
  private:
   struct Table {       // one source region's distribution over coarse targets
     uint32_t begin, end;  // range in target_ / target_cdf_ (targets sorted)
     float total;
-    uint32_t records;     // nonzero records it was learned from
+    float c;              // BSDF selection probability
+    uint32_t records;     // records it was learned from
+  };
+  struct RegionStats {
+    uint32_t records = 0;         // nonzero records, all time
+    uint32_t moment_records = 0;  // records drawn while a table was in use, this generation
+    double moment[kFractions] = {};
+    std::vector<std::pair<int64_t, double>> targets;  // (coarse target, summed value), sorted
   };
   struct Coarse {      // one coarse target cell's distribution over its voxels
     uint32_t begin, end;  // range in vox_cell_ / vox_box_ / vox_cdf_
     float total;
   };
   int64_t coarse_of(int64_t cell) const;
+  float choose_fraction(RegionStats* st) const;  // resets the region's moments
   int voxel_slot(int64_t cell) const;  // index into vox_* or -1
 
   VoxelGrid grid_;
   std::shared_ptr<const BoxMap> boxes_;
   int region_size_ = 4, coarse_n_ = 16;
   // Running sums (never reset: tables of pass k use passes < k).
-  std::unordered_map<uint64_t, double> acc_;      // (region << 24 | coarse target) -> summed value
-  std::unordered_map<int64_t, double> vox_acc_;   // voxel -> summed value over all regions
-  std::unordered_map<int64_t, uint32_t> counts_;  // region -> nonzero records
+  KeyedStore<double> vox_acc_;      // voxel -> summed value over all regions
+  KeyedStore<RegionStats> stats_;   // per source region
+  float default_fraction_ = 0.5f;
+  bool learn_fraction_ = true;
   // Tables.
   std::vector<Table> tables_;
   std::unordered_map<int64_t, int> table_index_;

@@ -1,0 +1,222 @@
+"""The PATH guiding estimator (integrator_guided.cpp, guiding/region_guide.h).
+
+1. The region guide at a fixed vertex: accepted guided directions follow the pdf path_guide_pdf
+   evaluates (chi-square), the integral of that defective pdf equals the acceptance rate, and each
+   accepted sample's pdf equals the evaluated pdf of its direction. The same for the one-sample
+   mixture of a Lambert BSDF (probability c) and the guide, whose density c p_bsdf + (1 - c) p_g
+   integrates to c + (1 - c) * acceptance.
+2. Unbiasedness: PATH renders agree with unguided ones (image mean and 8x8 blocks, independent
+   seeds) on every sample scene at 1 and 8 bounces, with learned and fixed BSDF fractions; the same
+   decision rule detects a 1 % bias (power check).
+3. Learning: tables appear only after a pass has been merged (pass k uses passes < k), the
+   statistics are consistent, and the same seed gives the same image for any thread count.
+"""
+import functools
+import math
+
+import bpy
+import numpy as np
+import pytest
+
+import helpers
+import vxpg_core
+from addon.export import export_depsgraph
+from addon.final_render import settings_dict
+from test_guiding import ALPHA, Z_CRIT, compare_sets, guided_chi2
+
+THREADS = 2
+SCENES = ["door_ajar", "cornell_box", "studio", "glossy_spheres", "interior", "instances"]
+
+
+@functools.lru_cache(maxsize=None)
+def _exported(name, width, height):
+    scene = helpers.open_sample(name)
+    p = scene.vxpg
+    p.use_guiding = False
+    p.guiding_estimator = 'PATH'
+    p.seed = 0
+    ex = export_depsgraph(bpy.context.evaluated_depsgraph_get(), width, height)
+    return ex.scene, settings_dict(scene, p)
+
+
+def bounce_settings(n):
+    return dict(max_bounces=n, diffuse_bounces=n, glossy_bounces=n, transmission_bounces=n)
+
+
+def make_renderer(name, width, height, threads=THREADS, **overrides):
+    scn, base = _exported(name, width, height)
+    s = dict(base)
+    s.update(overrides)
+    return vxpg_core.Renderer(scn, s, threads)
+
+
+def image(r):
+    return np.asarray(r.passes()["Combined"])[..., :3].astype(np.float64)
+
+
+# --------------------------------------------------------------------------------------------
+# 1. The region guide and the mixture at a fixed vertex
+# --------------------------------------------------------------------------------------------
+
+class PathHook:
+    """guided_chi2's sampler interface on top of the PATH hooks at a vertex with normal n."""
+
+    def __init__(self, r, n, mixture, seed=5):
+        self.r, self.n, self.mixture = r, [float(v) for v in n], mixture
+        self.rng = np.random.default_rng(seed)
+
+    def guide_sample(self, s, x, u5):
+        u = np.ascontiguousarray(self.rng.random((len(u5), 6)), dtype=np.float32)
+        return self.r.path_guide_sample(x, self.n, u, self.mixture)
+
+    def guide_pdf(self, s, x, w):
+        return self.r.path_guide_pdf(x, self.n, w, self.mixture)
+
+
+@functools.lru_cache(maxsize=None)
+def learned_renderer(name):
+    """PATH guide after 24 passes at 96x54 (several table generations)."""
+    r = make_renderer(name, 96, 54, guiding=True, **bounce_settings(4))
+    r.render(24, 0.0, THREADS, None)
+    return r
+
+
+# (id, scene, point near a surface, its facing normal)
+PATH_POINTS = [
+    ("door_ajar_floor", "door_ajar", (2.0, 1.5, 0.0), (0, 0, 1)),
+    ("cornell_floor", "cornell_box", (0.0, -0.3, 0.0), (0, 0, 1)),
+    ("cornell_back_wall", "cornell_box", (0.2, 1.0, 0.5), (0, -1, 0)),
+]
+
+
+def pick_vertex(r, target, normal):
+    """The camera-visible surface point nearest target with this normal, 1 mm above the surface."""
+    P = r.passes()
+    pos = np.asarray(P["Position"], np.float64).reshape(-1, 3)
+    nrm = np.asarray(P["Normal"], np.float64).reshape(-1, 3)
+    ok = nrm @ np.asarray(normal, np.float64) > 0.9999
+    assert ok.any(), f"no visible surface with normal {normal}"
+    d = np.linalg.norm(pos - np.asarray(target), axis=1)
+    d[~ok] = np.inf
+    return [float(v) for v in pos[int(np.argmin(d))] + 1e-3 * np.asarray(normal, np.float64)]
+
+
+@pytest.mark.parametrize("mixture", [False, True], ids=["guide", "mixture"])
+@pytest.mark.parametrize("point", PATH_POINTS, ids=[p[0] for p in PATH_POINTS])
+def test_path_guide_matches_pdf(point, mixture):
+    _, name, x, n = point
+    r = learned_renderer(name)
+    x = pick_vertex(r, x, n)
+    hook = PathHook(r, n, mixture)
+    probe = r.path_guide_sample(x, [float(v) for v in n], np.zeros((1, 6), np.float32), mixture)
+    assert probe["table"] >= 0, f"no learned region table at {x} in {name} after 24 passes"
+    res = guided_chi2(hook, -1, x, k=2000)
+    rate, nn = res["rate"], res["n"]
+    assert rate > 0.05, f"almost no guided sample accepted at {x} (rate {rate:.3f})"
+    acc = res["acc"]
+    g = res["g"]
+    if not mixture:  # (a) an accepted sample's pdf is the evaluated pdf of its direction
+        p_sample = np.asarray(g["pdf"], np.float64)[acc]
+        p_eval = np.asarray(r.path_guide_pdf(x, [float(v) for v in n], np.float32(res["wi"]), False), np.float64)
+        mismatch = np.abs(p_eval - p_sample) > 1e-4 * p_sample
+        assert np.mean(mismatch) < 1e-3, (f"{mismatch.sum()} of {acc.sum()} accepted samples: sample pdf != "
+                                          f"path_guide_pdf, e.g. {p_sample[mismatch][:3]} vs {p_eval[mismatch][:3]}")
+    # (b) the pdf integrates to the acceptance rate; (c) chi-square of the accepted directions
+    se = math.hypot(res["integral_se"], math.sqrt(rate * (1 - rate) / nn))
+    z = (res["integral"] - rate) / se
+    p = helpers.chi2_sf(res["chi2"], res["dof"])
+    assert abs(z) < Z_CRIT and p > ALPHA, (
+        f"{'mixture' if mixture else 'region guide'} at {x} in {name} (c = {probe['c']:.2f}): integral "
+        f"{res['integral']:.4f} +- {res['integral_se']:.4f} vs acceptance {rate:.4f} (z = {z:.2f}, limit "
+        f"{Z_CRIT:.2f}); chi2 = {res['chi2']:.1f} for {res['dof']} cells (p = {p:.2g}, limit {ALPHA:.2g})")
+
+
+# --------------------------------------------------------------------------------------------
+# 2. Unbiasedness against unguided renders of the same scenes
+# --------------------------------------------------------------------------------------------
+
+UNB_W, UNB_H = 64, 36
+UNB_SPP = {("door_ajar", 8): 1024}  # the noisiest case gets the samples the 1 % power check needs
+DEFAULT_SPP = 128
+SEEDS_GUIDED, SEEDS_REF = 8, 12
+VARIANTS = {"learned": {}, "fixed_0.3": dict(guiding_bsdf_fraction=0.3, guiding_learn_bsdf_fraction=False)}
+CASES = [(s, b, v) for s in SCENES for b in (1, 8) for v in VARIANTS if v == "learned" or s in ("door_ajar",
+                                                                                                "cornell_box")]
+UNB_ALPHA = 0.01 / (len(CASES) + 1)
+
+
+def render_set(name, seeds, bounces, **overrides):
+    out = []
+    for seed in seeds:
+        r = make_renderer(name, UNB_W, UNB_H, seed=seed, **bounce_settings(bounces), **overrides)
+        r.render(UNB_SPP.get((name, bounces), DEFAULT_SPP), 0.0, THREADS, None)
+        out.append(image(r))
+    return out
+
+
+@functools.lru_cache(maxsize=None)
+def unguided_set(name, bounces):
+    return render_set(name, range(2000, 2000 + SEEDS_REF), bounces, guiding=False)
+
+
+@functools.lru_cache(maxsize=None)
+def path_set(name, bounces, variant):
+    return render_set(name, range(SEEDS_GUIDED), bounces, guiding=True, **VARIANTS[variant])
+
+
+@pytest.mark.parametrize("name,bounces,variant", CASES, ids=[f"{s}-{b}b-{v}" for s, b, v in CASES])
+def test_path_render_unbiased(name, bounces, variant):
+    imgs = path_set(name, bounces, variant)
+    assert all(np.all(np.isfinite(x)) for x in imgs)
+    ok, msg = compare_sets(imgs, unguided_set(name, bounces), UNB_ALPHA)
+    assert ok, f"{name}, {bounces} bounces, {variant}: PATH render differs from the unguided one: {msg}"
+
+
+def test_path_unbiasedness_check_has_power():
+    """The rule above must reject a 1 % brighter image of the same renders (door_ajar, 8 bounces)."""
+    imgs = [1.01 * x for x in path_set("door_ajar", 8, "learned")]
+    ok, msg = compare_sets(imgs, unguided_set("door_ajar", 8), UNB_ALPHA)
+    assert not ok, f"a 1 % bias is not detected: the PATH unbiasedness tests have no power ({msg})"
+
+
+# --------------------------------------------------------------------------------------------
+# 3. Learning, statistics, determinism
+# --------------------------------------------------------------------------------------------
+
+def test_tables_use_earlier_passes_only():
+    r = make_renderer("cornell_box", 64, 36, guiding=True)
+    r.render(1, 0.0, THREADS, None)
+    st = r.guide_stats()
+    assert st["region_tables"] == 0 and st["guided_fraction"] == 0, f"pass 0 guided without tables: {st}"
+    assert st["injections_per_pass"][0] > 0, "pass 0 recorded nothing to learn from"
+    r.render(8, 0.0, THREADS, None)
+    st = r.guide_stats()
+    assert st["region_tables"] > 0 and st["guided_fraction"] > 0, f"no guiding after 8 merged passes: {st}"
+
+
+def test_guide_stats():
+    r = make_renderer("door_ajar", 64, 36, guiding=True, **bounce_settings(8))
+    r.render(16, 0.0, THREADS, None)
+    st = r.guide_stats()
+    assert st["estimator"] == "PATH"
+    assert len(st["injections_per_pass"]) == 16 and sum(st["injections_per_pass"]) == st["injections"]
+    acc, att = np.asarray(st["acceptance_per_bounce"]), np.asarray(st["guided_attempts_per_bounce"])
+    assert att[0] > 0 and np.all((acc >= 0) & (acc <= 1)), st
+    assert 0.05 < acc[0] < 1, f"acceptance at the primary hit {acc[0]:.3f}"
+    assert 0 < st["guided_fraction"] < 1, st
+
+
+@pytest.mark.parametrize("name", ["door_ajar", "studio"])
+def test_same_seed_same_image(name):
+    imgs = []
+    for threads in (1, 2, 2):
+        r = make_renderer(name, 64, 36, threads=threads, guiding=True, seed=3)
+        r.render(12, 0.0, threads, None)
+        imgs.append(image(r))
+    assert np.array_equal(imgs[0], imgs[1]) and np.array_equal(imgs[1], imgs[2]), (
+        "PATH renders with the same seed differ between runs or thread counts")
+
+
+def test_unknown_estimator_is_an_error():
+    with pytest.raises(ValueError, match="guiding_estimator"):
+        make_renderer("cornell_box", 16, 9, guiding=True, guiding_estimator="MAGIC")
