@@ -71,6 +71,17 @@ def settings_dict(scene, props):
             "guiding_region_size": props.guiding_region_size}
 
 
+def guide_summary(g):
+    """' | guided 21 %, accepted 90 %' for the status line (PATH estimator), '' otherwise."""
+    if g.get("estimator") != "PATH":
+        return ""
+    att = g.get("guided_attempts_per_bounce", [])
+    acc = g.get("acceptance_per_bounce", [])
+    tried = sum(att)
+    accepted = sum(a * r for a, r in zip(att, acc)) / tried if tried else 0.0
+    return f" | guided {100 * g['guided_fraction']:.0f} %, accepted {100 * accepted:.0f} %"
+
+
 class FinalRender:
     """One render() call of the engine for one view layer."""
 
@@ -148,10 +159,12 @@ class FinalRender:
                  "first_sample_seconds": first_sample, "cancelled": cancelled,
                  "warnings": list(exported.report.warnings), **{k: v for k, v in exported.stats.items()
                                                                  if k != "camera"}}
+        done = f"Done: {spp} samples in {wall:.2f} s" + (" (cancelled)" if cancelled else "")
         if renderer.guiding:
             stats["guide"] = renderer.guide_stats()
+            done += guide_summary(stats["guide"])
         LAST_STATS.append(stats)
-        engine.update_stats("", f"Done: {spp} samples in {wall:.2f} s" + (" (cancelled)" if cancelled else ""))
+        engine.update_stats("", done)
         if os.environ.get("VXPG_VERBOSE"):
             print("VXPG:", stats)
         return stats

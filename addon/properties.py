@@ -29,10 +29,12 @@ class VXPGRenderSettings(bpy.types.PropertyGroup):
                                 subtype='PIXEL')
     threads: IntProperty(name="Threads", description="Render threads (0 = all cores)", default=0, min=0, max=1024)
     # Voxel Path Guiding (Lu et al. 2024)
-    use_guiding: BoolProperty(name="Path Guiding", description="Voxel Path Guiding of the first bounce's "
-                              "reflected direct light. Pays off where indirect light comes from a few "
-                              "directly lit surfaces; costs about three extra rays per sample",
-                              default=True)
+    use_guiding: BoolProperty(name="Path Guiding", description="Voxel Path Guiding: learn from earlier samples "
+                              "where light comes from and aim later paths there. Off by default because, at "
+                              "equal render time, it is measured to lose on the sample scenes with 8 bounces "
+                              "(its learning and guided rays cost more than they save); it helps most in "
+                              "rooms lit indirectly through small openings at low bounce counts",
+                              default=False)
     guiding_estimator: EnumProperty(name="Estimator", default='PATH', items=[
         ('PATH', "Whole Path", "Continue the path at every diffuse or glossy vertex from a mix of BSDF sampling and "
          "voxels learned per scene region from earlier samples' outgoing light"),

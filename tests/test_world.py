@@ -497,27 +497,34 @@ def hdri_export():
     return ex.scene, settings_dict(scene, scene.vxpg)
 
 
-def native_render(guiding, seed):
+def native_render(guiding, seed, estimator="PATH"):
     scn, base = hdri_export()
-    s = dict(base, guiding=guiding, seed=seed)
+    s = dict(base, guiding=guiding, seed=seed, guiding_estimator=estimator)
     r = vxpg_core.Renderer(scn, s, THREADS)
     r.render(UNB_SPP, 0.0, THREADS, None)
     return r
 
 
-def test_guided_unbiased_under_hdri():
-    """Guided (progressive) vs unguided renders of the HDRI-only scene: Welch test of the image
-    means and the 8x8 block test; the guide's injections (lit first-bounce samples) come from
-    the HDRI, the only light."""
-    guided, unguided = [], []
+@functools.lru_cache(maxsize=None)
+def unguided_hdri_set():
+    return [np.asarray(native_render(False, seed).passes()["Combined"])[..., :3].astype(np.float64)
+            for seed in range(1000, 1000 + UNB_REF)]
+
+
+@pytest.mark.parametrize("estimator", ["PATH", "PAPER"])
+def test_guided_unbiased_under_hdri(estimator):
+    """Guided vs unguided renders of the HDRI-only scene: Welch test of the image means and the
+    8x8 block test; the guide learns from the HDRI, the only light (PAPER: lit first-bounce
+    samples populate voxels; PATH: records build region tables)."""
+    guided = []
     for seed in range(UNB_GUIDED):
-        r = native_render(True, seed)
+        r = native_render(True, seed, estimator)
         if seed == 0:
             st = r.guide_stats()
-            assert st["injections"] > 0 and st["populated_voxels"] > 0, f"the HDRI did not feed the guide: {st}"
+            learned = st["populated_voxels"] if estimator == "PAPER" else st["region_tables"]
+            assert st["injections"] > 0 and learned > 0, f"the HDRI did not feed the guide: {st}"
         guided.append(np.asarray(r.passes()["Combined"])[..., :3].astype(np.float64))
-    for seed in range(1000, 1000 + UNB_REF):
-        unguided.append(np.asarray(native_render(False, seed).passes()["Combined"])[..., :3].astype(np.float64))
+    unguided = unguided_hdri_set()
     assert all(np.all(np.isfinite(x)) for x in guided)
     ma, mb = np.array([x.mean() for x in guided]), np.array([x.mean() for x in unguided])
     p = stats.ttest_ind(ma, mb, equal_var=False).pvalue
