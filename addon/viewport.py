@@ -9,7 +9,7 @@ bpy.app.handlers.depsgraph_update_post exactly as RenderEngine.view_update would
 
 Every change stops the native thread (it stops within one 16x16 tile), applies the edit to the
 dynamic scene and starts a new progressive job: one reduced-resolution unguided pass first (fast
-feedback), then full-resolution guided passes up to the viewport sample limit.
+feedback), then full-resolution passes (guided when guiding is on) up to the viewport sample limit.
 """
 import time
 import weakref

@@ -30,13 +30,9 @@ METHODS = {
 PAPER = ["use_guiding=1", "guiding_estimator=PAPER"]
 PATH = ["use_guiding=1", "guiding_estimator=PATH"]
 ABLATIONS = {
-    "PATH, BSDF fraction 0.7": ("VXPG", PATH + ["guiding_bsdf_fraction=0.7"]),
+    "PATH, c fixed 0.5 (not learned)": ("VXPG", PATH + ["guiding_learn_bsdf_fraction=0", "guiding_bsdf_fraction=0.5"]),
     "PATH, region size 8": ("VXPG", PATH + ["guiding_region_size=8"]),
     "PATH, 32 voxels": ("VXPG", PATH + ["guiding_resolution=32"]),
-    "PAPER, global voxels only": ("VXPG", PAPER + ["guiding_global_only=1"]),
-    "PAPER, no fuzzy": ("VXPG", PAPER + ["guiding_fuzzy=0"]),
-    "PAPER, reference mode": ("VXPG", PAPER + ["guiding_mode=REFERENCE"]),
-    "PAPER + 2nd bounce": ("VXPG", PAPER + ["guiding_second_bounce=1"]),
 }
 
 
@@ -70,7 +66,30 @@ def metrics(img, ref, r):
     e = rel_mse(img, ref)
     return {"relmse": e, "trimmed": rel_mse(img, ref, trim=0.001), "flip": flip_ldr(img, ref),
             "cpu_seconds": r["cpu_seconds"], "spp": r["spp"], "eff": e * r["cpu_seconds"],
-            "spp_per_cpu_s": r["spp"] / max(r["cpu_seconds"], 1e-9)}
+            "spp_per_cpu_s": r["spp"] / max(r["cpu_seconds"], 1e-9),
+            "guide": {k: v for k, v in (r.get("guide") or {}).items()
+                      if k in ("estimator", "guided_fraction", "acceptance_per_bounce", "injections",
+                               "injections_per_pass", "region_tables", "populated_voxels")}}
+
+
+def guide_table(rows):
+    """Guide statistics of the guided runs at the 30 CPU-s budget (seed 1), with the cost of a sample
+    relative to an unguided one of the same run."""
+    ung = [r for r in rows if r["method"] == "VXPG unguided" and r["budget"] == 30]
+    base = np.mean([r["spp_per_cpu_s"] for r in ung]) if ung else float("nan")
+    out = []
+    for r in rows:
+        g = r.get("guide") or {}
+        if r["budget"] != 30 or r["seed"] != 1 or not g:
+            continue
+        acc = g.get("acceptance_per_bounce") or []
+        per_pass = g.get("injections_per_pass") or []
+        out.append([r["method"], f"{base / r['spp_per_cpu_s']:.2f}x",
+                    f"{100 * g['guided_fraction']:.0f} %" if "guided_fraction" in g else "-",
+                    " / ".join(f"{100 * a:.0f}" for a in acc[:4]) if acc else "-",
+                    f"{np.mean(per_pass):.0f}" if per_pass else "-"])
+    return md_table(["method", "cost per sample vs unguided", "guided continuations", "acceptance % at vertex 0/1/2/3",
+                     "records (PATH) / injections (PAPER) per pass"], out)
 
 
 def main():
@@ -187,17 +206,19 @@ def write_report(args, info, ref_info, rows, per_sample, abl, hd, seconds):
           f"{ref_info['noise_floor_relmse']:.3g}); image mean {np.round(ref_info['mean'], 4).tolist()} vs Cycles "
           f"{ref_info['cycles_spp']} spp {np.round(ref_info['cycles_mean'], 4).tolist()}.\n",
           md_table(hdr, body),
+          "\n## Guide statistics (30 CPU-s, seed 1)\n",
+          guide_table(rows),
           "\n## Per-sample quality (fixed spp, seed 11)\n",
           md_table(["method", "spp", "relMSE", "relMSE x spp", "FLIP"],
                    [[p["method"], p["spp"], f"{p['relmse']:.4g}", f"{p['relmse_x_spp']:.4g}", f"{p['flip']:.4f}"]
                     for p in per_sample]),
-          "\n## Ablations (30 CPU-s, mean of 2 seeds)\n",
+          "\n## Ablations (30 CPU-s, mean of 2 seeds)\n" if abl else "",
           md_table(["variant", "spp", "relMSE", "trimmed", "FLIP", "relMSE x CPU-s"],
                    [[n, f"{np.mean([a['spp'] for a in abl if a['method'] == n]):.0f}",
                      f"{np.mean([a['relmse'] for a in abl if a['method'] == n]):.4g}",
                      f"{np.mean([a['trimmed'] for a in abl if a['method'] == n]):.4g}",
                      f"{np.mean([a['flip'] for a in abl if a['method'] == n]):.4f}",
-                     f"{np.mean([a['eff'] for a in abl if a['method'] == n]):.4g}"] for n in ABLATIONS if abl])]
+                     f"{np.mean([a['eff'] for a in abl if a['method'] == n]):.4g}"] for n in ABLATIONS if abl]) if abl else ""]
     if hd:
         md += ["\n## 1920x1080 (30 CPU-s, one seed; reference: unguided, 480 CPU-s)\n",
                md_table(["method", "spp", "relMSE", "trimmed", "FLIP", "relMSE x CPU-s"],

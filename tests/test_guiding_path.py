@@ -5,9 +5,10 @@
    accepted sample's pdf equals the evaluated pdf of its direction. The same for the one-sample
    mixture of a Lambert BSDF (probability c) and the guide, whose density c p_bsdf + (1 - c) p_g
    integrates to c + (1 - c) * acceptance.
-2. Unbiasedness: PATH renders agree with unguided ones (image mean and 8x8 blocks, independent
-   seeds) on every sample scene at 1 and 8 bounces, with learned and fixed BSDF fractions; the same
-   decision rule detects a 1 % bias (power check).
+2. Unbiasedness: PATH (learned and fixed BSDF fractions) and PAPER renders agree with unguided ones
+   (image mean and 8x8 blocks, independent seeds) on every sample scene at 1 and 8 bounces and in a
+   scene with a small bright and a big dim area light and a mesh emitter (light MIS with the
+   mixture pdf); the same decision rule detects a 1 % bias (power check).
 3. Learning: tables appear only after a pass has been merged (pass k uses passes < k), the
    statistics are consistent, and the same seed gives the same image for any thread count.
 """
@@ -20,6 +21,7 @@ import pytest
 
 import helpers
 import vxpg_core
+from helpers import msb
 from addon.export import export_depsgraph
 from addon.final_render import settings_dict
 from test_guiding import ALPHA, Z_CRIT, compare_sets, guided_chi2
@@ -139,10 +141,11 @@ UNB_W, UNB_H = 64, 36
 UNB_SPP = {("door_ajar", 8): 1024}  # the noisiest case gets the samples the 1 % power check needs
 DEFAULT_SPP = 128
 SEEDS_GUIDED, SEEDS_REF = 8, 12
-VARIANTS = {"learned": {}, "fixed_0.3": dict(guiding_bsdf_fraction=0.3, guiding_learn_bsdf_fraction=False)}
-CASES = [(s, b, v) for s in SCENES for b in (1, 8) for v in VARIANTS if v == "learned" or s in ("door_ajar",
-                                                                                                "cornell_box")]
-UNB_ALPHA = 0.01 / (len(CASES) + 1)
+VARIANTS = {"learned": {}, "fixed_0.3": dict(guiding_bsdf_fraction=0.3, guiding_learn_bsdf_fraction=False),
+            "paper": dict(guiding_estimator="PAPER")}
+CASES = [(s, b, v) for s in SCENES for b in (1, 8) for v in VARIANTS
+         if v != "fixed_0.3" or s in ("door_ajar", "cornell_box")]
+UNB_ALPHA = 0.01 / (len(CASES) + 2)
 
 
 def render_set(name, seeds, bounces, **overrides):
@@ -170,6 +173,47 @@ def test_path_render_unbiased(name, bounces, variant):
     assert all(np.all(np.isfinite(x)) for x in imgs)
     ok, msg = compare_sets(imgs, unguided_set(name, bounces), UNB_ALPHA)
     assert ok, f"{name}, {bounces} bounces, {variant}: PATH render differs from the unguided one: {msg}"
+
+
+@functools.lru_cache(maxsize=None)
+def _two_lights_scene():
+    """A room corner lit by a small bright area light, a big dim one and an emissive mesh panel:
+    light MIS with the mixture pdf is exercised on analytic lights of very different solid angle
+    and on a mesh emitter the guide can aim at."""
+    scene = msb.reset()
+    scene.render.resolution_x, scene.render.resolution_y = UNB_W, UNB_H
+    grey = msb.material("Grey", color=(0.6, 0.6, 0.6))
+    msb.quad("Floor", (-2, -2, 0), (2, -2, 0), (2, 2, 0), (-2, 2, 0), grey)
+    msb.quad("Wall", (-2, 2, 0), (2, 2, 0), (2, 2, 2.5), (-2, 2, 2.5), grey)
+    msb.quad("Side", (-2, -2, 0), (-2, 2, 0), (-2, 2, 2.5), (-2, -2, 2.5), grey)
+    msb.quad("Panel", (1.9, 0.5, 0.3), (1.9, 1.5, 0.3), (1.9, 1.5, 1.3), (1.9, 0.5, 1.3),
+             msb.material("Panel", "emission_front", color=(1.0, 0.8, 0.6), strength=3.0))
+    msb.light("Small", 'AREA', (0.5, 0.5, 2.2), energy=60.0, size=0.05)
+    msb.light("Big", 'AREA', (-0.5, 0.0, 2.4), energy=40.0, size=3.0)
+    msb.camera((0.3, -3.5, 1.3), (0, 0.5, 0.7), lens=30)
+    p = scene.vxpg
+    p.use_guiding = False
+    p.guiding_estimator = 'PATH'
+    ex = export_depsgraph(bpy.context.evaluated_depsgraph_get(), UNB_W, UNB_H)
+    return ex.scene, settings_dict(scene, p)
+
+
+def test_light_mis_with_mixture_pdf_unbiased():
+    scn, base = _two_lights_scene()
+
+    def renders(seeds, **over):
+        out = []
+        for seed in seeds:
+            r = vxpg_core.Renderer(scn, dict(base, seed=seed, **bounce_settings(4), **over), THREADS)
+            r.render(256, 0.0, THREADS, None)
+            out.append(image(r))
+            if over.get("guiding") and seed == 0:
+                st = r.guide_stats()
+                assert st["region_tables"] > 0 and st["guided_fraction"] > 0, f"nothing was guided: {st}"
+        return out
+    guided = renders(range(SEEDS_GUIDED), guiding=True)
+    ok, msg = compare_sets(guided, renders(range(3000, 3000 + SEEDS_REF), guiding=False), UNB_ALPHA)
+    assert ok, f"two area lights + mesh emitter: PATH render differs from the unguided one: {msg}"
 
 
 def test_path_unbiasedness_check_has_power():

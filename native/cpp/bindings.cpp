@@ -697,6 +697,8 @@ NB_MODULE(_core, m) {
           const PathGuideCounts& c = st.path;
           d["region_tables"] = st.region_tables;
           d["region_entries"] = st.region_entries;
+          d["merge_seconds"] = st.merge_seconds;
+          d["merge_tail_seconds"] = st.merge_tail_seconds;
           std::vector<double> acc;
           std::vector<uint64_t> att;
           for (int b = 0; b < kStatBounces; ++b) {

@@ -223,6 +223,11 @@ bool Bsdf::sample(const Vec3& wo_w, float u_lobe, Vec2 u, BsdfSample* out) const
 
 uint32_t Bsdf::label(const Vec3& wo_w, const Vec3& wi_w, float u) const {
   Vec3 wo = frame.to_local(wo_w), wi = frame.to_local(wi_w);
+  if (n_lobes == 1 && !lobes[0].singular() && lobes[0].kind != LobeKind::Dielectric) {  // no choice to make
+    if (wo.z * wi.z <= 0) return 0;
+    return (lobes[0].kind == LobeKind::Lambert || lobes[0].kind == LobeKind::CoatedDiffuse) ? kLobeDiffuse
+                                                                                             : kLobeGlossy;
+  }
   float p[kMaxLobes], total = 0;
   for (int i = 0; i < n_lobes; ++i) {
     float pi = 0;

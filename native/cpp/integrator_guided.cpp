@@ -6,8 +6,9 @@
 // update waits until the continuation ray is traced (PendingContinuation). A guided draw whose hit
 // is not in its target voxel ends the path: E = Σ_t c_t ∫ p_t f L / p_mix = ∫ f L wherever
 // c p_bsdf > 0, unbiased. Light MIS at the vertex and for emission the continuation reaches uses
-// the mixture pdf as the "BSDF side" (for analytic lights the guide term is evaluated at the light
-// point: any partition of unity evaluated identically by both techniques is unbiased).
+// the mixture pdf as the "BSDF side" (for emissive meshes with the guide term of the emitter's
+// voxel; analytic lights are not geometry the guide aims at, so their weights use c p_bsdf: any
+// partition of unity evaluated identically by both techniques is unbiased).
 // Learning: after the path ends, each continuation records (f·cos/p)·L_i = ΔL / β into its region.
 #include "integrator.h"
 
@@ -80,10 +81,16 @@ PathResult trace_path_guided(const Scene& scene, const RenderSettings& s, Vec3 o
   float t_acc = 0;
   int transparent_hits = 0;
 
+  // The voxel whose guide mass counts for a light point in the MIS weights: an emissive mesh's
+  // own voxel (it is geometry the guide can aim at); none for analytic and infinite lights, which
+  // are not geometry (the same rule for NEE and emission: the weights partition unity).
+  auto light_cell = [&](const Light& l, const Vec3& y, float dist) -> int64_t {
+    return l.type == LightType::Triangle && dist < kInf ? G.voxel(y) : -1;
+  };
   auto mis_emitter = [&](int li, const Vec3& dir, float t) -> float {
     if (prev_singular || li < 0) return 1.0f;
     float tt = t + t_acc;
-    int64_t cell = tt < kInf ? G.voxel(prev_p + dir * tt) : -1;
+    int64_t cell = prev.table >= 0 ? light_cell(scene.lights()[li], prev_p + dir * tt, tt) : -1;
     return emitter_mis(scene, li, prev_p, dir, tt, prev.pdf(R, prev_pdf, dir, cell), false);
   };
 
@@ -181,9 +188,10 @@ PathResult trace_path_guided(const Scene& scene, const RenderSettings& s, Vec3 o
     here.c = here.table >= 0 ? R.bsdf_fraction(here.table) : 1.0f;
     if (here.c >= 1) here.table = -1;  // the guide is off in this region
 
-    res.L += beta * direct_light_nee(scene, sp_hit, bsdf, wo, rng, [&](float pb, const Vec3& wi, float dist) {
-      return here.pdf(R, pb, wi, dist < kInf ? G.voxel(here.x + wi * dist) : -1);
-    });
+    res.L += beta * direct_light_nee(scene, sp_hit, bsdf, wo, rng,
+                                     [&](float pb, const Vec3& wi, float dist, const Light& l) {
+                                       return here.pdf(R, pb, wi, light_cell(l, here.x + wi * dist, dist));
+                                     });
 
     // Continuation: BSDF with probability c, else the guide.
     float u_sel = rng.uniform(), u_lobe = rng.uniform();
@@ -255,7 +263,7 @@ PathResult trace_path_guided(const Scene& scene, const RenderSettings& s, Vec3 o
     float v = 0;
     for (int k = 0; k < 3; ++k)
       if (r.beta[k] > 0) v = std::max(v, dL[k] / r.beta[k]);
-    if (v > 0 && std::isfinite(v)) G.record_path(gc.tile, PathRecord{r.region, r.cell, r.target, v, r.c, r.p_bsdf, r.p_guide, r.weight});
+    if (v > 0 && std::isfinite(v)) G.record_path(gc.tile, PathRecord{int32_t(r.region), int32_t(r.cell), int32_t(r.target), v, r.c, r.p_bsdf, r.p_guide, r.weight});
   }
   return res;
 }

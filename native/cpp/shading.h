@@ -149,9 +149,9 @@ inline Color shadow_transmittance(const Scene& scene, Vec3 o, const Vec3& d, flo
   return Color(0);
 }
 
-// Light sample with MIS at a surface point (the path tracer's NEE). side_pdf(bsdf_pdf, wi, dist)
-// gives the pdf of the vertex's continuation technique for the light point at sp.p + wi * dist:
-// the BSDF pdf itself, or a guided mixture pdf (integrator_guided.cpp).
+// Light sample with MIS at a surface point (the path tracer's NEE). side_pdf(bsdf_pdf, wi, dist,
+// light) gives the pdf of the vertex's continuation technique for the light point at
+// sp.p + wi * dist: the BSDF pdf itself, or a guided mixture pdf (integrator_guided.cpp).
 template <class SidePdf>
 inline Color direct_light_nee(const Scene& scene, const SurfacePoint& sp, const Bsdf& bsdf, const Vec3& wo, Rng& rng,
                               SidePdf side_pdf) {
@@ -171,12 +171,12 @@ inline Color direct_light_nee(const Scene& scene, const SurfacePoint& sp, const 
   Color vis = shadow_transmittance(scene, so, ls.wi, tfar);
   if (is_black(vis)) return Color(0);
   float lpdf = pmf * ls.pdf;
-  float w = ls.delta ? 1.0f : power_heuristic(lpdf, side_pdf(bpdf, ls.wi, ls.dist));
+  float w = ls.delta ? 1.0f : power_heuristic(lpdf, side_pdf(bpdf, ls.wi, ls.dist, scene.lights()[li]));
   return f * vis * ls.Le * (w / lpdf);
 }
 
 inline Color direct_light_nee(const Scene& scene, const SurfacePoint& sp, const Bsdf& bsdf, const Vec3& wo, Rng& rng) {
-  return direct_light_nee(scene, sp, bsdf, wo, rng, [](float bpdf, const Vec3&, float) { return bpdf; });
+  return direct_light_nee(scene, sp, bsdf, wo, rng, [](float bpdf, const Vec3&, float, const Light&) { return bpdf; });
 }
 
 // Reflected direct light at a surface point towards wo, by MIS of one light sample and one BSDF

@@ -269,7 +269,8 @@ void Guide::begin_pass(int pass, int ntiles) {
   pass_ = pass;
   tile_records_.assign(ntiles, {});
   if (path_mode()) {
-    tile_path_records_.assign(ntiles, {});
+    tile_path_records_.resize(ntiles);  // keep each tile's capacity: no reallocation every pass
+    for (auto& v : tile_path_records_) v.clear();
     tile_counts_.assign(ntiles, PathGuideCounts());
     merged_tiles_ = 0;
     pass_records_ = 0;
@@ -287,21 +288,24 @@ void Guide::begin_pass(int pass, int ntiles) {
 
 bool Guide::merge_next_tile() {
   if (!path_mode() || merged_tiles_ >= int(tile_path_records_.size())) return false;
+  auto t0 = std::chrono::steady_clock::now();
   std::vector<PathRecord>& recs = tile_path_records_[merged_tiles_];
   regions_.add(recs);
+  stats_.merge_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   pass_records_ += recs.size();
   stats_.path.add(tile_counts_[merged_tiles_]);
-  std::vector<PathRecord>().swap(recs);
+  recs.clear();
   ++merged_tiles_;
   return true;
 }
 
 void Guide::end_pass() {
   if (path_mode()) {
+    auto t0 = std::chrono::steady_clock::now();
     while (merge_next_tile()) {}
+    stats_.merge_tail_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     stats_.injections += pass_records_;
     stats_.injections_per_pass.push_back(pass_records_);
-    tile_path_records_.clear();
     return;
   }
   if (set_.reference_mode) return;

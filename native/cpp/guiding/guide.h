@@ -85,6 +85,8 @@ struct GuideStats {
   int region_tables = 0;          // PATH: source regions that guide
   uint64_t region_entries = 0;    // PATH: (region, voxel) entries over all tables
   PathGuideCounts path;           // PATH: summed over finished passes
+  double merge_seconds = 0;       // PATH: merging learning records (controlling thread)
+  double merge_tail_seconds = 0;  // PATH: of which after the pass's tiles were done (render threads idle)
   std::vector<uint64_t> injections_per_pass;
   double build_seconds = 0;
   uint64_t injections = 0;

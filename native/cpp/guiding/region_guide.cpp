@@ -65,15 +65,17 @@ int RegionGuide::voxel_slot(int64_t cell) const {
 void RegionGuide::add(const std::vector<PathRecord>& recs) {
   for (const PathRecord& r : recs) {
     if (r.region < 0 || r.cell < 0 || r.target < 0 || !(r.value > 0) || !std::isfinite(r.value)) continue;
-    const double v = double(r.value) * r.weight;
-    vox_acc_[r.cell] += v;
     RegionStats& st = stats_[r.region];
-    // Sorted (target, sum) pairs: a binary search per record, no hashing, no sort at rebuild.
-    const int64_t T = r.target;
-    auto it = std::lower_bound(st.targets.begin(), st.targets.end(), T,
-                               [](const std::pair<int64_t, double>& e, int64_t t) { return e.first < t; });
-    if (it == st.targets.end() || it->first != T) it = st.targets.insert(it, {T, 0.0});
-    it->second += v;
+    // The tables only need to be roughly right (the pdf is exact whatever they hold): a rare path
+    // that found a caustic or a firefly is clamped to kClampFactor x the region's running mean
+    // so that it cannot own the region's table.
+    double value = r.value;
+    if (st.records >= uint32_t(kMinRecords)) value = std::min(value, kClampFactor * st.value_sum / st.weight_sum);
+    const double v = value * r.weight;
+    st.value_sum += v;
+    st.weight_sum += r.weight;
+    vox_acc_[r.cell] += v;
+    st.targets[r.target] += v;
     ++st.records;
     if (r.c < 1) {  // drawn from a mixture: evidence for choosing c
       double p_used = r.c * r.p_bsdf + (1 - r.c) * r.p_guide, q2 = double(r.value) * r.value * r.weight;
@@ -140,7 +142,7 @@ void RegionGuide::rebuild() {
     RegionStats& st = stats_[region];
     Table t{uint32_t(target_.size()), 0, 0, choose_fraction(&st), st.records};
     double acc = 0;
-    for (const auto& e : st.targets) {
+    for (const auto& e : st.targets.sorted()) {
       auto ci = coarse_index.find(e.first);
       if (ci == coarse_index.end() || !(e.second > 0)) continue;
       acc += e.second;
@@ -170,13 +172,17 @@ float RegionGuide::choose_fraction(RegionStats* st) const {
     int best = 0;
     double best_m = kInf;
     for (int k = 0; k < kFractions; ++k) {
-      double m = st->moment[k] * (1 + kGuideDrawCost * (1 - kFractionCandidates[k]));
+      const float ck = kFractionCandidates[k];
+      double cost = ck >= 1 ? 1.0 : 1 + kGuideOnCost + kGuideDrawCost * (1 - ck);
+      double m = st->moment[k] * cost;
       if (m < best_m) { best_m = m; best = k; }
     }
     c = kFractionCandidates[best];
-  } else if (st->moment_records > 0 || n >= kTrustRecords) {
-    c = std::min(c, kProbeFraction);  // was off (or barely tried): probe again
+  } else if (st->moment_records > 0 || st->off_generations > 0) {
+    // Off (or barely tried) last generation: stay off, probing every kProbeEvery-th generation.
+    c = st->off_generations % kProbeEvery == kProbeEvery - 1 ? kProbeFraction : 1.0f;
   }
+  st->off_generations = c >= 1 ? st->off_generations + 1 : 0;
   // Each generation of tables is judged on its own samples.
   st->moment_records = 0;
   for (double& m : st->moment) m = 0;

@@ -16,6 +16,7 @@
 // pdf is P(v_hit(w) | r) / Ω_{v_hit}(x), v_hit being the voxel of the ray's first hit (zero for
 // the own voxel, misses and transparent hits). sample() and pdf() share box_faces(), so they agree.
 #pragma once
+#include <algorithm>
 #include <cstdint>
 #include <memory>
 #include <unordered_map>
@@ -27,9 +28,9 @@ namespace vxpg {
 using BoxMap = std::unordered_map<int64_t, Box>;
 
 struct PathRecord {  // one continuation: from region `region` it reached voxel `cell` with `value`
-  int64_t region;
-  int64_t cell;
-  int64_t target;    // coarse cell of `cell` (coarse_key of the hit point)
+  int32_t region;    // region key (< 2^31: coarse cells x 6)
+  int32_t cell;      // voxel of the hit (< 2^24)
+  int32_t target;    // coarse cell of `cell` (coarse_key of the hit point)
   float value;       // max RGB of (f·cos/p)·L_i
   float c;           // BSDF selection probability used (1: no table)
   float p_bsdf, p_guide;  // the two densities of the drawn direction
@@ -40,13 +41,18 @@ struct PathRecord {  // one continuation: from region `region` it reached voxel 
 // fraction fixes it instead). For each candidate c' the second moment of the continuation
 // estimator, ∫ (f L)² / p_c', is estimated from samples drawn with the c in use:
 //   M(c') = Σ value² · p_c / p_c'   (value = f L / p_c),
-// and the candidate with the least M · cost wins (a guided draw costs more than a BSDF draw).
-// c' = 1 switches the region's guide off; such a region probes with kProbeFraction in the next
-// generation of tables so that it can switch back on once its table has improved.
+// and the candidate with the least M · cost wins. Cost: a region whose guide is on pays a guide
+// pdf for every continuation (kGuideOnCost) and more for each guided draw (kGuideDrawCost), both
+// relative to a BSDF continuation (measured: a guided door_ajar sample costs ~1.9x an unguided
+// one at a guided fraction of ~0.3). c' = 1 switches the region's guide off; such a region probes
+// with kProbeFraction every kProbeEvery-th generation so that it can come back once its table
+// has improved.
 constexpr int kFractions = 5;
 constexpr float kFractionCandidates[kFractions] = {1.0f, 0.85f, 0.7f, 0.5f, 0.3f};
-constexpr float kProbeFraction = 0.85f;
-constexpr float kGuideDrawCost = 0.3f;  // extra cost of a guided continuation (relative)
+constexpr float kProbeFraction = 0.9f;
+constexpr int kProbeEvery = 3;
+constexpr float kGuideOnCost = 0.3f;
+constexpr float kGuideDrawCost = 0.7f;
 
 // Values by a non-negative integer key: a flat array while the key range is small (fast, no
 // hashing on the per-record path), a hash map beyond.
@@ -90,6 +96,48 @@ class KeyedStore {
   std::unordered_map<int64_t, T> map_;
 };
 
+// Summed values by small non-negative int keys: open addressing with linear probing (one cache
+// line per look-up instead of a binary search, no shifting on insertion).
+class TargetSums {
+ public:
+  double& operator[](int32_t key) {
+    if (2 * (size_ + 1) > int(keys_.size())) grow();
+    size_t mask = keys_.size() - 1;
+    for (size_t i = slot(key, mask);; i = (i + 1) & mask) {
+      if (keys_[i] == key) return vals_[i];
+      if (keys_[i] < 0) {
+        keys_[i] = key;
+        ++size_;
+        return vals_[i];
+      }
+    }
+  }
+  // (key, sum) pairs sorted by key.
+  std::vector<std::pair<int32_t, double>> sorted() const {
+    std::vector<std::pair<int32_t, double>> out;
+    out.reserve(size_);
+    for (size_t i = 0; i < keys_.size(); ++i)
+      if (keys_[i] >= 0) out.emplace_back(keys_[i], vals_[i]);
+    std::sort(out.begin(), out.end());
+    return out;
+  }
+
+ private:
+  static size_t slot(int32_t key, size_t mask) { return (uint32_t(key) * 2654435761u) & mask; }
+  void grow() {
+    std::vector<int32_t> k = std::move(keys_);
+    std::vector<double> v = std::move(vals_);
+    keys_.assign(std::max<size_t>(16, 2 * k.size()), -1);
+    vals_.assign(keys_.size(), 0.0);
+    size_ = 0;
+    for (size_t i = 0; i < k.size(); ++i)
+      if (k[i] >= 0) (*this)[k[i]] = v[i];
+  }
+  std::vector<int32_t> keys_;
+  std::vector<double> vals_;
+  int size_ = 0;
+};
+
 class RegionGuide {
  public:
   // fixed_fraction in (0, 1]: use it everywhere instead of learning c per region.
@@ -123,9 +171,11 @@ class RegionGuide {
   // O(kRecordBudget) per region and pass generation instead of one record per vertex.
   float record_probability(int table) const {
     if (table < 0) return 1.0f;
-    return std::min(1.0f, kRecordBudget / float(std::max<uint32_t>(1, tables_[table].records)));
+    float p = std::min(1.0f, kRecordBudget / float(std::max<uint32_t>(1, tables_[table].records)));
+    return p;
   }
-  static constexpr float kRecordBudget = 4096.0f;
+  static constexpr float kRecordBudget = 512.0f;
+  static constexpr double kClampFactor = 32.0;
 
   static constexpr int kMinRecords = 16;       // nonzero records a region needs before it guides
   static constexpr float kTrustRecords = 64.0f;  // unlearned c: 1 - (1 - c0) n / (n + this)
@@ -140,9 +190,11 @@ class RegionGuide {
   };
   struct RegionStats {
     uint32_t records = 0;         // nonzero records, all time
+    double value_sum = 0, weight_sum = 0;  // (clamped) values and record weights, all time
     uint32_t moment_records = 0;  // records drawn while a table was in use, this generation
+    uint32_t off_generations = 0; // consecutive generations with the guide off
     double moment[kFractions] = {};
-    std::vector<std::pair<int64_t, double>> targets;  // (coarse target, summed value), sorted
+    TargetSums targets;  // coarse target -> summed value
   };
   struct Coarse {      // one coarse target cell's distribution over its voxels
     uint32_t begin, end;  // range in vox_cell_ / vox_box_ / vox_cdf_
