@@ -68,6 +68,7 @@ def settings_dict(scene, props):
             "guiding_second_bounce": bool(props.guiding_second_bounce), "guiding_mis": props.guiding_mis,
             "guiding_global_only": bool(props.guiding_global_only), "guiding_estimator": props.guiding_estimator,
             "guiding_bsdf_fraction": float(props.guiding_bsdf_fraction),
+            "guiding_learn_bsdf_fraction": bool(props.guiding_learn_bsdf_fraction),
             "guiding_region_size": props.guiding_region_size}
 
 

@@ -40,9 +40,14 @@ class VXPGRenderSettings(bpy.types.PropertyGroup):
          "voxels learned per scene region from earlier samples' outgoing light"),
         ('PAPER', "Paper", "The paper's estimator: one extra guided sample for the first bounce's reflected direct "
          "light, combined with the BSDF sample by MIS")])
+    guiding_learn_bsdf_fraction: BoolProperty(name="Learn BSDF Fraction", description="Whole Path: learn per "
+                                              "scene region how often to continue by BSDF sampling instead of the "
+                                              "guide (the guide switches itself off where it does not pay)",
+                                              default=True)
     guiding_bsdf_fraction: FloatProperty(name="BSDF Fraction", description="Whole Path: probability of continuing "
-                                         "by BSDF sampling where the guide could be used", default=0.5, min=0.05,
-                                         max=1.0, subtype='FACTOR')
+                                         "by BSDF sampling where the guide could be used (with Learn BSDF "
+                                         "Fraction: the starting value)", default=0.5, min=0.05, max=1.0,
+                                         subtype='FACTOR')
     guiding_region_size: IntProperty(name="Region Size", description="Whole Path: side of a learning region in "
                                      "voxels (smaller regions learn finer but need more samples)", default=4,
                                      min=1, max=32)

@@ -71,6 +71,7 @@ class RENDER_PT_vxpg_guiding(VXPGPanel, bpy.types.Panel):
         col.prop(p, "guiding_fit_to_primary")
         if p.guiding_estimator == 'PATH':
             col = layout.column(align=True)
+            col.prop(p, "guiding_learn_bsdf_fraction")
             col.prop(p, "guiding_bsdf_fraction")
             col.prop(p, "guiding_region_size")
             return
