@@ -299,6 +299,28 @@ nb::dict film_passes(const Film& f, const Guide* guide) {
   return out;
 }
 
+// The PATH test hooks' fixed vertex: x with facing normal n, its voxel, region table and the
+// BSDF probability c of the mixture (0 when the guide alone is tested).
+struct PathHookVertex {
+  const Guide* guide;
+  Vec3 x, n;
+  int64_t own;
+  int table;
+  float c;
+};
+
+PathHookVertex path_hook_vertex(const Renderer& r, const std::vector<float>& xv, const std::vector<float>& nv,
+                                bool mixture) {
+  const Guide* g = r.guide();
+  if (!g || !g->path_mode()) throw std::runtime_error("the PATH estimator is off");
+  const RegionGuide& R = g->regions();
+  PathHookVertex v{g, Vec3(xv[0], xv[1], xv[2]), normalize(Vec3(nv[0], nv[1], nv[2])), 0, -1, 0};
+  v.own = g->voxel(v.x);
+  v.table = R.table(R.region_key(v.x, v.n));
+  v.c = !mixture ? 0.0f : v.table >= 0 ? R.bsdf_fraction(v.table) : 1.0f;
+  return v;
+}
+
 nb::dict stats_dict(const RenderStats& st) {
   nb::dict d;
   d["samples_done"] = st.samples_done;
@@ -804,14 +826,13 @@ NB_MODULE(_core, m) {
       // (mixture=True: BSDF with the region's probability c, as the integrator uses it).
       .def("path_guide_sample", [](const Renderer& r, std::vector<float> xv, std::vector<float> nv, Arr<float> u,
                                    bool mixture) {
-        const Guide* g = r.guide();
-        if (!g || !g->path_mode()) throw std::runtime_error("the PATH estimator is off");
+        const PathHookVertex v = path_hook_vertex(r, xv, nv, mixture);
+        const Guide* g = v.guide;
         const RegionGuide& R = g->regions();
-        Vec3 x(xv[0], xv[1], xv[2]), n = normalize(Vec3(nv[0], nv[1], nv[2]));
-        int64_t own = g->voxel(x);
-        int table = R.table(R.region_key(x, n));
-        float c = table >= 0 ? R.bsdf_fraction(table) : 1.0f;
-        if (!mixture) c = 0;
+        const Vec3 x = v.x, n = v.n;
+        const int64_t own = v.own;
+        const int table = v.table;
+        const float c = v.c;
         size_t m = u.shape(0);
         std::vector<float> wi(3 * m), pdf(m);
         std::vector<int32_t> ok(m), accepted(m);
@@ -842,14 +863,13 @@ NB_MODULE(_core, m) {
       }, "x"_a, "n"_a, "u"_a, "mixture"_a = false)
       .def("path_guide_pdf", [](const Renderer& r, std::vector<float> xv, std::vector<float> nv, Arr<float> wi,
                                 bool mixture) {
-        const Guide* g = r.guide();
-        if (!g || !g->path_mode()) throw std::runtime_error("the PATH estimator is off");
+        const PathHookVertex v = path_hook_vertex(r, xv, nv, mixture);
+        const Guide* g = v.guide;
         const RegionGuide& R = g->regions();
-        Vec3 x(xv[0], xv[1], xv[2]), n = normalize(Vec3(nv[0], nv[1], nv[2]));
-        int64_t own = g->voxel(x);
-        int table = R.table(R.region_key(x, n));
-        float c = table >= 0 ? R.bsdf_fraction(table) : 1.0f;
-        if (!mixture) c = 0;
+        const Vec3 x = v.x, n = v.n;
+        const int64_t own = v.own;
+        const int table = v.table;
+        const float c = v.c;
         size_t m = wi.shape(0);
         std::vector<float> out(m, 0.0f);
         const Scene& sc = *r.scene_ptr();

@@ -71,6 +71,11 @@ class Bsdf {
     return false;
   }
   bool empty() const { return n_lobes == 0; }
+  bool has_transmission() const {  // a glass lobe: guiding skips such vertices
+    for (int i = 0; i < n_lobes; ++i)
+      if (lobes[i].kind == LobeKind::Dielectric) return true;
+    return false;
+  }
 
   // f * |cos(wi)| and the mixture pdf of non-singular lobes (world-space directions).
   Color eval(const Vec3& wo_w, const Vec3& wi_w, float* pdf) const;

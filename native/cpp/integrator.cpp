@@ -1,15 +1,6 @@
 #include "integrator.h"
 
 namespace vxpg {
-namespace {
-
-bool has_transmission(const Bsdf& b) {
-  for (int i = 0; i < b.n_lobes; ++i)
-    if (b.lobes[i].kind == LobeKind::Dielectric) return true;
-  return false;
-}
-
-}  // namespace
 
 // Guided vertices split incident radiance as L_i(x, w) = L_e(y) + D(y) + H(y) (vxpg-algorithm §10.3):
 // L_e by the usual light MIS at x; D (reflected direct light at y = hit(w)) by two-sample MIS
@@ -68,20 +59,12 @@ PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 
     const bool front = sh.front;
     if (!is_black(sh.emission)) res.L += beta * sh.emission * mis_emitter(sp_hit.light, d, h.t);
 
-    // Transparent BSDF / alpha: pass through with probability of the transparency (Cycles' rule).
-    if (!is_black(sh.transparency)) {
-      float pt = clampf((sh.transparency.x + sh.transparency.y + sh.transparency.z) * (1.0f / 3), 0, 1);
-      if (rng.uniform() < pt) {
-        beta *= sh.transparency / pt;
-        if (++transparent_hits > kMaxTransparentHits) break;
-        t_acc += h.t;
-        o = offset_ray_origin(sp_hit.p, sp_hit.ng, d);
-        tmin = 0;
-        tmax = tmax >= kInf ? kInf : tmax - h.t;
-        passed_transparent = true;
-        continue;
-      }
-      beta = beta / (1 - pt);
+    if (pass_through(sh.transparency, rng, &beta)) {
+      if (++transparent_hits > kMaxTransparentHits) break;
+      t_acc += h.t;
+      continue_past(sp_hit, h.t, d, &o, &tmin, &tmax);
+      passed_transparent = true;
+      continue;
     }
 
     // Arriving from a guided vertex: the BSDF sample's MIS weight for D(y). The guided technique
@@ -133,7 +116,7 @@ PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 
     // D(y) is the same quantity for both techniques; never for delta or transmissive BSDFs.
     bool guide_here = false;
     if (guide && (bounce == 0 || (bounce == 1 && s.guide.second_bounce && guided_level == 0)) &&
-        bsdf.has_non_singular() && !has_transmission(bsdf) && bounce + 1 <= s.max_bounces &&
+        bsdf.has_non_singular() && !bsdf.has_transmission() && bounce + 1 <= s.max_bounces &&
         n_diffuse + 1 <= s.diffuse_bounces && n_glossy + 1 <= s.glossy_bounces) {
       guide_here = true;
       guided_level = bounce;

@@ -17,12 +17,7 @@ namespace {
 
 constexpr int kMaxRecorded = 64;
 
-bool guidable(const Bsdf& b) {
-  if (!b.has_non_singular()) return false;
-  for (int i = 0; i < b.n_lobes; ++i)
-    if (b.lobes[i].kind == LobeKind::Dielectric) return false;
-  return true;
-}
+bool guidable(const Bsdf& b) { return b.has_non_singular() && !b.has_transmission(); }
 
 // The mixture at one vertex.
 struct MixVertex {
@@ -145,19 +140,11 @@ PathResult trace_path_guided(const Scene& scene, const RenderSettings& s, Vec3 o
     shade_surface(scene, sp_hit, wo, &bsdf, &sh);
     if (!is_black(sh.emission)) res.L += beta * sh.emission * mis_emitter(sp_hit.light, d, h.t);
 
-    // Transparent BSDF / alpha: pass through with probability of the transparency (Cycles' rule).
-    if (!is_black(sh.transparency)) {
-      float pt = clampf((sh.transparency.x + sh.transparency.y + sh.transparency.z) * (1.0f / 3), 0, 1);
-      if (rng.uniform() < pt) {
-        beta *= sh.transparency / pt;
-        if (++transparent_hits > kMaxTransparentHits) break;
-        t_acc += h.t;
-        o = offset_ray_origin(sp_hit.p, sp_hit.ng, d);
-        tmin = 0;
-        tmax = tmax >= kInf ? kInf : tmax - h.t;
-        continue;
-      }
-      beta = beta / (1 - pt);
+    if (pass_through(sh.transparency, rng, &beta)) {
+      if (++transparent_hits > kMaxTransparentHits) break;
+      t_acc += h.t;
+      continue_past(sp_hit, h.t, d, &o, &tmin, &tmax);
+      continue;
     }
     if (terminal) break;
     const Vec3 n_face = sh.front ? sp_hit.ng : -sp_hit.ng;

@@ -130,6 +130,27 @@ inline Color surface_transparency(const Scene& scene, const SurfacePoint& sp, co
   return sh.transparency;
 }
 
+// Transparent BSDF / alpha on a path (Cycles' rule): the ray passes straight through with the
+// probability of the mean transparency (true; beta scaled by transparency / p), else the surface
+// scatters (false; beta scaled by 1 / (1 - p)). Draws a number only for transparent surfaces.
+inline bool pass_through(const Color& transparency, Rng& rng, Color* beta) {
+  if (is_black(transparency)) return false;
+  float pt = clampf((transparency.x + transparency.y + transparency.z) * (1.0f / 3), 0, 1);
+  if (rng.uniform() < pt) {
+    *beta *= transparency / pt;
+    return true;
+  }
+  *beta = *beta / (1 - pt);
+  return false;
+}
+
+// Continue a ray (o, d, [tmin, tmax]) past the surface sp it hit at distance t.
+inline void continue_past(const SurfacePoint& sp, float t, const Vec3& d, Vec3* o, float* tmin, float* tmax) {
+  *o = offset_ray_origin(sp.p, sp.ng, d);
+  *tmin = 0;
+  *tmax = *tmax >= kInf ? kInf : *tmax - t;
+}
+
 // Visibility of a shadow ray: 0 or 1, or the product of the transparencies it passes through
 // (leaf cards) when the scene has transparent materials (Cycles' transparent shadows).
 constexpr int kMaxTransparentHits = 32;

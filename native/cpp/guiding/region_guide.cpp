@@ -232,23 +232,4 @@ float RegionGuide::pdf(int ti, const Vec3& x, int64_t own, const Vec3& wi, int64
   return pT * pv / faces.omega;
 }
 
-std::vector<int64_t> RegionGuide::table_keys() const {
-  std::vector<int64_t> keys(tables_.size());
-  for (const auto& kv : table_index_) keys[kv.second] = kv.first;
-  return keys;
-}
-
-std::vector<std::pair<int64_t, float>> RegionGuide::table_entries(int ti) const {
-  std::vector<std::pair<int64_t, float>> out;
-  if (ti < 0 || ti >= int(tables_.size())) return out;
-  const Table& t = tables_[ti];
-  for (uint32_t k = t.begin; k < t.end; ++k) {
-    float pT = range_mass(target_cdf_.data() + t.begin, int(k - t.begin)) / t.total;
-    const Coarse& c = coarse_[target_coarse_[k]];
-    for (uint32_t e = c.begin; e < c.end; ++e)
-      out.emplace_back(vox_cell_[e], pT * range_mass(vox_cdf_.data() + c.begin, int(e - c.begin)) / c.total);
-  }
-  return out;
-}
-
 }  // namespace vxpg

@@ -160,9 +160,6 @@ class RegionGuide {
   bool ready() const { return !tables_.empty(); }
   int num_tables() const { return int(tables_.size()); }
   size_t num_entries() const { return target_.size(); }
-  // Test / dump access: the region keys with tables and a table's voxel probabilities P(v | r).
-  std::vector<int64_t> table_keys() const;
-  std::vector<std::pair<int64_t, float>> table_entries(int table) const;
 
   // BSDF selection probability of a table (1: the guide is off there).
   float bsdf_fraction(int table) const { return tables_[table].c; }
