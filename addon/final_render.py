@@ -69,18 +69,23 @@ def settings_dict(scene, props):
             "guiding_global_only": bool(props.guiding_global_only), "guiding_estimator": props.guiding_estimator,
             "guiding_bsdf_fraction": float(props.guiding_bsdf_fraction),
             "guiding_learn_bsdf_fraction": bool(props.guiding_learn_bsdf_fraction),
-            "guiding_region_size": props.guiding_region_size}
+            "guiding_region_size": props.guiding_region_size, "guiding_adaptive": bool(props.guiding_adaptive)}
 
 
 def guide_summary(g):
-    """' | guided 21 %, accepted 90 %' for the status line (PATH estimator), '' otherwise."""
+    """' | guiding kept: guided 21 %, accepted 90 %' for the status line; the adaptive trial's
+    outcome first ('guiding off: no gain' when it chose unguided passes)."""
+    decision = g.get("adaptive_decision", "OFF")
+    if decision == "UNGUIDED":
+        return " | guiding off: no gain in this frame"
+    head = {"GUIDED": " | guiding kept", "TRIAL": " | guiding on trial"}.get(decision, " | guiding")
     if g.get("estimator") != "PATH":
-        return ""
+        return head
     att = g.get("guided_attempts_per_bounce", [])
     acc = g.get("acceptance_per_bounce", [])
     tried = sum(att)
     accepted = sum(a * r for a, r in zip(att, acc)) / tried if tried else 0.0
-    return f" | guided {100 * g['guided_fraction']:.0f} %, accepted {100 * accepted:.0f} %"
+    return f"{head}: guided {100 * g['guided_fraction']:.0f} %, accepted {100 * accepted:.0f} %"
 
 
 class FinalRender:

@@ -30,11 +30,14 @@ class VXPGRenderSettings(bpy.types.PropertyGroup):
     threads: IntProperty(name="Threads", description="Render threads (0 = all cores)", default=0, min=0, max=1024)
     # Voxel Path Guiding (Lu et al. 2024)
     use_guiding: BoolProperty(name="Path Guiding", description="Voxel Path Guiding: learn from earlier samples "
-                              "where light comes from and aim later paths there. Off by default because, at "
-                              "equal render time, it is measured to lose on the sample scenes with 8 bounces "
-                              "(its learning and guided rays cost more than they save); it helps most in "
-                              "rooms lit indirectly through small openings at low bounce counts",
-                              default=False)
+                              "where light comes from and aim later paths there. With Adaptive (the default) "
+                              "it is kept only where it is measured to pay for its extra work in this frame",
+                              default=True)
+    guiding_adaptive: BoolProperty(name="Adaptive", description="After a few guided passes, render alternate "
+                                   "passes with and without guiding, compare their noise per unit of work for this "
+                                   "frame and keep the better one for the remaining samples (guiding costs more per "
+                                   "sample and pays only where light arrives indirectly through small openings). "
+                                   "Off: guide every pass", default=True)
     guiding_estimator: EnumProperty(name="Estimator", default='PATH', items=[
         ('PATH', "Whole Path", "Continue the path at every diffuse or glossy vertex from a mix of BSDF sampling and "
          "voxels learned per scene region from earlier samples' outgoing light"),

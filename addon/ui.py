@@ -65,6 +65,7 @@ class RENDER_PT_vxpg_guiding(VXPGPanel, bpy.types.Panel):
         layout = self.layout
         layout.use_property_split = True
         layout.active = p.use_guiding
+        layout.prop(p, "guiding_adaptive")
         layout.prop(p, "guiding_estimator")
         col = layout.column(align=True)
         col.prop(p, "guiding_resolution")

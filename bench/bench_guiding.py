@@ -21,14 +21,15 @@ from common import (RESULTS, ROOT, bounce_sets, flip_ldr, machine, md_table, rea
 BOUNCES = 8
 NCORES = os.cpu_count() or 1
 METHODS = {
-    "VXPG guided (PATH)": ("VXPG", ["use_guiding=1", "guiding_estimator=PATH"]),
-    "VXPG guided (PAPER)": ("VXPG", ["use_guiding=1", "guiding_estimator=PAPER"]),
+    "VXPG guided (PATH)": ("VXPG", ["use_guiding=1", "guiding_adaptive=0", "guiding_estimator=PATH"]),
+    "VXPG guided (PAPER)": ("VXPG", ["use_guiding=1", "guiding_adaptive=0", "guiding_estimator=PAPER"]),
     "VXPG unguided": ("VXPG", ["use_guiding=0"]),
+    "VXPG default (adaptive PATH)": ("VXPG", ["use_guiding=1", "guiding_adaptive=1", "guiding_estimator=PATH"]),
     "Cycles": ("CYCLES", []),
     "Cycles + guiding": ("CYCLES", ["cycles.use_guiding=1", "cycles.use_surface_guiding=1"]),
 }
-PAPER = ["use_guiding=1", "guiding_estimator=PAPER"]
-PATH = ["use_guiding=1", "guiding_estimator=PATH"]
+PAPER = ["use_guiding=1", "guiding_adaptive=0", "guiding_estimator=PAPER"]
+PATH = ["use_guiding=1", "guiding_adaptive=0", "guiding_estimator=PATH"]
 ABLATIONS = {
     "PATH, c fixed 0.5 (not learned)": ("VXPG", PATH + ["guiding_learn_bsdf_fraction=0", "guiding_bsdf_fraction=0.5"]),
     "PATH, region size 8": ("VXPG", PATH + ["guiding_region_size=8"]),
@@ -69,7 +70,8 @@ def metrics(img, ref, r):
             "spp_per_cpu_s": r["spp"] / max(r["cpu_seconds"], 1e-9),
             "guide": {k: v for k, v in (r.get("guide") or {}).items()
                       if k in ("estimator", "guided_fraction", "acceptance_per_bounce", "injections",
-                               "injections_per_pass", "region_tables", "populated_voxels")}}
+                               "injections_per_pass", "region_tables", "populated_voxels",
+                               "adaptive_decision")}}
 
 
 def guide_table(rows):
@@ -87,9 +89,9 @@ def guide_table(rows):
         out.append([r["method"], f"{base / r['spp_per_cpu_s']:.2f}x",
                     f"{100 * g['guided_fraction']:.0f} %" if "guided_fraction" in g else "-",
                     " / ".join(f"{100 * a:.0f}" for a in acc[:4]) if acc else "-",
-                    f"{np.mean(per_pass):.0f}" if per_pass else "-"])
+                    f"{np.mean(per_pass):.0f}" if per_pass else "-", g.get("adaptive_decision", "-")])
     return md_table(["method", "cost per sample vs unguided", "guided continuations", "acceptance % at vertex 0/1/2/3",
-                     "records (PATH) / injections (PAPER) per pass"], out)
+                     "records (PATH) / injections (PAPER) per guided pass", "adaptive trial"], out)
 
 
 def main():
@@ -185,9 +187,11 @@ def write_report(args, info, ref_info, rows, per_sample, abl, hd, seconds):
     stem = "guiding" if args.scene == "door_ajar" else f"guiding_{args.scene}"
     if BOUNCES != 8:
         stem += f"_{BOUNCES}bounce"
-    hdr = ["method", "CPU-s budget", "spp (mean)", "spp/CPU-s", "relMSE", "trimmed relMSE", "FLIP", "relMSE x CPU-s"]
+    hdr = ["method", "CPU-s budget", "spp (mean)", "spp/CPU-s", "relMSE", "trimmed relMSE", "FLIP", "relMSE x CPU-s",
+           "vs unguided"]
     body = []
     for budget in sorted({r["budget"] for r in rows}):
+        ung = np.mean([r["eff"] for r in rows if r["method"] == "VXPG unguided" and r["budget"] == budget])
         for name in METHODS:
             rs = [r for r in rows if r["method"] == name and r["budget"] == budget]
             if not rs:
@@ -195,7 +199,8 @@ def write_report(args, info, ref_info, rows, per_sample, abl, hd, seconds):
             body.append([name, budget, f"{np.mean([r['spp'] for r in rs]):.0f}",
                          f"{np.mean([r['spp_per_cpu_s'] for r in rs]):.2f}",
                          f"{np.mean([r['relmse'] for r in rs]):.4g}", f"{np.mean([r['trimmed'] for r in rs]):.4g}",
-                         f"{np.mean([r['flip'] for r in rs]):.4f}", f"{np.mean([r['eff'] for r in rs]):.4g}"])
+                         f"{np.mean([r['flip'] for r in rs]):.4f}", f"{np.mean([r['eff'] for r in rs]):.4g}",
+                         f"{np.mean([r['eff'] for r in rs]) / ung:.2f}x"])
     md = [f"# Guiding benchmark: {args.scene}\n",
           f"Measured {time.strftime('%Y-%m-%d %H:%M')} on {info['cpu']} ({info['cores']} cores), load average "
           f"{info['load'][0]:.2f}/{info['load'][1]:.2f}/{info['load'][2]:.2f}; {seconds / 60:.1f} min in all. "

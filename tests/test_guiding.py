@@ -58,6 +58,7 @@ def _exported(name, width, height):
     p = scene.vxpg
     p.max_bounces = p.diffuse_bounces = p.glossy_bounces = BOUNCES
     p.use_guiding = False
+    p.guiding_adaptive = False  # these tests look at the guide itself; test_guiding_path.py tests the trial
     p.guiding_estimator = 'PAPER'  # this file tests the paper's estimator; test_guiding_path.py the PATH one
     p.seed = 0
     ex = export_depsgraph(bpy.context.evaluated_depsgraph_get(), width, height)

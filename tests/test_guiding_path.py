@@ -36,6 +36,7 @@ def _exported(name, width, height):
     p = scene.vxpg
     p.use_guiding = False
     p.guiding_estimator = 'PATH'
+    p.guiding_adaptive = False
     p.seed = 0
     ex = export_depsgraph(bpy.context.evaluated_depsgraph_get(), width, height)
     return ex.scene, settings_dict(scene, p)
@@ -142,9 +143,12 @@ UNB_SPP = {("door_ajar", 8): 1024}  # the noisiest case gets the samples the 1 %
 DEFAULT_SPP = 128
 SEEDS_GUIDED, SEEDS_REF = 8, 12
 VARIANTS = {"learned": {}, "fixed_0.3": dict(guiding_bsdf_fraction=0.3, guiding_learn_bsdf_fraction=False),
-            "paper": dict(guiding_estimator="PAPER")}
+            "paper": dict(guiding_estimator="PAPER"),
+            # The adaptive default: guided and unguided passes mixed by the trial's decision.
+            "adaptive": dict(guiding_adaptive=True),
+            "adaptive_paper": dict(guiding_adaptive=True, guiding_estimator="PAPER")}
 CASES = [(s, b, v) for s in SCENES for b in (1, 8) for v in VARIANTS
-         if v != "fixed_0.3" or s in ("door_ajar", "cornell_box")]
+         if v not in ("fixed_0.3", "adaptive_paper") or s in ("door_ajar", "cornell_box")]
 UNB_ALPHA = 0.01 / (len(CASES) + 2)
 
 
@@ -194,6 +198,7 @@ def _two_lights_scene():
     p = scene.vxpg
     p.use_guiding = False
     p.guiding_estimator = 'PATH'
+    p.guiding_adaptive = False
     ex = export_depsgraph(bpy.context.evaluated_depsgraph_get(), UNB_W, UNB_H)
     return ex.scene, settings_dict(scene, p)
 
@@ -250,17 +255,98 @@ def test_guide_stats():
     assert 0 < st["guided_fraction"] < 1, st
 
 
-@pytest.mark.parametrize("name", ["door_ajar", "studio"])
-def test_same_seed_same_image(name):
-    imgs = []
+@pytest.mark.parametrize("name,adaptive", [("door_ajar", False), ("studio", False), ("cornell_box", True)])
+def test_same_seed_same_image(name, adaptive):
+    """Same seed, same image for any thread count; with the adaptive trial also the same decision
+    (its work is counted, not timed)."""
+    imgs, decisions = [], []
+    passes = 20 if adaptive else 12
     for threads in (1, 2, 2):
-        r = make_renderer(name, 64, 36, threads=threads, guiding=True, seed=3)
-        r.render(12, 0.0, threads, None)
+        r = make_renderer(name, 64, 36, threads=threads, guiding=True, seed=3, guiding_adaptive=adaptive)
+        r.render(passes, 0.0, threads, None)
         imgs.append(image(r))
+        decisions.append(r.guide_stats()["adaptive_decision"])
     assert np.array_equal(imgs[0], imgs[1]) and np.array_equal(imgs[1], imgs[2]), (
         "PATH renders with the same seed differ between runs or thread counts")
+    assert len(set(decisions)) == 1, decisions
+    assert decisions[0] in (("GUIDED", "UNGUIDED") if adaptive else ("OFF",)), decisions
 
 
 def test_unknown_estimator_is_an_error():
     with pytest.raises(ValueError, match="guiding_estimator"):
         make_renderer("cornell_box", 16, 9, guiding=True, guiding_estimator="MAGIC")
+
+
+# --------------------------------------------------------------------------------------------
+# 4. The adaptive default (guiding/adaptive.h): a frame-level trial of guided against unguided
+# --------------------------------------------------------------------------------------------
+
+WARMUP, TRIAL = 4, 6  # GuideSettings' adaptive_warmup and adaptive_passes defaults
+
+
+def adaptive_run(name, bounces, passes, **over):
+    r = make_renderer(name, 64, 36, guiding=True, guiding_adaptive=True, **bounce_settings(bounces), **over)
+    st = r.render(passes, 0.0, THREADS, None)
+    return r, st, r.guide_stats()
+
+
+@pytest.mark.parametrize("estimator", ["PATH", "PAPER"])
+def test_adaptive_schedule_and_stats(estimator):
+    """Warm-up passes guided, then TRIAL guided and TRIAL unguided passes alternating, then the
+    decision; only guided passes touch the guide (injections_per_pass has one entry per guided pass)."""
+    passes = WARMUP + 2 * TRIAL + 8
+    r, _, st = adaptive_run("door_ajar", 8, WARMUP + 2 * TRIAL - 1, guiding_estimator=estimator)
+    assert st["adaptive_decision"] == "TRIAL", st
+    r.render(passes, 0.0, THREADS, None)
+    st = r.guide_stats()
+    assert st["adaptive_decision"] in ("GUIDED", "UNGUIDED"), st
+    assert st["adaptive_decided_at_pass"] == WARMUP + 2 * TRIAL - 1, st
+    g, u = st["adaptive_guided"], st["adaptive_unguided"]
+    assert g["passes"] == TRIAL and u["passes"] == TRIAL, st
+    for s in (g, u):
+        assert s["rel_var"] > 0 and s["work"] > 0, st
+        assert math.isclose(s["efficiency"], s["rel_var"] * s["work"] / s["passes"], rel_tol=1e-9), st
+    guided_passes = WARMUP + TRIAL + (passes - WARMUP - 2 * TRIAL if st["adaptive_decision"] == "GUIDED" else 0)
+    assert len(st["injections_per_pass"]) == guided_passes, st
+    # The decision is the lower efficiency (relative variance per sample × work per pass).
+    assert (st["adaptive_decision"] == "GUIDED") == (g["efficiency"] < u["efficiency"]), st
+
+
+def test_adaptive_unguided_passes_do_no_guide_work():
+    """After an UNGUIDED decision the passes are plain path tracing: no guide queries, no records
+    (a guide whose BSDF fraction is forced to 0.05 on a scene lit from everywhere cannot win)."""
+    r, _, st = adaptive_run("glossy_spheres", 8, WARMUP + 2 * TRIAL, guiding_bsdf_fraction=0.05,
+                            guiding_learn_bsdf_fraction=False)
+    assert st["adaptive_decision"] == "UNGUIDED", st
+    more = r.render(WARMUP + 2 * TRIAL + 6, 0.0, THREADS, None)
+    assert more["samples_done"] == 6 and more["guide_evals"] == 0 and more["guide_records"] == 0, more
+    assert more["rays"] > 0
+
+
+def test_adaptive_decision_weighs_variance_by_work():
+    """Door ajar at one bounce with the paper's estimator: its guided first bounce finds the lit
+    floor behind the door far more often, so the guided passes' relative variance is clearly
+    lower; with guide work priced at zero the trial keeps guiding, with the measured prices (a
+    guided sample costs ~2.5 unguided ones) it does not. Same seed: the same trial samples, so
+    the two runs differ only in the work they weigh."""
+    runs = {}
+    for label, over in (("free", dict(guiding_adaptive_query_cost=0.0, guiding_adaptive_record_cost=0.0)),
+                        ("measured", {})):
+        r = make_renderer("door_ajar", 128, 72, guiding=True, guiding_adaptive=True, guiding_estimator="PAPER",
+                          seed=5, **bounce_settings(1), **over)
+        r.render(WARMUP + 2 * TRIAL, 0.0, THREADS, None)
+        runs[label] = r.guide_stats()
+    free, measured = runs["free"], runs["measured"]
+    for k in ("adaptive_guided", "adaptive_unguided"):
+        assert math.isclose(free[k]["rel_var"], measured[k]["rel_var"], rel_tol=1e-12), (free, measured)
+    assert free["adaptive_guided"]["rel_var"] < 0.8 * free["adaptive_unguided"]["rel_var"], free
+    assert free["adaptive_decision"] == "GUIDED", free
+    assert measured["adaptive_guided"]["work"] > 1.5 * measured["adaptive_unguided"]["work"], measured
+    assert measured["adaptive_decision"] == "UNGUIDED", measured
+
+
+def test_adaptive_is_the_addon_default():
+    p = bpy.context.scene.vxpg
+    assert p.bl_rna.properties["use_guiding"].default is True
+    assert p.bl_rna.properties["guiding_adaptive"].default is True
+    assert "Adaptive" in p.bl_rna.properties["use_guiding"].description

@@ -499,7 +499,7 @@ def hdri_export():
 
 def native_render(guiding, seed, estimator="PATH"):
     scn, base = hdri_export()
-    s = dict(base, guiding=guiding, seed=seed, guiding_estimator=estimator)
+    s = dict(base, guiding=guiding, seed=seed, guiding_estimator=estimator, guiding_adaptive=False)
     r = vxpg_core.Renderer(scn, s, THREADS)
     r.render(UNB_SPP, 0.0, THREADS, None)
     return r

@@ -57,6 +57,7 @@ def render_guide(args):
     scene = bpy.context.scene
     p = scene.vxpg
     p.use_guiding = True
+    p.guiding_adaptive = False
     p.guiding_estimator = 'PAPER'  # the dump shows the paper's tables (superpixels, supervoxels)
     if args.seed is not None:
         p.seed = args.seed

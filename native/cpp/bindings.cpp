@@ -241,6 +241,11 @@ RenderSettings parse_settings(const nb::dict& d) {
   g.region_size = get_i(d, "guiding_region_size", g.region_size);
   g.bsdf_fraction = get_f(d, "guiding_bsdf_fraction", g.bsdf_fraction);
   g.learn_bsdf_fraction = get_b("guiding_learn_bsdf_fraction", g.learn_bsdf_fraction);
+  g.adaptive = get_b("guiding_adaptive", g.adaptive);
+  g.adaptive_warmup = std::max(1, get_i(d, "guiding_adaptive_warmup", g.adaptive_warmup));
+  g.adaptive_passes = std::max(2, get_i(d, "guiding_adaptive_passes", g.adaptive_passes));
+  g.adaptive_query_cost = get_f(d, "guiding_adaptive_query_cost", g.adaptive_query_cost);
+  g.adaptive_record_cost = get_f(d, "guiding_adaptive_record_cost", g.adaptive_record_cost);
   return s;
 }
 
@@ -330,6 +335,9 @@ nb::dict stats_dict(const RenderStats& st) {
   d["cancelled"] = st.cancelled;
   d["paths"] = st.paths;
   d["invalid_samples"] = st.invalid_samples;
+  d["rays"] = st.work.rays;
+  d["guide_evals"] = st.work.guide_evals;
+  d["guide_records"] = st.work.records;
   return d;
 }
 
@@ -715,6 +723,19 @@ NB_MODULE(_core, m) {
         d["superpixels"] = st.superpixels; d["build_seconds"] = st.build_seconds; d["injections"] = st.injections;
         d["estimator"] = r.guide()->path_mode() ? "PATH" : "PAPER";
         d["injections_per_pass"] = st.injections_per_pass;
+        if (const GuidingTrial* t = r.trial()) {
+          d["adaptive_decision"] = to_string(t->decision());
+          d["adaptive_decided_at_pass"] = t->decided_at_pass();
+          auto strat = [](const GuidingTrial::Strategy& s) {
+            nb::dict e;
+            e["passes"] = s.passes; e["work"] = s.work; e["rel_var"] = s.rel_var; e["efficiency"] = s.efficiency;
+            return e;
+          };
+          d["adaptive_guided"] = strat(t->guided());
+          d["adaptive_unguided"] = strat(t->unguided());
+        } else {
+          d["adaptive_decision"] = "OFF";
+        }
         if (r.guide()->path_mode()) {
           const PathGuideCounts& c = st.path;
           d["region_tables"] = st.region_tables;

@@ -43,6 +43,7 @@ PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 
   for (;;) {
     Hit h;
     bool hit = scene.intersect(o, d, tmin, tmax, &h);
+    if (aux) ++aux->work.rays;
     const bool camera_ray = bounce == 0;
     const bool transparent_bg = camera_ray && s.film_transparent;
     res.L += beta * emission_along_ray(scene, o, d, tmin, hit ? h.t : kInf, camera_ray, !transparent_bg,
@@ -72,8 +73,10 @@ PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 
     float w_direct = 1;
     if (from_guided) {
       float pg = 0;
-      if (!g_singular && guide->ready() && !passed_transparent && !scene.material(sp_hit.material).transparent())
+      if (!g_singular && guide->ready() && !passed_transparent && !scene.material(sp_hit.material).transparent()) {
+        if (aux) ++aux->work.guide_evals;
         pg = guided_level == 0 ? guide->pdf(sp, gx, gown, d, sp_hit.p) : guide->pdf_global(gx, gown, d, sp_hit.p);
+      }
       w_direct = g_singular ? 1.0f : mis_weight(g_pb, pg, balance);
       if (aux && guided_level == 0) {
         aux->guide_pdf = pg;
@@ -103,6 +106,7 @@ PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 
       res.L += beta * nee * w_direct;
       emit_scale = w_direct;  // the emission the next BSDF ray finds completes D(y)
       if (record) {
+        if (aux) ++aux->work.records;
         Vec3 ny = front ? sp_hit.ng : -sp_hit.ng;
         guide->record(gc.tile, Injection{guide->voxel(sp_hit.p), max_comp(nee), sp_hit.p, ny});
       }
@@ -133,12 +137,14 @@ PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 
       bool ok = guide->ready() &&
                 (bounce == 0 ? (sp >= 0 && guide->sample(sp, gx, gown, u_c, u_v, u_f, ug, &wg, &target, &pg))
                              : guide->sample_global(gx, gown, u_v, u_f, ug, &wg, &target, &pg));
+      if (aux && guide->ready()) ++aux->work.guide_evals;
       if (ok) {
         if (aux && bounce == 0) ++aux->guided_attempts;
         float pb;
         Color f = bsdf.eval(wo, wg, &pb);
         Hit hg;
         Vec3 og = offset_ray_origin(gx, sp_hit.ng, wg);
+        if (aux && !is_black(f)) ++aux->work.rays;
         if (!is_black(f) && scene.intersect(og, wg, 0, kInf, &hg)) {
           SurfacePoint sy = scene.surface(hg, wg);
           if (guide->voxel(sy.p) == target && !scene.material(sy.material).transparent()) {

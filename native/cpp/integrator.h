@@ -28,6 +28,7 @@ struct PathAux {     // first-hit data for the denoising / data / guiding debug 
   int guided_attempts = 0, guided_accepts = 0;
   float importance = 0;       // E_v of the primary hit's voxel
   int64_t region = -1;        // PATH estimator: source region of the primary hit
+  PassWork work;              // rays and guide queries of this path (the adaptive trial's cost)
 };
 
 struct PathResult {

@@ -86,12 +86,14 @@ PathResult trace_path_guided(const Scene& scene, const RenderSettings& s, Vec3 o
     if (prev_singular || li < 0) return 1.0f;
     float tt = t + t_acc;
     int64_t cell = prev.table >= 0 ? light_cell(scene.lights()[li], prev_p + dir * tt, tt) : -1;
+    if (aux && cell >= 0) ++aux->work.guide_evals;
     return emitter_mis(scene, li, prev_p, dir, tt, prev.pdf(R, prev_pdf, dir, cell), false);
   };
 
   for (;;) {
     Hit h;
     bool hit = scene.intersect(o, d, tmin, tmax, &h);
+    if (aux) ++aux->work.rays;
     SurfacePoint sp_hit;
     if (hit) sp_hit = scene.surface(h, d);
     if (pend.active) {
@@ -107,6 +109,7 @@ PathResult trace_path_guided(const Scene& scene, const RenderSettings& s, Vec3 o
         if (aux) ++aux->guided_accepts;
       }
       // An accepted draw's guide pdf is the one sample() returned (same faces, same voxel).
+      if (aux && !pend.guided && prev.table >= 0) ++aux->work.guide_evals;
       float p_guide = pend.guided ? pend.p_guide : prev.table >= 0 ? R.pdf(prev.table, prev.x, prev.own, d, cell) : 0;
       float p_mix = prev.table >= 0 ? prev.c * pend.p_bsdf + (1 - prev.c) * p_guide : pend.p_bsdf;
       if (aux && pend.bounce == 0) {
@@ -172,12 +175,15 @@ PathResult trace_path_guided(const Scene& scene, const RenderSettings& s, Vec3 o
     here.x = sp_hit.p;
     here.own = G.voxel(sp_hit.p);
     here.table = G.ready() && region >= 0 ? R.table(region) : -1;
+    if (aux && region >= 0) ++aux->work.guide_evals;  // the region's table lookup
     here.c = here.table >= 0 ? R.bsdf_fraction(here.table) : 1.0f;
     if (here.c >= 1) here.table = -1;  // the guide is off in this region
 
     res.L += beta * direct_light_nee(scene, sp_hit, bsdf, wo, rng,
                                      [&](float pb, const Vec3& wi, float dist, const Light& l) {
-                                       return here.pdf(R, pb, wi, light_cell(l, here.x + wi * dist, dist));
+                                       int64_t cell = light_cell(l, here.x + wi * dist, dist);
+                                       if (aux && here.table >= 0 && cell >= 0) ++aux->work.guide_evals;
+                                       return here.pdf(R, pb, wi, cell);
                                      });
 
     // Continuation: BSDF with probability c, else the guide.
@@ -189,6 +195,7 @@ PathResult trace_path_guided(const Scene& scene, const RenderSettings& s, Vec3 o
     pend.bounce = bounce;
     if (here.table >= 0 && u_sel >= here.c) {
       ++counts.guided;
+      if (aux) ++aux->work.guide_evals;
       float u_f = rng.uniform();
       Vec2 ug{rng.uniform(), rng.uniform()};
       bool drawn = R.sample(here.table, here.x, here.own, u_lobe, u_f, ug, &wi, &pend.target, &pend.p_guide);
@@ -250,7 +257,9 @@ PathResult trace_path_guided(const Scene& scene, const RenderSettings& s, Vec3 o
     float v = 0;
     for (int k = 0; k < 3; ++k)
       if (r.beta[k] > 0) v = std::max(v, dL[k] / r.beta[k]);
-    if (v > 0 && std::isfinite(v)) G.record_path(gc.tile, PathRecord{int32_t(r.region), int32_t(r.cell), int32_t(r.target), v, r.c, r.p_bsdf, r.p_guide, r.weight});
+    if (!(v > 0 && std::isfinite(v))) continue;
+    if (aux) ++aux->work.records;
+    G.record_path(gc.tile, PathRecord{int32_t(r.region), int32_t(r.cell), int32_t(r.target), v, r.c, r.p_bsdf, r.p_guide, r.weight});
   }
   return res;
 }

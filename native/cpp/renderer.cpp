@@ -8,6 +8,11 @@
 namespace vxpg {
 
 constexpr int kTile = 16;
+// Work weights of the adaptive trial, in rays (with their shading, at the median scene's cost
+// per ray) per guide query and per learning record: fitted by bench/bench_guiding_cost.py
+// (bench/results/guiding_cost.md; PATH fits the measured CPU time within 6.5 % median).
+constexpr double kPathEvalWeight = 0.47, kPathRecordWeight = 0.50;
+constexpr double kPaperEvalWeight = 2.47, kPaperRecordWeight = 0.0;
 
 double process_cpu_seconds() {
   timespec ts;
@@ -56,6 +61,13 @@ Renderer::Renderer(std::shared_ptr<Scene> scene, const RenderSettings& settings,
   if (settings_.guide.enabled) {
     int nt = threads > 0 ? threads : int(std::max(1u, std::thread::hardware_concurrency()));
     guide_ = std::make_unique<Guide>(scene_, c, settings_.guide, c.width, c.height, settings_.seed, nt, stop_, cache);
+    if (settings_.guide.adaptive) {
+      const GuideSettings& g = settings_.guide;
+      const bool path = guide_->path_mode();
+      double q = g.adaptive_query_cost >= 0 ? g.adaptive_query_cost : path ? kPathEvalWeight : kPaperEvalWeight;
+      double rc = g.adaptive_record_cost >= 0 ? g.adaptive_record_cost : path ? kPathRecordWeight : kPaperRecordWeight;
+      trial_ = std::make_unique<GuidingTrial>(c.width, c.height, g.adaptive_warmup, g.adaptive_passes, q, rc);
+    }
   }
 }
 
@@ -67,7 +79,7 @@ Color superpixel_color(const Guide& g, size_t pixel) {
   return c;
 }
 
-void Renderer::render_tile(int pass, int tile, uint64_t* invalid) {
+void Renderer::render_tile(int pass, int tile, bool guided, ThreadTally* tally) {
   const Camera& cam = camera_;
   const int W = film_.width, H = film_.height;
   int x0 = (tile % tiles_x_) * kTile, y0 = (tile / tiles_x_) * kTile;
@@ -77,6 +89,7 @@ void Renderer::render_tile(int pass, int tile, uint64_t* invalid) {
   cam_frame.s = normalize(cam.cam_to_world.vector(Vec3(1, 0, 0)));
   cam_frame.t = normalize(cam.cam_to_world.vector(Vec3(0, 1, 0)));
   cam_frame.n = normalize(cam.cam_to_world.vector(Vec3(0, 0, 1)));
+  const bool measure = trial_ && trial_->measuring(pass);
   for (int y = y0; y < y1; ++y) {
     for (int x = x0; x < x1; ++x) {
       size_t pix = size_t(y) * W + x;
@@ -92,13 +105,15 @@ void Renderer::render_tile(int pass, int tile, uint64_t* invalid) {
       bool has_ray = cam.has_dof() ? cam.generate_ray(fx, fy, Vec2{rng.uniform(), rng.uniform()}, &o, &d, &tmin, &tmax)
                                    : cam.generate_ray(fx, fy, &o, &d, &tmin, &tmax);
       PathAux aux;
-      GuideContext gc{guide_.get(), pix, tile};
+      GuideContext gc{guided ? guide_.get() : nullptr, pix, tile};
       // No ray (outside a fisheye's circle): opaque black like Cycles, which skips the path.
       PathResult r = has_ray ? trace_path(*scene_, settings_, o, d, tmin, tmax, rng, &aux, gc) : PathResult{};
       if (!is_finite(r.L) || !std::isfinite(r.alpha)) {  // never let a NaN reach the film
         r.L = Color(0);
-        ++*invalid;
+        ++tally->invalid;
       }
+      tally->work.add(aux.work);
+      if (measure) trial_->add_sample(pix, guided, r.L);
       float* c = &film_.combined[4 * pix];
       c[0] += r.L.x; c[1] += r.L.y; c[2] += r.L.z; c[3] += r.alpha;
       film_.count[pix] += 1;
@@ -153,7 +168,7 @@ RenderStats Renderer::render(int samples, double time_limit, int threads, const 
   double cpu0 = process_cpu_seconds();
   int nthreads = threads > 0 ? threads : int(std::max(1u, std::thread::hardware_concurrency()));
   const int ntiles = tiles_x_ * tiles_y_;
-  std::vector<uint64_t> invalid(nthreads, 0);
+  std::vector<ThreadTally> tally(nthreads);
   auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - t0).count(); };
   auto last_cb = Clock::now();
   bool cb_cancel = false;
@@ -164,7 +179,10 @@ RenderStats Renderer::render(int samples, double time_limit, int threads, const 
   while (samples_done_ < samples && !stopped()) {
     if (time_limit > 0 && st.samples_done > 0 && elapsed() >= time_limit) break;
     const int pass = samples_done_;
-    if (guide_) guide_->begin_pass(pass, ntiles);  // rebuild on schedule from passes < this one
+    // Unguided passes of the adaptive trial (or after it chose unguided) leave the guide alone.
+    const bool guided = guide_ && (!trial_ || trial_->guided_pass(pass));
+    if (guided) guide_->begin_pass(pass, ntiles);  // rebuild on schedule from passes < this one
+    for (ThreadTally& t : tally) t.work = PassWork();
     std::atomic<int> next{0}, done_tiles{0}, finished{0};
     std::unique_ptr<std::atomic<bool>[]> tile_done(new std::atomic<bool>[ntiles]);
     for (int i = 0; i < ntiles; ++i) tile_done[i] = false;
@@ -173,7 +191,7 @@ RenderStats Renderer::render(int samples, double time_limit, int threads, const 
     for (int t = 0; t < nthreads; ++t) {
       pool.emplace_back([&, t] {
         for (int tile; !stopped() && (tile = next.fetch_add(1)) < ntiles;) {
-          render_tile(pass, tile, &invalid[t]);
+          render_tile(pass, tile, guided, &tally[t]);
           tile_done[tile].store(true, std::memory_order_release);
           done_tiles.fetch_add(1);
         }
@@ -184,7 +202,7 @@ RenderStats Renderer::render(int samples, double time_limit, int threads, const 
     // so that cancellation and progress stay responsive during long passes; meanwhile it merges
     // the guide's learning records of the tiles already finished, in tile order.
     while (finished.load() < nthreads) {
-      if (guide_)
+      if (guided)
         while (guide_->merged_tiles() < ntiles && tile_done[guide_->merged_tiles()].load(std::memory_order_acquire) &&
                guide_->merge_next_tile()) {}
       std::this_thread::sleep_for(std::chrono::milliseconds(2));
@@ -195,7 +213,11 @@ RenderStats Renderer::render(int samples, double time_limit, int threads, const 
     }
     for (auto& th : pool) th.join();
     if (done_tiles.load() < ntiles) break;  // cancelled mid-pass: the partial pass stays in the film
-    if (guide_) guide_->end_pass();          // this pass's injections feed later passes only
+    if (guided) guide_->end_pass();          // this pass's injections feed later passes only
+    PassWork work;
+    for (const ThreadTally& t : tally) work.add(t.work);
+    st.work.add(work);
+    if (trial_) trial_->end_pass(pass, guided, work);
     ++samples_done_;
     ++st.samples_done;
     if (st.first_sample_seconds < 0) st.first_sample_seconds = elapsed();
@@ -206,7 +228,7 @@ RenderStats Renderer::render(int samples, double time_limit, int threads, const 
   st.wall_seconds = elapsed();
   st.cpu_seconds = process_cpu_seconds() - cpu0;
   st.paths = uint64_t(st.samples_done) * film_.width * film_.height;
-  for (uint64_t v : invalid) st.invalid_samples += v;
+  for (const ThreadTally& t : tally) st.invalid_samples += t.invalid;
   return st;
 }
 

@@ -29,6 +29,7 @@ struct RenderStats {
   double first_sample_seconds = -1;
   bool cancelled = false;
   uint64_t paths = 0, invalid_samples = 0;
+  PassWork work;  // rays, guide queries and learning records of the finished passes
 };
 
 // Called from the controlling thread (with the Python GIL re-acquired by the binding);
@@ -53,13 +54,20 @@ class Renderer {
   const Scene* scene_ptr() const { return scene_.get(); }
   const Camera& camera() const { return camera_; }
   Guide* guide() { return guide_.get(); }
+  // The adaptive guiding trial (null when guiding is off or not adaptive).
+  const GuidingTrial* trial() const { return trial_.get(); }
 
  private:
-  void render_tile(int pass, int tile, uint64_t* invalid);
+  struct ThreadTally {  // one render thread's counts
+    uint64_t invalid = 0;  // non-finite samples (whole render() call)
+    PassWork work;         // this pass's work
+  };
+  void render_tile(int pass, int tile, bool guided, ThreadTally* tally);
   std::shared_ptr<Scene> scene_;
   Camera camera_;
   const std::atomic<bool>* stop_ = nullptr;
   std::unique_ptr<Guide> guide_;
+  std::unique_ptr<GuidingTrial> trial_;
   RenderSettings settings_;
   PixelFilter filter_;
   Film film_;

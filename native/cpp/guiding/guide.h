@@ -9,6 +9,7 @@
 #include <unordered_map>
 #include <vector>
 #include "../scene.h"
+#include "adaptive.h"
 #include "box_sampler.h"
 #include "region_guide.h"
 
@@ -25,6 +26,11 @@ struct GuideSettings {
   int region_size = 4;          // PATH: source-region side in voxels
   float bsdf_fraction = 0.5f;   // PATH: BSDF selection probability (fixed, or the start of learning)
   bool learn_bsdf_fraction = true;  // PATH: learn it per region (region_guide.h)
+  bool adaptive = true;         // the frame-level trial of guided against unguided passes (adaptive.h)
+  int adaptive_warmup = 4;      // guided passes before the trial measures
+  int adaptive_passes = 6;      // measured passes of each strategy
+  float adaptive_query_cost = -1;   // work of a guide query / a learning record in rays; < 0: the
+  float adaptive_record_cost = -1;  // estimator's measured weights (renderer.cpp)
   int resolution = 64;
   bool fit_to_primary = false;  // fit the grid to the primary hits (plus margin) instead of the scene
   float fit_margin = 0.1f;      // relative margin around the primary-hit bounds

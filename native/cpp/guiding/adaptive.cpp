@@ -1,0 +1,83 @@
+#include "adaptive.h"
+
+namespace vxpg {
+
+const char* to_string(TrialDecision d) {
+  switch (d) {
+    case TrialDecision::Guided: return "GUIDED";
+    case TrialDecision::Unguided: return "UNGUIDED";
+    default: return "TRIAL";
+  }
+}
+
+GuidingTrial::GuidingTrial(int width, int height, int warmup, int per_strategy, double eval_weight,
+                           double record_weight)
+    : npix_(size_t(width) * size_t(height)),
+      warmup_(warmup),
+      per_strategy_(per_strategy < 2 ? 2 : per_strategy),
+      eval_weight_(eval_weight),
+      record_weight_(record_weight) {
+  for (int s = 0; s < 2; ++s) {
+    sum_[s].assign(npix_, 0.0f);
+    sum2_[s].assign(npix_, 0.0f);
+  }
+}
+
+bool GuidingTrial::guided_pass(int pass) const {
+  switch (decision_) {
+    case TrialDecision::Guided: return true;
+    case TrialDecision::Unguided: return false;
+    // Warm-up, then guided / unguided (guided on even offsets: the paper estimator's rebuild
+    // schedule, passes 4, 8, 16, ..., stays on guided passes).
+    default: return pass < warmup_ || (pass - warmup_) % 2 == 0;
+  }
+}
+
+void GuidingTrial::add_sample(size_t pixel, bool guided, const Color& L) {
+  float y = (L.x + L.y + L.z) * (1.0f / 3.0f);
+  if (!std::isfinite(y)) return;
+  sum_[guided][pixel] += y;
+  sum2_[guided][pixel] += y * y;
+}
+
+void GuidingTrial::end_pass(int pass, bool guided, const PassWork& work) {
+  if (!measuring(pass)) return;
+  Strategy& s = st_[guided];
+  s.passes += 1;
+  s.work += work.cost(eval_weight_, record_weight_);
+  if (st_[0].passes >= per_strategy_ && st_[1].passes >= per_strategy_) finish(pass);
+}
+
+TrialDecision GuidingTrial::decide(double rel_var_guided, double work_guided, double rel_var_unguided,
+                                   double work_unguided) {
+  return rel_var_guided * work_guided < rel_var_unguided * work_unguided ? TrialDecision::Guided
+                                                                         : TrialDecision::Unguided;
+}
+
+void GuidingTrial::finish(int pass) {
+  // Relative variance as the benchmark's relMSE weighs errors: var / (mean² + 0.01), so that the
+  // trial optimises the figure of merit the defaults are judged by (bench/common.py rel_mse).
+  const double n0 = st_[0].passes, n1 = st_[1].passes;
+  const double floor2 = 0.01;
+  double rv[2] = {0, 0};
+  for (size_t p = 0; p < npix_; ++p) {
+    double m = (double(sum_[0][p]) + sum_[1][p]) / (n0 + n1);
+    for (int s = 0; s < 2; ++s) {
+      double n = st_[s].passes, S = sum_[s][p];
+      double var = std::max(0.0, (double(sum2_[s][p]) - S * S / n) / (n - 1));
+      rv[s] += var / (m * m + floor2);
+    }
+  }
+  for (int s = 0; s < 2; ++s) {
+    st_[s].rel_var = rv[s] / double(npix_ ? npix_ : 1);
+    st_[s].efficiency = st_[s].rel_var * st_[s].work / st_[s].passes;
+  }
+  decision_ = decide(st_[1].rel_var, st_[1].work / n1, st_[0].rel_var, st_[0].work / n0);
+  decided_at_ = pass;
+  for (int s = 0; s < 2; ++s) {  // the per-pixel sums are not needed any more
+    std::vector<float>().swap(sum_[s]);
+    std::vector<float>().swap(sum2_[s]);
+  }
+}
+
+}  // namespace vxpg

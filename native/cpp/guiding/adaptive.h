@@ -1,0 +1,79 @@
+// The adaptive default of path guiding: a frame-level trial between guided and unguided passes.
+// Guiding pays only where its lower variance per sample outweighs its extra work per sample, and
+// which way that goes depends on the scene (docs/path-guiding.md, "Adaptive default"). After a few
+// guided warm-up passes (the guide's first tables), the trial renders alternate unguided and guided
+// passes, estimates each strategy's relative variance per sample from its own samples, weighs it
+// by its work per pass and keeps the better one for the rest of the frame.
+//
+// Every pass of either strategy is an unbiased estimate of the same image, and which strategy a
+// pass uses depends only on earlier passes, so the film average stays unbiased.
+//
+// Work is counted, not timed (rays plus weighted guide queries, see PassWork), so the decision,
+// like the image, does not depend on the machine's load or thread count.
+#pragma once
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+#include "../math.h"
+
+namespace vxpg {
+
+// Work of one pass, summed over its paths (deterministic: integer counts).
+struct PassWork {
+  uint64_t rays = 0;         // scene intersections (each carries a shading point and a shadow ray)
+  uint64_t guide_evals = 0;  // guide pdf / sample queries
+  uint64_t records = 0;      // learning records made
+  void add(const PassWork& o) { rays += o.rays; guide_evals += o.guide_evals; records += o.records; }
+  // In units of one ray with its shading; weights measured by bench/bench_guiding_cost.py.
+  double cost(double eval_weight, double record_weight) const {
+    return double(rays) + eval_weight * double(guide_evals) + record_weight * double(records);
+  }
+};
+
+enum class TrialDecision : uint8_t { Trial, Guided, Unguided };
+const char* to_string(TrialDecision d);
+
+class GuidingTrial {
+ public:
+  // warmup: guided passes before measuring; per_strategy: measured passes of each strategy.
+  GuidingTrial(int width, int height, int warmup, int per_strategy, double eval_weight, double record_weight);
+
+  // Whether sample pass `pass` uses the guide.
+  bool guided_pass(int pass) const;
+  // Whether pass `pass` is measured (call add_sample for each of its pixel samples).
+  bool measuring(int pass) const { return decision_ == TrialDecision::Trial && pass >= warmup_; }
+  // One pixel sample of a measured pass. Each pixel is written by one thread per pass.
+  void add_sample(size_t pixel, bool guided, const Color& L);
+  // After every finished pass, with its summed work; decides at the end of the trial.
+  void end_pass(int pass, bool guided, const PassWork& work);
+
+  TrialDecision decision() const { return decision_; }
+  int decided_at_pass() const { return decided_at_; }
+  // Relative variance per sample (mean over pixels), work per pass, and their product.
+  struct Strategy {
+    int passes = 0;
+    double work = 0;         // summed cost units of its measured passes
+    double rel_var = 0;      // filled in when decided
+    double efficiency = 0;   // rel_var × work per pass (lower is better)
+  };
+  const Strategy& guided() const { return st_[1]; }
+  const Strategy& unguided() const { return st_[0]; }
+  int warmup() const { return warmup_; }
+  int per_strategy() const { return per_strategy_; }
+
+  // The decision rule alone (tests): guided iff its efficiency is lower.
+  static TrialDecision decide(double rel_var_guided, double work_guided, double rel_var_unguided,
+                              double work_unguided);
+
+ private:
+  void finish(int pass);
+  size_t npix_;
+  int warmup_, per_strategy_;
+  double eval_weight_, record_weight_;
+  std::vector<float> sum_[2], sum2_[2];  // per pixel luminance sums of each strategy's samples
+  Strategy st_[2];
+  TrialDecision decision_ = TrialDecision::Trial;
+  int decided_at_ = -1;
+};
+
+}  // namespace vxpg
