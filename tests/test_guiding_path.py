@@ -281,7 +281,7 @@ def test_unknown_estimator_is_an_error():
 # 4. The adaptive default (guiding/adaptive.h): a frame-level trial of guided against unguided
 # --------------------------------------------------------------------------------------------
 
-WARMUP, TRIAL = 4, 6  # GuideSettings' adaptive_warmup and adaptive_passes defaults
+WARMUP, TRIAL = 3, 4  # GuideSettings' adaptive_warmup and adaptive_passes defaults
 
 
 def adaptive_run(name, bounces, passes, **over):
@@ -323,23 +323,32 @@ def test_adaptive_unguided_passes_do_no_guide_work():
     assert more["rays"] > 0
 
 
-def test_adaptive_decision_weighs_variance_by_work():
+def trial_stats(name, bounces, estimator, size=(256, 144), **over):
+    r = make_renderer(name, *size, guiding=True, guiding_adaptive=True, guiding_estimator=estimator, seed=5,
+                      **bounce_settings(bounces), **over)
+    r.render(WARMUP + 2 * TRIAL, 0.0, THREADS, None)  # superpixels of 32 px: the size matters
+    return r.guide_stats()
+
+
+def test_adaptive_keeps_guiding_where_it_wins():
     """Door ajar at one bounce with the paper's estimator: its guided first bounce finds the lit
-    floor behind the door far more often, so the guided passes' relative variance is clearly
-    lower; with guide work priced at zero the trial keeps guiding, with the measured prices (a
-    guided sample costs ~2.5 unguided ones) it does not. Same seed: the same trial samples, so
-    the two runs differ only in the work they weigh."""
-    runs = {}
-    for label, over in (("free", dict(guiding_adaptive_query_cost=0.0, guiding_adaptive_record_cost=0.0)),
-                        ("measured", {})):
-        r = make_renderer("door_ajar", 128, 72, guiding=True, guiding_adaptive=True, guiding_estimator="PAPER",
-                          seed=5, **bounce_settings(1), **over)
-        r.render(WARMUP + 2 * TRIAL, 0.0, THREADS, None)
-        runs[label] = r.guide_stats()
-    free, measured = runs["free"], runs["measured"]
+    floor behind the door far more often than BSDF sampling; the relative variance per sample drops
+    ~5x (the benchmark: 0.25 vs 0.50 relMSE x CPU-s), more than its ~3x work, and the trial keeps it."""
+    st = trial_stats("door_ajar", 1, "PAPER")
+    assert st["adaptive_guided"]["rel_var"] < 0.4 * st["adaptive_unguided"]["rel_var"], st
+    assert st["adaptive_decision"] == "GUIDED", st
+
+
+def test_adaptive_decision_weighs_variance_by_work():
+    """Cornell box at 8 bounces with the paper's estimator: lower variance per sample, but not by
+    as much as its extra work. With guide work priced at zero the trial keeps guiding, with the
+    measured prices it does not. Same seed: the same trial samples, so the two runs differ only in
+    the work they weigh."""
+    free = trial_stats("cornell_box", 8, "PAPER", guiding_adaptive_query_cost=0.0, guiding_adaptive_record_cost=0.0)
+    measured = trial_stats("cornell_box", 8, "PAPER")
     for k in ("adaptive_guided", "adaptive_unguided"):
         assert math.isclose(free[k]["rel_var"], measured[k]["rel_var"], rel_tol=1e-12), (free, measured)
-    assert free["adaptive_guided"]["rel_var"] < 0.8 * free["adaptive_unguided"]["rel_var"], free
+    assert free["adaptive_guided"]["rel_var"] < 0.9 * free["adaptive_unguided"]["rel_var"], free
     assert free["adaptive_decision"] == "GUIDED", free
     assert measured["adaptive_guided"]["work"] > 1.5 * measured["adaptive_unguided"]["work"], measured
     assert measured["adaptive_decision"] == "UNGUIDED", measured

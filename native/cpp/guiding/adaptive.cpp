@@ -12,7 +12,9 @@ const char* to_string(TrialDecision d) {
 
 GuidingTrial::GuidingTrial(int width, int height, int warmup, int per_strategy, double eval_weight,
                            double record_weight)
-    : npix_(size_t(width) * size_t(height)),
+    : width_(width),
+      height_(height),
+      npix_(size_t(width) * size_t(height)),
       warmup_(warmup),
       per_strategy_(per_strategy < 2 ? 2 : per_strategy),
       eval_weight_(eval_weight),
@@ -56,18 +58,30 @@ TrialDecision GuidingTrial::decide(double rel_var_guided, double work_guided, do
 
 void GuidingTrial::finish(int pass) {
   // Relative variance as the benchmark's relMSE weighs errors: var / (mean² + 0.01), so that the
-  // trial optimises the figure of merit the defaults are judged by (bench/common.py rel_mse).
+  // trial optimises the figure of merit the defaults are judged by (bench/common.py rel_mse). The
+  // mean is that of the pixel's 16x16 block, not of its own few samples: a rare bright sample
+  // would otherwise inflate its own denominator and hide the heavy tail that guiding removes.
   const double n0 = st_[0].passes, n1 = st_[1].passes;
-  const double floor2 = 0.01;
-  double rv[2] = {0, 0};
-  for (size_t p = 0; p < npix_; ++p) {
-    double m = (double(sum_[0][p]) + sum_[1][p]) / (n0 + n1);
-    for (int s = 0; s < 2; ++s) {
-      double n = st_[s].passes, S = sum_[s][p];
-      double var = std::max(0.0, (double(sum2_[s][p]) - S * S / n) / (n - 1));
-      rv[s] += var / (m * m + floor2);
+  constexpr int kBlock = 16;
+  const int bx = (width_ + kBlock - 1) / kBlock, by = (height_ + kBlock - 1) / kBlock;
+  std::vector<double> block_sum(size_t(bx) * by, 0.0), block_n(size_t(bx) * by, 0.0);
+  for (int y = 0; y < height_; ++y)
+    for (int x = 0; x < width_; ++x) {
+      size_t p = size_t(y) * width_ + x, b = size_t(y / kBlock) * bx + x / kBlock;
+      block_sum[b] += double(sum_[0][p]) + sum_[1][p];
+      block_n[b] += n0 + n1;
     }
-  }
+  double rv[2] = {0, 0};
+  for (int y = 0; y < height_; ++y)
+    for (int x = 0; x < width_; ++x) {
+      size_t p = size_t(y) * width_ + x, b = size_t(y / kBlock) * bx + x / kBlock;
+      const double m = block_sum[b] / block_n[b];
+      for (int s = 0; s < 2; ++s) {
+        double n = st_[s].passes, S = sum_[s][p];
+        double var = std::max(0.0, (double(sum2_[s][p]) - S * S / n) / (n - 1));
+        rv[s] += var / (m * m + 0.01);
+      }
+    }
   for (int s = 0; s < 2; ++s) {
     st_[s].rel_var = rv[s] / double(npix_ ? npix_ : 1);
     st_[s].efficiency = st_[s].rel_var * st_[s].work / st_[s].passes;

@@ -8,6 +8,12 @@
 // Every pass of either strategy is an unbiased estimate of the same image, and which strategy a
 // pass uses depends only on earlier passes, so the film average stays unbiased.
 //
+// The trial is short on purpose (3 warm-up + 4 guided + 4 unguided passes by default): where
+// guiding loses, its share of a 64-sample render is then ~11 %, which at its measured 1.5x work
+// per sample costs ~5 % against unguided; it judges the guide's early tables, so it leans to
+// unguided where the tables need many passes to pay (docs/path-guiding.md, "Adaptive default").
+// Relative variance uses the pixel's 16x16 block mean in the denominator (see finish()).
+//
 // Work is counted, not timed (rays plus weighted guide queries, see PassWork), so the decision,
 // like the image, does not depend on the machine's load or thread count.
 #pragma once
@@ -67,6 +73,7 @@ class GuidingTrial {
 
  private:
   void finish(int pass);
+  int width_, height_;
   size_t npix_;
   int warmup_, per_strategy_;
   double eval_weight_, record_weight_;

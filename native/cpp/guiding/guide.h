@@ -27,8 +27,8 @@ struct GuideSettings {
   float bsdf_fraction = 0.5f;   // PATH: BSDF selection probability (fixed, or the start of learning)
   bool learn_bsdf_fraction = true;  // PATH: learn it per region (region_guide.h)
   bool adaptive = true;         // the frame-level trial of guided against unguided passes (adaptive.h)
-  int adaptive_warmup = 4;      // guided passes before the trial measures
-  int adaptive_passes = 6;      // measured passes of each strategy
+  int adaptive_warmup = 3;      // guided passes before the trial measures
+  int adaptive_passes = 4;      // measured passes of each strategy (short: see adaptive.h)
   float adaptive_query_cost = -1;   // work of a guide query / a learning record in rays; < 0: the
   float adaptive_record_cost = -1;  // estimator's measured weights (renderer.cpp)
   int resolution = 64;
