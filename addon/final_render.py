@@ -69,7 +69,8 @@ def settings_dict(scene, props):
             "guiding_global_only": bool(props.guiding_global_only), "guiding_estimator": props.guiding_estimator,
             "guiding_bsdf_fraction": float(props.guiding_bsdf_fraction),
             "guiding_learn_bsdf_fraction": bool(props.guiding_learn_bsdf_fraction),
-            "guiding_region_size": props.guiding_region_size, "guiding_adaptive": bool(props.guiding_adaptive)}
+            "guiding_region_size": props.guiding_region_size, "guiding_adaptive": bool(props.guiding_adaptive),
+            "guiding_primary_tables": props.guiding_primary_tables}
 
 
 def guide_summary(g):

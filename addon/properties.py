@@ -51,6 +51,11 @@ class VXPGRenderSettings(bpy.types.PropertyGroup):
                                          "by BSDF sampling where the guide could be used (with Learn BSDF "
                                          "Fraction: the starting value)", default=0.5, min=0.05, max=1.0,
                                          subtype='FACTOR')
+    guiding_primary_tables: EnumProperty(name="Primary Tables", default='REGION', items=[
+        ('REGION', "Region", "Guide the primary vertex like every other one, from its region's table"),
+        ('SUPERPIXEL', "Superpixel", "Guide the primary vertex from the paper's visibility-aware superpixel tables "
+         "(learned from the direct light at the first bounce): measured to help at one or two bounces, to cost "
+         "more than it saves at eight")])
     guiding_region_size: IntProperty(name="Region Size", description="Whole Path: side of a learning region in "
                                      "voxels (smaller regions learn finer but need more samples)", default=4,
                                      min=1, max=32)

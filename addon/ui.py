@@ -75,6 +75,7 @@ class RENDER_PT_vxpg_guiding(VXPGPanel, bpy.types.Panel):
             col.prop(p, "guiding_learn_bsdf_fraction")
             col.prop(p, "guiding_bsdf_fraction")
             col.prop(p, "guiding_region_size")
+            col.prop(p, "guiding_primary_tables")
             return
         col.prop(p, "guiding_mode")
         col = layout.column(align=True)

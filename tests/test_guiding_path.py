@@ -64,22 +64,22 @@ def image(r):
 class PathHook:
     """guided_chi2's sampler interface on top of the PATH hooks at a vertex with normal n."""
 
-    def __init__(self, r, n, mixture, seed=5):
-        self.r, self.n, self.mixture = r, [float(v) for v in n], mixture
+    def __init__(self, r, n, mixture, seed=5, superpixel=-1):
+        self.r, self.n, self.mixture, self.sp = r, [float(v) for v in n], mixture, superpixel
         self.rng = np.random.default_rng(seed)
 
     def guide_sample(self, s, x, u5):
         u = np.ascontiguousarray(self.rng.random((len(u5), 6)), dtype=np.float32)
-        return self.r.path_guide_sample(x, self.n, u, self.mixture)
+        return self.r.path_guide_sample(x, self.n, u, self.mixture, self.sp)
 
     def guide_pdf(self, s, x, w):
-        return self.r.path_guide_pdf(x, self.n, w, self.mixture)
+        return self.r.path_guide_pdf(x, self.n, w, self.mixture, self.sp)
 
 
 @functools.lru_cache(maxsize=None)
-def learned_renderer(name):
+def learned_renderer(name, primary="REGION"):
     """PATH guide after 24 passes at 96x54 (several table generations)."""
-    r = make_renderer(name, 96, 54, guiding=True, **bounce_settings(4))
+    r = make_renderer(name, 96, 54, guiding=True, guiding_primary_tables=primary, **bounce_settings(4))
     r.render(24, 0.0, THREADS, None)
     return r
 
@@ -92,8 +92,9 @@ PATH_POINTS = [
 ]
 
 
-def pick_vertex(r, target, normal):
-    """The camera-visible surface point nearest target with this normal, 1 mm above the surface."""
+def pick_vertex(r, target, normal, with_pixel=False):
+    """The camera-visible surface point nearest target with this normal, 1 mm above the surface
+    (and its pixel index)."""
     P = r.passes()
     pos = np.asarray(P["Position"], np.float64).reshape(-1, 3)
     nrm = np.asarray(P["Normal"], np.float64).reshape(-1, 3)
@@ -101,17 +102,27 @@ def pick_vertex(r, target, normal):
     assert ok.any(), f"no visible surface with normal {normal}"
     d = np.linalg.norm(pos - np.asarray(target), axis=1)
     d[~ok] = np.inf
-    return [float(v) for v in pos[int(np.argmin(d))] + 1e-3 * np.asarray(normal, np.float64)]
+    i = int(np.argmin(d))
+    x = [float(v) for v in pos[i] + 1e-3 * np.asarray(normal, np.float64)]
+    return (x, i) if with_pixel else x
+
+
+PRIMARY_POINTS = [("primary_superpixel_" + p[0], *p[1:], "SUPERPIXEL") for p in PATH_POINTS[:2]]
 
 
 @pytest.mark.parametrize("mixture", [False, True], ids=["guide", "mixture"])
-@pytest.mark.parametrize("point", PATH_POINTS, ids=[p[0] for p in PATH_POINTS])
+@pytest.mark.parametrize("point", [p + ("REGION",) for p in PATH_POINTS] + PRIMARY_POINTS,
+                         ids=[p[0] for p in PATH_POINTS + PRIMARY_POINTS])
 def test_path_guide_matches_pdf(point, mixture):
-    _, name, x, n = point
-    r = learned_renderer(name)
-    x = pick_vertex(r, x, n)
-    hook = PathHook(r, n, mixture)
-    probe = r.path_guide_sample(x, [float(v) for v in n], np.zeros((1, 6), np.float32), mixture)
+    """Region tables at any vertex; with SUPERPIXEL primary tables, the superpixel distribution of
+    the vertex's pixel (as the integrator draws it at the primary vertex) and its mixture."""
+    _, name, x, n, primary = point
+    r = learned_renderer(name, primary)
+    x, pix = pick_vertex(r, x, n, with_pixel=True)
+    sp = r.guide_superpixel(pix, 0.3) if primary == "SUPERPIXEL" else -1
+    assert primary == "REGION" or sp >= 0, f"no superpixel distribution at pixel {pix} of {name}"
+    hook = PathHook(r, n, mixture, superpixel=sp)
+    probe = r.path_guide_sample(x, [float(v) for v in n], np.zeros((1, 6), np.float32), mixture, sp)
     assert probe["table"] >= 0, f"no learned region table at {x} in {name} after 24 passes"
     res = guided_chi2(hook, -1, x, k=2000)
     rate, nn = res["rate"], res["n"]
@@ -120,7 +131,7 @@ def test_path_guide_matches_pdf(point, mixture):
     g = res["g"]
     if not mixture:  # (a) an accepted sample's pdf is the evaluated pdf of its direction
         p_sample = np.asarray(g["pdf"], np.float64)[acc]
-        p_eval = np.asarray(r.path_guide_pdf(x, [float(v) for v in n], np.float32(res["wi"]), False), np.float64)
+        p_eval = np.asarray(r.path_guide_pdf(x, [float(v) for v in n], np.float32(res["wi"]), False, sp), np.float64)
         mismatch = np.abs(p_eval - p_sample) > 1e-4 * p_sample
         assert np.mean(mismatch) < 1e-3, (f"{mismatch.sum()} of {acc.sum()} accepted samples: sample pdf != "
                                           f"path_guide_pdf, e.g. {p_sample[mismatch][:3]} vs {p_eval[mismatch][:3]}")
@@ -146,9 +157,11 @@ VARIANTS = {"learned": {}, "fixed_0.3": dict(guiding_bsdf_fraction=0.3, guiding_
             "paper": dict(guiding_estimator="PAPER"),
             # The adaptive default: guided and unguided passes mixed by the trial's decision.
             "adaptive": dict(guiding_adaptive=True),
-            "adaptive_paper": dict(guiding_adaptive=True, guiding_estimator="PAPER")}
+            "adaptive_paper": dict(guiding_adaptive=True, guiding_estimator="PAPER"),
+            # The paper's superpixel tables at the primary vertex, region tables deeper.
+            "superpixel": dict(guiding_primary_tables="SUPERPIXEL")}
 CASES = [(s, b, v) for s in SCENES for b in (1, 8) for v in VARIANTS
-         if v not in ("fixed_0.3", "adaptive_paper") or s in ("door_ajar", "cornell_box")]
+         if v not in ("fixed_0.3", "adaptive_paper", "superpixel") or s in ("door_ajar", "cornell_box")]
 UNB_ALPHA = 0.01 / (len(CASES) + 2)
 
 
@@ -275,6 +288,19 @@ def test_same_seed_same_image(name, adaptive):
 def test_unknown_estimator_is_an_error():
     with pytest.raises(ValueError, match="guiding_estimator"):
         make_renderer("cornell_box", 16, 9, guiding=True, guiding_estimator="MAGIC")
+    with pytest.raises(ValueError, match="guiding_primary_tables"):
+        make_renderer("cornell_box", 16, 9, guiding=True, guiding_primary_tables="MAGIC")
+
+
+def test_superpixel_primary_tables_guide_and_learn():
+    """guiding_primary_tables = SUPERPIXEL: vertex 1's direct light feeds the paper's tables, which
+    then guide the primary vertex (guided draws and accepted ones at vertex 0)."""
+    r = make_renderer("door_ajar", 64, 36, guiding=True, guiding_primary_tables="SUPERPIXEL", **bounce_settings(2))
+    r.render(12, 0.0, THREADS, None)
+    st = r.guide_stats()
+    assert st["primary_injections"] > 0 and st["populated_voxels"] > 0 and st["superpixels"] > 0, st
+    assert st["guided_attempts_per_bounce"][0] > 0 and st["acceptance_per_bounce"][0] > 0.05, st
+    assert len(st["injections_per_pass"]) == 12 and sum(st["injections_per_pass"]) == st["injections"], st
 
 
 # --------------------------------------------------------------------------------------------

@@ -241,6 +241,10 @@ RenderSettings parse_settings(const nb::dict& d) {
   g.region_size = get_i(d, "guiding_region_size", g.region_size);
   g.bsdf_fraction = get_f(d, "guiding_bsdf_fraction", g.bsdf_fraction);
   g.learn_bsdf_fraction = get_b("guiding_learn_bsdf_fraction", g.learn_bsdf_fraction);
+  std::string prim = get_s("guiding_primary_tables", "REGION");
+  if (prim != "REGION" && prim != "SUPERPIXEL")
+    throw std::invalid_argument("guiding_primary_tables must be 'REGION' or 'SUPERPIXEL'");
+  g.primary_superpixels = prim == "SUPERPIXEL";
   g.adaptive = get_b("guiding_adaptive", g.adaptive);
   g.adaptive_warmup = std::max(1, get_i(d, "guiding_adaptive_warmup", g.adaptive_warmup));
   g.adaptive_passes = std::max(2, get_i(d, "guiding_adaptive_passes", g.adaptive_passes));
@@ -312,15 +316,23 @@ struct PathHookVertex {
   int64_t own;
   int table;
   float c;
+  int sp = -1;  // superpixel (primary vertex with SUPERPIXEL tables) instead of the region table
 };
 
 PathHookVertex path_hook_vertex(const Renderer& r, const std::vector<float>& xv, const std::vector<float>& nv,
-                                bool mixture) {
+                                bool mixture, int superpixel) {
   const Guide* g = r.guide();
   if (!g || !g->path_mode()) throw std::runtime_error("the PATH estimator is off");
   const RegionGuide& R = g->regions();
   PathHookVertex v{g, Vec3(xv[0], xv[1], xv[2]), normalize(Vec3(nv[0], nv[1], nv[2])), 0, -1, 0};
   v.own = g->voxel(v.x);
+  if (superpixel >= 0) {  // the primary vertex with guiding_primary_tables = SUPERPIXEL
+    if (!g->primary_superpixels() || !g->superpixels_ready() || superpixel >= g->num_superpixels())
+      throw std::runtime_error("no superpixel tables (guiding_primary_tables = SUPERPIXEL, after a rebuild)");
+    v.sp = superpixel;
+    v.c = mixture ? g->settings().bsdf_fraction : 0.0f;
+    return v;
+  }
   v.table = R.table(R.region_key(v.x, v.n));
   v.c = !mixture ? 0.0f : v.table >= 0 ? R.bsdf_fraction(v.table) : 1.0f;
   return v;
@@ -751,6 +763,7 @@ NB_MODULE(_core, m) {
           d["guided_attempts_per_bounce"] = att;
           d["acceptance_per_bounce"] = acc;
           d["guided_fraction"] = c.continuations ? double(c.guided) / double(c.continuations) : 0.0;
+          d["primary_injections"] = st.primary_injections;
         }
         return d;
       })
@@ -846,8 +859,8 @@ NB_MODULE(_core, m) {
       // (path_guide_sample / path_guide_pdf) and its mixture with a white Lambert BSDF
       // (mixture=True: BSDF with the region's probability c, as the integrator uses it).
       .def("path_guide_sample", [](const Renderer& r, std::vector<float> xv, std::vector<float> nv, Arr<float> u,
-                                   bool mixture) {
-        const PathHookVertex v = path_hook_vertex(r, xv, nv, mixture);
+                                   bool mixture, int superpixel) {
+        const PathHookVertex v = path_hook_vertex(r, xv, nv, mixture, superpixel);
         const Guide* g = v.guide;
         const RegionGuide& R = g->regions();
         const Vec3 x = v.x, n = v.n;
@@ -866,7 +879,9 @@ NB_MODULE(_core, m) {
           float p = 0;
           bool from_bsdf = uu[5] < c;
           if (from_bsdf) w = fr.to_world(sample_cosine_hemisphere(Vec2{uu[3], uu[4]}));
-          else if (!R.sample(table, x, own, uu[1], uu[2], Vec2{uu[3], uu[4]}, &w, &target, &p)) continue;
+          else if (v.sp >= 0 ? !g->sample(v.sp, x, own, uu[0], uu[1], uu[2], Vec2{uu[3], uu[4]}, &w, &target, &p)
+                             : !R.sample(table, x, own, uu[1], uu[2], Vec2{uu[3], uu[4]}, &w, &target, &p))
+            continue;
           ok[i] = 1;
           for (int k = 0; k < 3; ++k) wi[3 * i + k] = w[k];
           pdf[i] = p;
@@ -879,12 +894,12 @@ NB_MODULE(_core, m) {
         nb::dict d;
         d["wi"] = make_array<float>({m, 3}, wi); d["pdf"] = make_array<float>({m}, pdf);
         d["ok"] = make_array<int32_t>({m}, ok); d["accepted"] = make_array<int32_t>({m}, accepted);
-        d["table"] = table; d["c"] = c;
+        d["table"] = v.sp >= 0 ? v.sp : table; d["c"] = c;
         return d;
-      }, "x"_a, "n"_a, "u"_a, "mixture"_a = false)
+      }, "x"_a, "n"_a, "u"_a, "mixture"_a = false, "superpixel"_a = -1)
       .def("path_guide_pdf", [](const Renderer& r, std::vector<float> xv, std::vector<float> nv, Arr<float> wi,
-                                bool mixture) {
-        const PathHookVertex v = path_hook_vertex(r, xv, nv, mixture);
+                                bool mixture, int superpixel) {
+        const PathHookVertex v = path_hook_vertex(r, xv, nv, mixture, superpixel);
         const Guide* g = v.guide;
         const RegionGuide& R = g->regions();
         const Vec3 x = v.x, n = v.n;
@@ -899,14 +914,16 @@ NB_MODULE(_core, m) {
           float pb = std::max(0.0f, dot(w, n)) / kPi;
           float pg = 0;
           Hit h;
-          if (table >= 0 && sc.intersect(x, w, 1e-4f, kInf, &h)) {
+          if ((table >= 0 || v.sp >= 0) && sc.intersect(x, w, 1e-4f, kInf, &h)) {
             SurfacePoint y = sc.surface(h, w);
-            if (!sc.material(y.material).transparent()) pg = R.pdf(table, x, own, w, g->voxel(y.p));
+            int64_t cell = g->voxel(y.p);
+            if (!sc.material(y.material).transparent())
+              pg = v.sp >= 0 ? g->pdf_cell(v.sp, x, own, w, cell) : R.pdf(table, x, own, w, cell);
           }
           out[i] = c * pb + (1 - c) * pg;
         }
         return make_array<float>({m}, out);
-      }, "x"_a, "n"_a, "wi"_a, "mixture"_a = false)
+      }, "x"_a, "n"_a, "wi"_a, "mixture"_a = false, "superpixel"_a = -1)
       .def("guide_superpixel", [](const Renderer& r, size_t pixel, float u) {
         return r.guide() ? r.guide()->choose_superpixel(pixel, u) : -1;
       });

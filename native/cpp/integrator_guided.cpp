@@ -19,17 +19,25 @@ constexpr int kMaxRecorded = 64;
 
 bool guidable(const Bsdf& b) { return b.has_non_singular() && !b.has_transmission(); }
 
-// The mixture at one vertex.
+// The mixture at one vertex: BSDF (probability c) and a guide, which is the vertex's region table
+// or, at the primary vertex with guiding_primary_tables = SUPERPIXEL, the paper's superpixel
+// distribution (conditioned on the superpixel drawn for this path sample).
 struct MixVertex {
-  int table = -1;  // region table; -1: BSDF only (c = 1)
+  int table = -1;  // region table
+  int sp = -1;     // superpixel (primary vertex only)
   float c = 1;     // BSDF selection probability
   Vec3 x;
   int64_t own = -1;
 
+  bool guided() const { return table >= 0 || sp >= 0; }
+  float guide_pdf(const Guide& G, const Vec3& w, int64_t cell) const {
+    if (sp >= 0) return G.pdf_cell(sp, x, own, w, cell);
+    return table >= 0 ? G.regions().pdf(table, x, own, w, cell) : 0.0f;
+  }
   // Continuation-technique pdf of direction w whose first opaque hit lies in `cell`.
-  float pdf(const RegionGuide& R, float p_bsdf, const Vec3& w, int64_t cell) const {
-    if (table < 0) return p_bsdf;
-    return c * p_bsdf + (1 - c) * R.pdf(table, x, own, w, cell);
+  float pdf(const Guide& G, float p_bsdf, const Vec3& w, int64_t cell) const {
+    if (!guided()) return p_bsdf;
+    return c * p_bsdf + (1 - c) * guide_pdf(G, w, cell);
   }
 };
 
@@ -85,9 +93,9 @@ PathResult trace_path_guided(const Scene& scene, const RenderSettings& s, Vec3 o
   auto mis_emitter = [&](int li, const Vec3& dir, float t) -> float {
     if (prev_singular || li < 0) return 1.0f;
     float tt = t + t_acc;
-    int64_t cell = prev.table >= 0 ? light_cell(scene.lights()[li], prev_p + dir * tt, tt) : -1;
+    int64_t cell = prev.guided() ? light_cell(scene.lights()[li], prev_p + dir * tt, tt) : -1;
     if (aux && cell >= 0) ++aux->work.guide_evals;
-    return emitter_mis(scene, li, prev_p, dir, tt, prev.pdf(R, prev_pdf, dir, cell), false);
+    return emitter_mis(scene, li, prev_p, dir, tt, prev.pdf(G, prev_pdf, dir, cell), false);
   };
 
   for (;;) {
@@ -109,9 +117,9 @@ PathResult trace_path_guided(const Scene& scene, const RenderSettings& s, Vec3 o
         if (aux) ++aux->guided_accepts;
       }
       // An accepted draw's guide pdf is the one sample() returned (same faces, same voxel).
-      if (aux && !pend.guided && prev.table >= 0) ++aux->work.guide_evals;
-      float p_guide = pend.guided ? pend.p_guide : prev.table >= 0 ? R.pdf(prev.table, prev.x, prev.own, d, cell) : 0;
-      float p_mix = prev.table >= 0 ? prev.c * pend.p_bsdf + (1 - prev.c) * p_guide : pend.p_bsdf;
+      if (aux && !pend.guided && prev.guided()) ++aux->work.guide_evals;
+      float p_guide = pend.guided ? pend.p_guide : prev.guide_pdf(G, d, cell);
+      float p_mix = prev.guided() ? prev.c * pend.p_bsdf + (1 - prev.c) * p_guide : pend.p_bsdf;
       if (aux && pend.bounce == 0) {
         aux->bounce_voxel = cell;
         aux->guide_pdf = p_guide;
@@ -122,7 +130,7 @@ PathResult trace_path_guided(const Scene& scene, const RenderSettings& s, Vec3 o
         lr.cell = cell;
         lr.target = cell >= 0 ? R.coarse_key(sp_hit.p) : -1;
         lr.L_mark = res.L;
-        lr.c = prev.c;
+        lr.c = prev.sp >= 0 ? 1.0f : prev.c;  // a superpixel draw is no evidence for the region's c
         lr.p_bsdf = pend.p_bsdf;
         lr.p_guide = p_guide;
       }
@@ -178,13 +186,25 @@ PathResult trace_path_guided(const Scene& scene, const RenderSettings& s, Vec3 o
     if (aux && region >= 0) ++aux->work.guide_evals;  // the region's table lookup
     here.c = here.table >= 0 ? R.bsdf_fraction(here.table) : 1.0f;
     if (here.c >= 1) here.table = -1;  // the guide is off in this region
+    if (bounce == 0 && region >= 0 && G.primary_superpixels()) {
+      // The paper's visibility-aware superpixel tables at the primary vertex, fixed c.
+      here.table = -1;
+      here.sp = G.choose_superpixel(gc.pixel, rng.uniform());
+      here.c = here.sp >= 0 ? s.guide.bsdf_fraction : 1.0f;
+    }
 
-    res.L += beta * direct_light_nee(scene, sp_hit, bsdf, wo, rng,
-                                     [&](float pb, const Vec3& wi, float dist, const Light& l) {
-                                       int64_t cell = light_cell(l, here.x + wi * dist, dist);
-                                       if (aux && here.table >= 0 && cell >= 0) ++aux->work.guide_evals;
-                                       return here.pdf(R, pb, wi, cell);
-                                     });
+    Color nee = direct_light_nee(scene, sp_hit, bsdf, wo, rng,
+                                 [&](float pb, const Vec3& wi, float dist, const Light& l) {
+                                   int64_t cell = light_cell(l, here.x + wi * dist, dist);
+                                   if (aux && here.guided() && cell >= 0) ++aux->work.guide_evals;
+                                   return here.pdf(G, pb, wi, cell);
+                                 });
+    res.L += beta * nee;
+    // Vertex 1's direct light feeds the superpixel tables (the paper's injection, any technique).
+    if (bounce == 1 && G.primary_superpixels() && G.records_injections()) {
+      if (aux) ++aux->work.records;
+      G.record(gc.tile, Injection{G.voxel(sp_hit.p), max_comp(nee), sp_hit.p, n_face});
+    }
 
     // Continuation: BSDF with probability c, else the guide.
     float u_sel = rng.uniform(), u_lobe = rng.uniform();
@@ -193,12 +213,15 @@ PathResult trace_path_guided(const Scene& scene, const RenderSettings& s, Vec3 o
     Vec3 wi;
     pend = PendingContinuation();
     pend.bounce = bounce;
-    if (here.table >= 0 && u_sel >= here.c) {
+    if (here.guided() && u_sel >= here.c) {
       ++counts.guided;
       if (aux) ++aux->work.guide_evals;
       float u_f = rng.uniform();
       Vec2 ug{rng.uniform(), rng.uniform()};
-      bool drawn = R.sample(here.table, here.x, here.own, u_lobe, u_f, ug, &wi, &pend.target, &pend.p_guide);
+      bool drawn = here.sp >= 0
+                       ? G.sample(here.sp, here.x, here.own, u_lobe, rng.uniform(), u_f, ug, &wi, &pend.target,
+                                  &pend.p_guide)
+                       : R.sample(here.table, here.x, here.own, u_lobe, u_f, ug, &wi, &pend.target, &pend.p_guide);
       Color f = drawn ? bsdf.eval(wo, wi, &pend.p_bsdf) : Color(0);
       flags = drawn ? bsdf.label(wo, wi, u2.x) : 0;
       if (is_black(f) || flags == 0) {  // a draw behind the surface or a failed one: zero, path ends

@@ -275,7 +275,10 @@ void Guide::begin_pass(int pass, int ntiles) {
     merged_tiles_ = 0;
     pass_records_ = 0;
     // Rebuild when the records have doubled (and early on): O(log) rebuilds.
-    if (pass <= 4 || stats_.injections >= stats_.injections_at_last_rebuild * 2 + 1) rebuild();
+    if (pass <= 4 || stats_.injections >= stats_.injections_at_last_rebuild * 2 + 1) {
+      rebuild_regions();
+    }
+    if (primary_superpixels() && rebuild_scheduled(pass) && !acc_.empty()) rebuild_voxels();
     return;
   }
   if (set_.reference_mode) {
@@ -306,6 +309,12 @@ void Guide::end_pass() {
     stats_.merge_tail_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     stats_.injections += pass_records_;
     stats_.injections_per_pass.push_back(pass_records_);
+    if (primary_superpixels()) {  // the superpixel tables' injections (vertex 1's NEE)
+      const uint64_t before = stats_.injections;
+      for (size_t t = 0; t < tile_records_.size(); ++t) merge(tile_records_[t], uint64_t(pass_));
+      stats_.primary_injections += stats_.injections - before;
+      stats_.injections = before;
+    }
     return;
   }
   if (set_.reference_mode) return;
@@ -388,18 +397,28 @@ float Guide::importance_of(int64_t cell) const {
 }
 
 void Guide::rebuild() {
-  auto t0 = std::chrono::steady_clock::now();
   if (path_mode()) {
-    regions_.rebuild();
-    ready_ = regions_.ready();
-    if (ready_) ++stats_.rebuilds;
-    stats_.last_rebuild_pass = pass_;
-    stats_.injections_at_last_rebuild = stats_.injections;
-    stats_.region_tables = regions_.num_tables();
-    stats_.region_entries = regions_.num_entries();
-    stats_.build_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    rebuild_regions();
+    if (primary_superpixels() && !acc_.empty()) rebuild_voxels();
     return;
   }
+  rebuild_voxels();
+}
+
+void Guide::rebuild_regions() {
+  auto t0 = std::chrono::steady_clock::now();
+  regions_.rebuild();
+  regions_ready_ = regions_.ready();
+  if (regions_ready_) ++stats_.rebuilds;
+  stats_.last_rebuild_pass = pass_;
+  stats_.injections_at_last_rebuild = stats_.injections;
+  stats_.region_tables = regions_.num_tables();
+  stats_.region_entries = regions_.num_entries();
+  stats_.build_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void Guide::rebuild_voxels() {
+  auto t0 = std::chrono::steady_clock::now();
   const Scene& sc = *scene_;
   const uint64_t rb = uint64_t(stats_.rebuilds + 1);
   // (a) populated voxels, sorted by cell for determinism; importance E = mean * largest box face.
@@ -573,12 +592,13 @@ void Guide::rebuild() {
     });
   }
   ready_ = true;
-  ++stats_.rebuilds;
-  stats_.last_rebuild_pass = pass_;
-  stats_.injections_at_last_rebuild = stats_.injections;
   stats_.populated = n;
   stats_.clusters = n_clusters_;
   stats_.build_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (path_mode()) return;  // PATH counts and schedules its region rebuilds
+  ++stats_.rebuilds;
+  stats_.last_rebuild_pass = pass_;
+  stats_.injections_at_last_rebuild = stats_.injections;
 }
 
 int Guide::choose_superpixel(size_t pixel, float u) const {
@@ -633,8 +653,12 @@ bool Guide::sample(int s, const Vec3& x, int64_t own, float u_c, float u_v, floa
 
 float Guide::pdf(int s, const Vec3& x, int64_t own, const Vec3& wi, const Vec3& y) const {
   if (set_.global_only) return pdf_global(x, own, wi, y);
+  return pdf_cell(s, x, own, wi, grid_.voxel(y));
+}
+
+float Guide::pdf_cell(int s, const Vec3& x, int64_t own, const Vec3& wi, int64_t cell) const {
   if (s < 0 || !ready_ || !(sp_total_[s] > 0)) return 0;
-  int pi = populated_index(grid_.voxel(y));
+  int pi = populated_index(cell);
   if (pi < 0) return 0;
   BoxFaces faces;
   float inv_omega = voxel_term(pi, x, own, &wi, &faces);

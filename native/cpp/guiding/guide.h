@@ -26,6 +26,7 @@ struct GuideSettings {
   int region_size = 4;          // PATH: source-region side in voxels
   float bsdf_fraction = 0.5f;   // PATH: BSDF selection probability (fixed, or the start of learning)
   bool learn_bsdf_fraction = true;  // PATH: learn it per region (region_guide.h)
+  bool primary_superpixels = false; // PATH: the paper's superpixel tables guide the primary vertex
   bool adaptive = true;         // the frame-level trial of guided against unguided passes (adaptive.h)
   int adaptive_warmup = 3;      // guided passes before the trial measures
   int adaptive_passes = 4;      // measured passes of each strategy (short: see adaptive.h)
@@ -96,6 +97,7 @@ struct GuideStats {
   std::vector<uint64_t> injections_per_pass;
   double build_seconds = 0;
   uint64_t injections = 0;
+  uint64_t primary_injections = 0;  // PATH with primary superpixels: injections of the paper's tables
   int last_rebuild_pass = -1;            // the pass whose tables were built last
   uint64_t injections_at_last_rebuild = 0;  // injections merged when they were built
 };
@@ -109,7 +111,11 @@ class Guide {
 
   const GuideSettings& settings() const { return set_; }
   int64_t voxel(const Vec3& p) const { return grid_.voxel(p); }
-  bool ready() const { return ready_; }
+  // Tables usable: the region tables (PATH) or the voxel / superpixel tables (PAPER).
+  bool ready() const { return path_mode() ? regions_ready_ : ready_; }
+  // PATH with the paper's superpixel tables at the primary vertex (fed by the NEE at vertex 1).
+  bool primary_superpixels() const { return path_mode() && set_.primary_superpixels; }
+  bool superpixels_ready() const { return ready_; }
 
   // Called by the renderer around every sample pass.
   void begin_pass(int pass, int ntiles);
@@ -133,6 +139,8 @@ class Guide {
   bool sample(int s, const Vec3& x, int64_t own, float u_c, float u_v, float u_f, Vec2 u, Vec3* wi, int64_t* target,
               float* pdf) const;
   float pdf(int s, const Vec3& x, int64_t own, const Vec3& wi, const Vec3& y) const;
+  // The same for a direction whose first opaque hit lies in voxel `cell` (-1: none).
+  float pdf_cell(int s, const Vec3& x, int64_t own, const Vec3& wi, int64_t cell) const;
   // Second bounce / ablation: global voxel distribution (no visibility, no clusters).
   bool sample_global(const Vec3& x, int64_t own, float u_v, float u_f, Vec2 u, Vec3* wi, int64_t* target,
                      float* pdf) const;
@@ -155,6 +163,8 @@ class Guide {
   void rebuild();
 
  private:
+  void rebuild_voxels();   // the paper's tables (voxels, supervoxels, superpixels) from acc_
+  void rebuild_regions();  // PATH's region tables
   struct VoxelAcc {
     double sum = 0;
     uint32_t count = 0;
@@ -195,7 +205,8 @@ class Guide {
   int sp_x_ = 0, sp_y_ = 0, n_sp_ = 0;
   std::vector<std::vector<int>> sp_members_;
   // Tables (rebuilt on a schedule).
-  bool ready_ = false;
+  bool ready_ = false;          // the paper's tables
+  bool regions_ready_ = false;  // PATH's region tables
   std::vector<Populated> pop_;
   std::unordered_map<int64_t, int> pop_index_;
   std::vector<int32_t> dense_index_;  // cell -> populated index for grids up to 128^3 (8 MB)
