@@ -307,7 +307,8 @@ def test_superpixel_primary_tables_guide_and_learn():
 # 4. The adaptive default (guiding/adaptive.h): a frame-level trial of guided against unguided
 # --------------------------------------------------------------------------------------------
 
-WARMUP, TRIAL = 3, 4  # GuideSettings' adaptive_warmup and adaptive_passes defaults
+WARMUP, TRIAL = 2, 4  # GuideSettings' adaptive_warmup and adaptive_passes (the most pairs) defaults
+CLEAR = 1.25          # GuidingTrial::kClearRatio
 
 
 def adaptive_run(name, bounces, passes, **over):
@@ -316,26 +317,31 @@ def adaptive_run(name, bounces, passes, **over):
     return r, st, r.guide_stats()
 
 
-@pytest.mark.parametrize("estimator", ["PATH", "PAPER"])
-def test_adaptive_schedule_and_stats(estimator):
-    """Warm-up passes guided, then TRIAL guided and TRIAL unguided passes alternating, then the
-    decision; only guided passes touch the guide (injections_per_pass has one entry per guided pass)."""
+@pytest.mark.parametrize("name,bounces,estimator", [("door_ajar", 8, "PATH"), ("door_ajar", 8, "PAPER"),
+                                                    ("studio", 1, "PATH")])
+def test_adaptive_schedule_and_stats(name, bounces, estimator):
+    """Warm-up passes guided, then guided / unguided pairs until the decision: after two pairs if
+    the efficiency ratio is beyond CLEAR either way, else after TRIAL pairs; only guided passes
+    touch the guide (injections_per_pass has one entry per guided pass)."""
     passes = WARMUP + 2 * TRIAL + 8
-    r, _, st = adaptive_run("door_ajar", 8, WARMUP + 2 * TRIAL - 1, guiding_estimator=estimator)
-    assert st["adaptive_decision"] == "TRIAL", st
+    r, _, st = adaptive_run(name, bounces, WARMUP + 3, guiding_estimator=estimator)
+    assert st["adaptive_decision"] == "TRIAL", st  # not before two full pairs
     r.render(passes, 0.0, THREADS, None)
     st = r.guide_stats()
     assert st["adaptive_decision"] in ("GUIDED", "UNGUIDED"), st
-    assert st["adaptive_decided_at_pass"] == WARMUP + 2 * TRIAL - 1, st
     g, u = st["adaptive_guided"], st["adaptive_unguided"]
-    assert g["passes"] == TRIAL and u["passes"] == TRIAL, st
+    k = g["passes"]
+    assert u["passes"] == k and 2 <= k <= TRIAL, st
+    assert st["adaptive_decided_at_pass"] == WARMUP + 2 * k - 1, st
     for s in (g, u):
         assert s["rel_var"] > 0 and s["work"] > 0, st
         assert math.isclose(s["efficiency"], s["rel_var"] * s["work"] / s["passes"], rel_tol=1e-9), st
-    guided_passes = WARMUP + TRIAL + (passes - WARMUP - 2 * TRIAL if st["adaptive_decision"] == "GUIDED" else 0)
+    ratio = g["efficiency"] / u["efficiency"]
+    assert k == TRIAL or not (1 / CLEAR <= ratio <= CLEAR), f"stopped after {k} pairs at ratio {ratio:.3f}: {st}"
+    guided_passes = WARMUP + k + (passes - WARMUP - 2 * k if st["adaptive_decision"] == "GUIDED" else 0)
     assert len(st["injections_per_pass"]) == guided_passes, st
     # The decision is the lower efficiency (relative variance per sample × work per pass).
-    assert (st["adaptive_decision"] == "GUIDED") == (g["efficiency"] < u["efficiency"]), st
+    assert (st["adaptive_decision"] == "GUIDED") == (ratio < 1), st
 
 
 def test_adaptive_unguided_passes_do_no_guide_work():
@@ -370,8 +376,10 @@ def test_adaptive_decision_weighs_variance_by_work():
     as much as its extra work. With guide work priced at zero the trial keeps guiding, with the
     measured prices it does not. Same seed: the same trial samples, so the two runs differ only in
     the work they weigh."""
-    free = trial_stats("cornell_box", 8, "PAPER", guiding_adaptive_query_cost=0.0, guiding_adaptive_record_cost=0.0)
-    measured = trial_stats("cornell_box", 8, "PAPER")
+    two = dict(guiding_adaptive_passes=2)  # both decide after two pairs, from the same samples
+    free = trial_stats("cornell_box", 8, "PAPER", guiding_adaptive_query_cost=0.0, guiding_adaptive_record_cost=0.0,
+                       **two)
+    measured = trial_stats("cornell_box", 8, "PAPER", **two)
     for k in ("adaptive_guided", "adaptive_unguided"):
         assert math.isclose(free[k]["rel_var"], measured[k]["rel_var"], rel_tol=1e-12), (free, measured)
     assert free["adaptive_guided"]["rel_var"] < 0.9 * free["adaptive_unguided"]["rel_var"], free

@@ -47,7 +47,11 @@ void GuidingTrial::end_pass(int pass, bool guided, const PassWork& work) {
   Strategy& s = st_[guided];
   s.passes += 1;
   s.work += work.cost(eval_weight_, record_weight_);
-  if (st_[0].passes >= per_strategy_ && st_[1].passes >= per_strategy_) finish(pass);
+  if (guided || st_[1].passes != st_[0].passes || st_[0].passes < 2) return;  // after each full pair
+  estimate();
+  // Sequential: stop as soon as the evidence is clear, otherwise at per_strategy pairs.
+  const double ratio = st_[1].efficiency / std::max(st_[0].efficiency, 1e-300);
+  if (st_[0].passes >= per_strategy_ || ratio > kClearRatio || ratio < 1 / kClearRatio) finish(pass);
 }
 
 TrialDecision GuidingTrial::decide(double rel_var_guided, double work_guided, double rel_var_unguided,
@@ -56,7 +60,7 @@ TrialDecision GuidingTrial::decide(double rel_var_guided, double work_guided, do
                                                                          : TrialDecision::Unguided;
 }
 
-void GuidingTrial::finish(int pass) {
+void GuidingTrial::estimate() {
   // Relative variance as the benchmark's relMSE weighs errors: var / (mean² + 0.01), so that the
   // trial optimises the figure of merit the defaults are judged by (bench/common.py rel_mse). The
   // mean is that of the pixel's 16x16 block, not of its own few samples: a rare bright sample
@@ -86,7 +90,10 @@ void GuidingTrial::finish(int pass) {
     st_[s].rel_var = rv[s] / double(npix_ ? npix_ : 1);
     st_[s].efficiency = st_[s].rel_var * st_[s].work / st_[s].passes;
   }
-  decision_ = decide(st_[1].rel_var, st_[1].work / n1, st_[0].rel_var, st_[0].work / n0);
+}
+
+void GuidingTrial::finish(int pass) {
+  decision_ = decide(st_[1].rel_var, st_[1].work / st_[1].passes, st_[0].rel_var, st_[0].work / st_[0].passes);
   decided_at_ = pass;
   for (int s = 0; s < 2; ++s) {  // the per-pixel sums are not needed any more
     std::vector<float>().swap(sum_[s]);

@@ -8,10 +8,11 @@
 // Every pass of either strategy is an unbiased estimate of the same image, and which strategy a
 // pass uses depends only on earlier passes, so the film average stays unbiased.
 //
-// The trial is short on purpose (3 warm-up + 4 guided + 4 unguided passes by default): where
-// guiding loses, its share of a 64-sample render is then ~11 %, which at its measured 1.5x work
-// per sample costs ~5 % against unguided; it judges the guide's early tables, so it leans to
-// unguided where the tables need many passes to pay (docs/path-guiding.md, "Adaptive default").
+// The trial is short on purpose (2 warm-up passes, then guided / unguided pairs: at least 2, at
+// most 4; it stops after two pairs when the efficiency ratio is beyond 1.25 either way): where
+// guiding loses clearly, 4 of a 64-sample render's passes are guided, which at PATH's measured
+// 1.5x work per sample costs ~3 % against unguided. It judges the guide's early tables, so it
+// leans to unguided where the tables need many passes to pay (docs/path-guiding.md).
 // Relative variance uses the pixel's 16x16 block mean in the denominator (see finish()).
 //
 // Work is counted, not timed (rays plus weighted guide queries, see PassWork), so the decision,
@@ -41,7 +42,8 @@ const char* to_string(TrialDecision d);
 
 class GuidingTrial {
  public:
-  // warmup: guided passes before measuring; per_strategy: measured passes of each strategy.
+  // warmup: guided passes before measuring; per_strategy: the most measured passes of each
+  // strategy (the trial stops after two pairs when one strategy is clearly ahead).
   GuidingTrial(int width, int height, int warmup, int per_strategy, double eval_weight, double record_weight);
 
   // Whether sample pass `pass` uses the guide.
@@ -72,7 +74,10 @@ class GuidingTrial {
                               double work_unguided);
 
  private:
-  void finish(int pass);
+  void estimate();          // rel_var and efficiency of both strategies from the sums so far
+  void finish(int pass);    // decide and free the sums
+  // An efficiency ratio beyond this (either way) after two or more pairs decides at once.
+  static constexpr double kClearRatio = 1.25;
   int width_, height_;
   size_t npix_;
   int warmup_, per_strategy_;

@@ -28,8 +28,8 @@ struct GuideSettings {
   bool learn_bsdf_fraction = true;  // PATH: learn it per region (region_guide.h)
   bool primary_superpixels = false; // PATH: the paper's superpixel tables guide the primary vertex
   bool adaptive = true;         // the frame-level trial of guided against unguided passes (adaptive.h)
-  int adaptive_warmup = 3;      // guided passes before the trial measures
-  int adaptive_passes = 4;      // measured passes of each strategy (short: see adaptive.h)
+  int adaptive_warmup = 2;      // guided passes before the trial measures
+  int adaptive_passes = 4;      // the most measured passes of each strategy (short: see adaptive.h)
   float adaptive_query_cost = -1;   // work of a guide query / a learning record in rays; < 0: the
   float adaptive_record_cost = -1;  // estimator's measured weights (renderer.cpp)
   int resolution = 64;
