@@ -382,6 +382,9 @@ SPOT_POS = np.array([0.0, 0.0, 3.0])
 SPOT_AXIS = unit([0.0, 0.0, -1.0])
 P_SPOT = SPOT_POS + 2.5 * unit([math.sin(math.radians(26)), 0, -math.cos(math.radians(26))])  # in the blend ring
 RECT = dict(type="RECT", L=(2.0, 2.0, 2.0), pos=(0.4, 0.3, 2.0), n=(0, 0, -1), axis_u=(0.6, 0, 0), axis_v=(0, 0.35, 0))
+P_GRAZE = np.array([1.3, 0.1, 1.75])  # 25 cm below the rectangle's plane, 30 cm beside it
+RECT_FAR = dict(type="RECT", L=(2.0, 2.0, 2.0), pos=(0.3, -0.1, 40.0), n=(0, 0, -1), axis_u=(0.2, 0, 0),
+                axis_v=(0, 0.1, 0))
 ELL_N = unit([0.3, 0.2, -1])
 ELL_U = 0.7 * unit(np.cross(ELL_N, [1, 0, 0]))
 ELL_V = 0.4 * unit(np.cross(ELL_N, ELL_U))
@@ -412,6 +415,17 @@ def light_cases():
         "rect": (lambda: make_scene([RECT]), P0,
                  lambda: cone_grid(np.array(RECT["pos"]) - P0,
                                    max_angle(P0, np.array(RECT["pos"]) - P0, rect_outline(RECT["pos"], RECT["axis_u"], RECT["axis_v"])))),
+        # Seen at a grazing angle from close by: where solid-angle sampling matters (pdf 1 / solid angle).
+        "rect_grazing": (lambda: make_scene([RECT]), P_GRAZE,
+                         lambda: cone_grid(np.array(RECT["pos"]) - P_GRAZE,
+                                           max_angle(P_GRAZE, np.array(RECT["pos"]) - P_GRAZE,
+                                                     rect_outline(RECT["pos"], RECT["axis_u"], RECT["axis_v"])))),
+        # Far and small: below the solid angle where the spherical parametrisation is accurate,
+        # sampled by area instead (both techniques must agree with light_pdf).
+        "rect_far": (lambda: make_scene([RECT_FAR]), P0,
+                     lambda: cone_grid(np.array(RECT_FAR["pos"]) - P0,
+                                       max_angle(P0, np.array(RECT_FAR["pos"]) - P0,
+                                                 rect_outline(RECT_FAR["pos"], RECT_FAR["axis_u"], RECT_FAR["axis_v"])))),
         "ellipse": (lambda: make_scene([ELLIPSE]), P0,
                     lambda: cone_grid(np.array(ELLIPSE["pos"]) - P0,
                                       max_angle(P0, np.array(ELLIPSE["pos"]) - P0, rect_outline(ELLIPSE["pos"], ELL_U, ELL_V, True)))),
@@ -519,6 +533,8 @@ LIGHT_GEOMETRY = {
     "spot_sphere_blend": {0: (tuple(np.array([5.0, 4.0, 3.0]) * spot_attenuation_at(P_SPOT)), on_sphere(SPOT_POS, 0.2))},
     "sun_10deg": {0: ((2.0, 2.0, 2.0), None)},
     "rect": {0: (RECT["L"], on_area(RECT["pos"], RECT["n"], RECT["axis_u"], RECT["axis_v"]))},
+    "rect_grazing": {0: (RECT["L"], on_area(RECT["pos"], RECT["n"], RECT["axis_u"], RECT["axis_v"]))},
+    "rect_far": {0: (RECT_FAR["L"], on_area(RECT_FAR["pos"], RECT_FAR["n"], RECT_FAR["axis_u"], RECT_FAR["axis_v"]))},
     "ellipse": {0: (ELLIPSE["L"], on_area(ELLIPSE["pos"], ELL_N, ELL_U, ELL_V, ellipse=True))},
     "triangle_both_from_behind": {0: (TRI_L, on_triangle)},
     "triangle_front_from_front": {0: (TRI_L, on_triangle)},
@@ -575,10 +591,40 @@ def test_two_lights_selection_pmf():
         if li == 0:
             d = np.linalg.norm(TWO_SPHERE_C - p)
             own = np.full(sel.sum(), 1 / (2 * math.pi * (1 - math.sqrt(1 - (0.4 / d) ** 2))))
-        else:
-            area = 4 * np.linalg.norm(np.cross(TWO_RECT["axis_u"], TWO_RECT["axis_v"]))
-            own = dist ** 2 / (np.abs(wi @ np.asarray(TWO_RECT["n"])) * area)
+        else:  # rectangles are sampled uniformly in the solid angle they subtend
+            own = np.full(sel.sum(), 1 / rect_solid_angle(p, TWO_RECT))
         np.testing.assert_allclose(s["pdf"][sel], pmf[li] * own, rtol=2e-3)
+
+
+def rect_solid_angle(p, rect):
+    """Solid angle of a rectangle light from p: two triangles by Van Oosterom and Strackee's formula."""
+    c, u, v = (np.asarray(rect[k], np.float64) for k in ("pos", "axis_u", "axis_v"))
+    q = [c - u - v, c + u - v, c + u + v, c - u + v]
+
+    def tri(a, b, d):
+        a, b, d = a - p, b - p, d - p
+        la, lb, ld = (np.linalg.norm(x) for x in (a, b, d))
+        num = abs(a @ np.cross(b, d))
+        den = la * lb * ld + (a @ b) * ld + (a @ d) * lb + (b @ d) * la
+        return 2 * math.atan2(num, den)
+    return tri(q[0], q[1], q[2]) + tri(q[0], q[2], q[3])
+
+
+@pytest.mark.parametrize("case", ["rect", "rect_grazing"])
+def test_rect_pdf_is_uniform_in_solid_angle(case):
+    """Near rectangles: every sample's pdf is 1 / solid angle (computed here independently);
+    the far one (below 1e-4 sr) keeps area sampling's r^2 / (cos A)."""
+    r = light_run(case)
+    s, p = r["sample"], r["p"]
+    good = s["pdf"] > 0
+    np.testing.assert_allclose(s["pdf"][good], 1 / rect_solid_angle(p, RECT), rtol=2e-3)
+    far = light_run("rect_far")
+    fs, fp = far["sample"], far["p"]
+    ok = fs["pdf"] > 0
+    assert rect_solid_angle(fp, RECT_FAR) < 1e-4
+    wi, dist = fs["wi"][ok].astype(np.float64), fs["dist"][ok].astype(np.float64)
+    area = 4 * np.linalg.norm(np.cross(RECT_FAR["axis_u"], RECT_FAR["axis_v"]))
+    np.testing.assert_allclose(fs["pdf"][ok], dist ** 2 / (np.abs(wi @ np.asarray(RECT_FAR["n"])) * area), rtol=2e-3)
 
 
 def test_spot_outside_cone_has_no_samples():

@@ -1,5 +1,7 @@
 #include "lights.h"
 
+#include "spherical_rect.h"
+
 namespace vxpg {
 namespace {
 
@@ -19,6 +21,20 @@ SphereCone sphere_cone(const Light& l, const Vec3& p) {
   float sin2 = c.inside ? 1 : l.radius * l.radius / dc2;
   c.one_minus_cos = sin2 / (1 + safe_sqrt(1 - sin2));  // 1 - sqrt(1 - sin2), stable for small cones
   return c;
+}
+
+// A rectangle light seen from p, for sampling by solid angle: false when p is behind it or the
+// solid angle is too small or degenerate for the spherical parametrisation (then: by area).
+bool rect_spherical(const Light& l, const Vec3& p, SphericalRect* sr) {
+  const Vec3 d = p - l.pos;
+  if (!(dot(d, l.n) > 0)) return false;
+  // Farther than twice the light's diagonal the area pdf is nearly constant in solid angle too,
+  // and much cheaper (no arc cosines): on the Cornell box sampling every point by solid angle
+  // costs ~25 % more time for ~6 % less noise (bench/results/noise_per_sample.md).
+  if (4 * (dot(l.axis_u, l.axis_u) + dot(l.axis_v, l.axis_v)) < 0.25f * dot(d, d)) return false;
+  // Sheared by a non-uniform object scale: not a rectangle any more.
+  if (std::fabs(dot(l.axis_u, l.axis_v)) > 1e-4f * length(l.axis_u) * length(l.axis_v)) return false;
+  return spherical_rect_init(p, l.pos - l.axis_u - l.axis_v, l.axis_u * 2.0f, l.axis_v * 2.0f, sr);
 }
 
 inline float smoothstepf(float e0, float e1, float x) {
@@ -96,7 +112,13 @@ bool sample_light(const Light& l, const Vec3& p, Vec2 u, LightSample* s) {
     case LightType::Triangle: {
       if (!(l.area > 0)) return false;
       Vec3 q;
-      if (l.type == LightType::Rect) q = l.pos + l.axis_u * (2 * u.x - 1) + l.axis_v * (2 * u.y - 1);
+      SphericalRect sr;
+      const bool by_angle = l.type == LightType::Rect && rect_spherical(l, p, &sr);
+      if (by_angle) {
+        float t = 0;
+        Vec3 w = spherical_rect_sample(sr, u, &t);
+        q = p + w * t;
+      } else if (l.type == LightType::Rect) q = l.pos + l.axis_u * (2 * u.x - 1) + l.axis_v * (2 * u.y - 1);
       else if (l.type == LightType::Ellipse) {
         Vec2 d = sample_uniform_disk_concentric(u);
         q = l.pos + l.axis_u * d.x + l.axis_v * d.y;
@@ -123,7 +145,7 @@ bool sample_light(const Light& l, const Vec3& p, Vec2 u, LightSample* s) {
       if (!(ac > 0)) return false;
       s->wi = wi;
       s->dist = dist;
-      s->pdf = dist2 / (ac * l.area);
+      s->pdf = by_angle ? float(1 / sr.S) : dist2 / (ac * l.area);
       s->Le = Le;
       s->delta = false;
       return !is_black(Le) && std::isfinite(s->pdf);
@@ -155,7 +177,10 @@ float light_pdf(const Light& l, const Vec3& p, const Vec3& wi, float t) {
         return 0;
       }
       float ac = std::fabs(cos_l);
-      return (ac > 0 && l.area > 0) ? t * t / (ac * l.area) : 0;
+      if (!(ac > 0 && l.area > 0)) return 0;
+      SphericalRect sr;
+      if (l.type == LightType::Rect && rect_spherical(l, p, &sr)) return float(1 / sr.S);
+      return t * t / (ac * l.area);
     }
   }
   return 0;

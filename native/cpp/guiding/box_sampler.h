@@ -5,18 +5,9 @@
 #pragma once
 #include "voxel_grid.h"
 #include "../sampling.h"
+#include "../spherical_rect.h"
 
 namespace vxpg {
-
-struct SphericalRect {  // rectangle s + a*ex + b*ey, a,b in [0,1], seen from o
-  Vec3 o, x, y, z;      // local frame: x, y along the edges, z towards o's side (z0 < 0)
-  float x0, y0, x1, y1, z0;
-  double b0, b1, k, S;  // double: for small or grazing faces S is far below float's ulp of k ~ pi
-};
-
-// Set up the spherical rectangle; returns false if degenerate (solid angle ~0).
-bool spherical_rect_init(const Vec3& o, const Vec3& s, const Vec3& ex, const Vec3& ey, SphericalRect* r);
-Vec3 spherical_rect_sample(const SphericalRect& r, Vec2 u);  // unit direction from o
 
 constexpr float kMinFaceSolidAngle = 1e-9f;
 
