@@ -20,8 +20,9 @@ LAST_STATS = []
 
 FILTERS = {'BOX': 0, 'BLACKMAN_HARRIS': 1}
 # native film (24 floats incl. guiding debug sums) + averaged pass copies (~24 floats) + the guide's
-# per-pixel record (primary hit + fuzzy superpixels, ~88 bytes) and injection records (~40 bytes)
-_FILM_BYTES_PER_PIXEL = 4 * 24 + 4 * 24 + 88 + 40
+# per-pixel record (primary hit + fuzzy superpixels, ~88 bytes), injection records (~40 bytes) and
+# the adaptive guiding trial's per-pixel sums (4 floats, freed when it decides)
+_FILM_BYTES_PER_PIXEL = 4 * 24 + 4 * 24 + 88 + 40 + 16
 
 
 def resolution(scene):
@@ -60,6 +61,7 @@ def settings_dict(scene, props):
     return {"max_bounces": props.max_bounces, "diffuse_bounces": props.diffuse_bounces,
             "glossy_bounces": props.glossy_bounces, "transmission_bounces": props.transmission_bounces,
             "film_transparent": bool(scene.render.film_transparent), "seed": int(seed) & 0x7FFFFFFF,
+            "sampling_pattern": props.sampling_pattern,
             "filter_type": FILTERS[props.filter_type], "filter_width": float(props.filter_width),
             "guiding": bool(props.use_guiding), "guiding_resolution": props.guiding_resolution,
             "guiding_fit_to_primary": bool(props.guiding_fit_to_primary),

@@ -13,6 +13,11 @@ class VXPGRenderSettings(bpy.types.PropertyGroup):
     time_limit: FloatProperty(name="Time Limit", description="Stop after this many seconds (0 = no limit)",
                               default=0.0, min=0.0, subtype='TIME_ABSOLUTE', unit='TIME_ABSOLUTE')
     seed: IntProperty(name="Seed", description="Seed of the random number streams", default=0, min=0)
+    sampling_pattern: EnumProperty(name="Pattern", default='SOBOL_BURLEY', items=[
+        ('SOBOL_BURLEY', "Sobol-Burley", "Owen-scrambled Sobol' points, stratified over each pixel's samples (as "
+         "Cycles): less noise per sample"),
+        ('RANDOM', "Random", "Independent random numbers (for comparisons)")],
+        description="Random number pattern of the path samples")
     use_animated_seed: BoolProperty(name="Animated Seed", description="Add the frame number to the seed",
                                     default=False)
     max_bounces: IntProperty(name="Total", description="Maximum number of bounces", default=12, min=0, max=1024)

@@ -38,6 +38,7 @@ class RENDER_PT_vxpg_sampling(VXPGPanel, bpy.types.Panel):
         col = layout.column(align=True)
         col.prop(p, "seed")
         col.prop(p, "use_animated_seed")
+        col.prop(p, "sampling_pattern")
 
 
 class RENDER_PT_vxpg_viewport(VXPGPanel, bpy.types.Panel):

@@ -219,6 +219,12 @@ RenderSettings parse_settings(const nb::dict& d) {
   s.transmission_bounces = get_i(d, "transmission_bounces", s.transmission_bounces);
   s.film_transparent = d.contains("film_transparent") && nb::cast<bool>(d["film_transparent"]);
   s.seed = uint64_t(get_i(d, "seed", 0));
+  if (d.contains("sampling_pattern")) {
+    std::string sp = nb::cast<std::string>(d["sampling_pattern"]);
+    if (sp != "SOBOL_BURLEY" && sp != "RANDOM")
+      throw std::invalid_argument("sampling_pattern must be 'SOBOL_BURLEY' or 'RANDOM'");
+    s.sampling_pattern = sp == "RANDOM" ? SamplingPattern::Random : SamplingPattern::SobolBurley;
+  }
   s.filter_type = get_i(d, "filter_type", 1);
   s.filter_width = get_f(d, "filter_width", 1.5f);
   GuideSettings& g = s.guide;
@@ -1009,6 +1015,17 @@ NB_MODULE(_core, m) {
     return make_array<float>({n}, out);
   });
   m.def("mis_weight", [](float a, float b, bool balance) { return mis_weight(a, b, balance); });
+  // Test hook: the first `dims` numbers of samples 0..n-1 of a pixel, as a path draws them.
+  m.def("path_samples", [](uint64_t seed, uint64_t pixel, uint32_t n, uint32_t dims, std::string pattern) {
+    if (pattern != "SOBOL_BURLEY" && pattern != "RANDOM")
+      throw std::invalid_argument("pattern must be 'SOBOL_BURLEY' or 'RANDOM'");
+    std::vector<float> out(size_t(n) * dims);
+    for (uint32_t i = 0; i < n; ++i) {
+      Rng r = pattern == "RANDOM" ? Rng(seed, pixel, i) : Rng::sobol(seed, pixel, i);
+      for (uint32_t d = 0; d < dims; ++d) out[size_t(i) * dims + d] = r.uniform();
+    }
+    return make_array<float>({size_t(n), size_t(dims)}, out);
+  }, "seed"_a, "pixel"_a, "n"_a, "dims"_a, "pattern"_a = "SOBOL_BURLEY");
 
   // Sampler test hooks (local frame, z = normal).
   m.def("bsdf_sample", [](nb::dict side, std::vector<float> wo_v, Arr<float> u) {

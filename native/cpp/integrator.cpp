@@ -130,7 +130,7 @@ PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 
       if (bounce == 0) sp = guide->ready() ? guide->choose_superpixel(gc.pixel, rng.uniform()) : -1;
       // The guided sample: accepted only if its first hit lies in the voxel it aimed at.
       float u_c = rng.uniform(), u_v = rng.uniform(), u_f = rng.uniform();
-      Vec2 ug{rng.uniform(), rng.uniform()};
+      Vec2 ug = rng.uniform2();
       Vec3 wg;
       int64_t target;
       float pg;
@@ -161,7 +161,7 @@ PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 
     // Continue the path by sampling the BSDF.
     BsdfSample bs;
     float u_lobe = rng.uniform();
-    Vec2 u2{rng.uniform(), rng.uniform()};
+    Vec2 u2 = rng.uniform2();
     if (!bsdf.sample(wo, u_lobe, u2, &bs)) break;
     beta *= bs.weight;
     if (!is_finite(beta) || is_black(beta)) break;

@@ -10,7 +10,13 @@
 
 namespace vxpg {
 
+enum class SamplingPattern : uint8_t {
+  SobolBurley,  // Owen-scrambled Sobol' in 2D groups (sobol.h), Cycles' default pattern
+  Random,       // independent PCG32 numbers
+};
+
 struct RenderSettings {
+  SamplingPattern sampling_pattern = SamplingPattern::SobolBurley;
   int max_bounces = 12, diffuse_bounces = 4, glossy_bounces = 4, transmission_bounces = 12;
   bool film_transparent = false;
   uint64_t seed = 0;

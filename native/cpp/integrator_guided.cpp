@@ -208,7 +208,7 @@ PathResult trace_path_guided(const Scene& scene, const RenderSettings& s, Vec3 o
 
     // Continuation: BSDF with probability c, else the guide.
     float u_sel = rng.uniform(), u_lobe = rng.uniform();
-    Vec2 u2{rng.uniform(), rng.uniform()};
+    Vec2 u2 = rng.uniform2();
     uint32_t flags;
     Vec3 wi;
     pend = PendingContinuation();
@@ -217,7 +217,7 @@ PathResult trace_path_guided(const Scene& scene, const RenderSettings& s, Vec3 o
       ++counts.guided;
       if (aux) ++aux->work.guide_evals;
       float u_f = rng.uniform();
-      Vec2 ug{rng.uniform(), rng.uniform()};
+      Vec2 ug = rng.uniform2();
       bool drawn = here.sp >= 0
                        ? G.sample(here.sp, here.x, here.own, u_lobe, rng.uniform(), u_f, ug, &wi, &pend.target,
                                   &pend.p_guide)

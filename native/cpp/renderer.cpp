@@ -93,16 +93,19 @@ void Renderer::render_tile(int pass, int tile, bool guided, ThreadTally* tally) 
   for (int y = y0; y < y1; ++y) {
     for (int x = x0; x < x1; ++x) {
       size_t pix = size_t(y) * W + x;
-      Rng rng(settings_.seed, pix, uint64_t(pass));
+      Rng rng = settings_.sampling_pattern == SamplingPattern::SobolBurley
+                    ? Rng::sobol(settings_.seed, pix, uint32_t(pass))
+                    : Rng(settings_.seed, pix, uint64_t(pass));
       // Motion blur: one shutter time per camera sample, shared by all rays of its path (drawn
       // only for scenes with motion so that static renders keep their random streams).
       if (scene_->has_motion()) Scene::set_thread_time(rng.uniform());
-      float fx = x + 0.5f + filter_.sample(rng.uniform());
-      float fy = y + 0.5f + filter_.sample(rng.uniform());
+      const Vec2 uf = rng.uniform2();
+      float fx = x + 0.5f + filter_.sample(uf.x);
+      float fy = y + 0.5f + filter_.sample(uf.y);
       Vec3 o, d;
       float tmin, tmax;
       // The lens sample is drawn only with depth of field, so pinhole renders keep their streams.
-      bool has_ray = cam.has_dof() ? cam.generate_ray(fx, fy, Vec2{rng.uniform(), rng.uniform()}, &o, &d, &tmin, &tmax)
+      bool has_ray = cam.has_dof() ? cam.generate_ray(fx, fy, rng.uniform2(), &o, &d, &tmin, &tmax)
                                    : cam.generate_ray(fx, fy, &o, &d, &tmin, &tmax);
       PathAux aux;
       GuideContext gc{guided ? guide_.get() : nullptr, pix, tile};

@@ -178,7 +178,7 @@ inline Color direct_light_nee(const Scene& scene, const SurfacePoint& sp, const 
                               SidePdf side_pdf) {
   const LightSampler& ls_sampler = scene.light_sampler();
   float u_light = rng.uniform();
-  Vec2 u2{rng.uniform(), rng.uniform()};
+  Vec2 u2 = rng.uniform2();
   if (ls_sampler.empty() || !bsdf.has_non_singular()) return Color(0);
   float pmf;
   int li = ls_sampler.sample(u_light, &pmf);
@@ -207,7 +207,7 @@ inline Color direct_light_mis(const Scene& scene, const SurfacePoint& sp, const 
   Color L = direct_light_nee(scene, sp, bsdf, wo, rng);
   BsdfSample bs;
   float u_lobe = rng.uniform();
-  Vec2 u2{rng.uniform(), rng.uniform()};
+  Vec2 u2 = rng.uniform2();
   if (!bsdf.sample(wo, u_lobe, u2, &bs)) return L;
   bool singular = (bs.flags & kLobeSingular) != 0;
   // The BSDF ray's emission, through transparent surfaces as the path tracer would pass them
