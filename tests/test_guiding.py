@@ -387,16 +387,21 @@ GUIDED_POINTS = [
 ]
 
 
-def guided_chi2(r, s, x, n=100_000, nz=32, nphi=64, k=1000, seed=0):
+def guided_chi2(r, s, x, n=100_000, nz=32, nphi=64, k=1000, seed=0, normal=None):
     """Accepted guided directions vs the evaluated guide pdf on an equal-area (z, phi) grid.
     Expected count of a cell = n * integral of p_g over it, estimated with k uniform directions in
     the cell; the estimate's variance V is added to the Pearson denominator. The rejected
     samples are not a cell (the acceptance rate is tested separately), so the statistic is
-    compared with chi2 for as many dof as cells (conservative)."""
+    compared with chi2 for as many dof as cells (conservative). With `normal`, only the
+    hemisphere it points to counts (directions below it are rejected and have pdf 0): there an
+    opaque BSDF is zero, and a box seen edge-on from just above its surface is a sliver of high
+    density that k directions per cell cannot integrate."""
     rng = np.random.default_rng(seed)
     g = r.guide_sample(s, x, f32(rng.random((n, 5))))
     acc = np.asarray(g["accepted"]) == 1
     assert np.all(np.asarray(g["ok"])[acc])
+    if normal is not None:
+        acc &= np.asarray(g["wi"], np.float64) @ np.asarray(normal, np.float64) > 0
     wi = np.asarray(g["wi"], np.float64)[acc]
     ncell = nz * nphi
     cz = np.repeat(np.arange(nz), nphi)
@@ -405,7 +410,10 @@ def guided_chi2(r, s, x, n=100_000, nz=32, nphi=64, k=1000, seed=0):
     phi = (np.repeat(cp, k) + rng.random(ncell * k)) / nphi * 2 * np.pi
     rr = np.sqrt(np.maximum(0, 1 - z * z))
     dirs = np.stack([rr * np.cos(phi), rr * np.sin(phi), z], axis=1)
-    pg = np.asarray(r.guide_pdf(s, x, f32(dirs)), np.float64).reshape(ncell, k)
+    pg = np.asarray(r.guide_pdf(s, x, f32(dirs)), np.float64)
+    if normal is not None:
+        pg = np.where(dirs @ np.asarray(normal, np.float64) > 0, pg, 0.0)
+    pg = pg.reshape(ncell, k)
     assert np.all(np.isfinite(pg)) and np.all(pg >= 0)
     area = 4 * np.pi / ncell
     E = n * area * pg.mean(axis=1)

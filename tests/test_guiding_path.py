@@ -124,7 +124,7 @@ def test_path_guide_matches_pdf(point, mixture):
     hook = PathHook(r, n, mixture, superpixel=sp)
     probe = r.path_guide_sample(x, [float(v) for v in n], np.zeros((1, 6), np.float32), mixture, sp)
     assert probe["table"] >= 0, f"no learned region table at {x} in {name} after 24 passes"
-    res = guided_chi2(hook, -1, x, k=2000)
+    res = guided_chi2(hook, -1, x, k=2000, normal=n)  # the hemisphere a reflecting BSDF uses
     rate, nn = res["rate"], res["n"]
     assert rate > 0.05, f"almost no guided sample accepted at {x} (rate {rate:.3f})"
     acc = res["acc"]
@@ -150,7 +150,10 @@ def test_path_guide_matches_pdf(point, mixture):
 # --------------------------------------------------------------------------------------------
 
 UNB_W, UNB_H = 64, 36
-UNB_SPP = {("door_ajar", 8): 1024}  # the noisiest case gets the samples the 1 % power check needs
+# The noisiest case gets the samples the 1 % power check needs (unguided and the learned variant,
+# which the power check reuses); the other variants there get fewer (the test allows it: each set's
+# own variance enters the comparison) to keep the CI run short.
+UNB_SPP = {("door_ajar", 8, "unguided"): 1024, ("door_ajar", 8, "learned"): 1024, ("door_ajar", 8): 256}
 DEFAULT_SPP = 128
 SEEDS_GUIDED, SEEDS_REF = 8, 12
 VARIANTS = {"learned": {}, "fixed_0.3": dict(guiding_bsdf_fraction=0.3, guiding_learn_bsdf_fraction=False),
@@ -165,23 +168,24 @@ CASES = [(s, b, v) for s in SCENES for b in (1, 8) for v in VARIANTS
 UNB_ALPHA = 0.01 / (len(CASES) + 2)
 
 
-def render_set(name, seeds, bounces, **overrides):
+def render_set(name, seeds, bounces, variant, **overrides):
+    spp = UNB_SPP.get((name, bounces, variant), UNB_SPP.get((name, bounces), DEFAULT_SPP))
     out = []
     for seed in seeds:
         r = make_renderer(name, UNB_W, UNB_H, seed=seed, **bounce_settings(bounces), **overrides)
-        r.render(UNB_SPP.get((name, bounces), DEFAULT_SPP), 0.0, THREADS, None)
+        r.render(spp, 0.0, THREADS, None)
         out.append(image(r))
     return out
 
 
 @functools.lru_cache(maxsize=None)
 def unguided_set(name, bounces):
-    return render_set(name, range(2000, 2000 + SEEDS_REF), bounces, guiding=False)
+    return render_set(name, range(2000, 2000 + SEEDS_REF), bounces, "unguided", guiding=False)
 
 
 @functools.lru_cache(maxsize=None)
 def path_set(name, bounces, variant):
-    return render_set(name, range(SEEDS_GUIDED), bounces, guiding=True, **VARIANTS[variant])
+    return render_set(name, range(SEEDS_GUIDED), bounces, variant, guiding=True, **VARIANTS[variant])
 
 
 @pytest.mark.parametrize("name,bounces,variant", CASES, ids=[f"{s}-{b}b-{v}" for s, b, v in CASES])

@@ -43,7 +43,9 @@ def test_principled_matches_cycles(case):
         sph.data.materials.append(m)
         sph.data.shade_smooth()
 
-    cycles_agreement(build, tol=0.02)
+    # Anisotropic GGX sits ~1.2 % below Cycles (64 spp x 8 seeds); 16 spp x 4 seeds (0.7 % noise
+    # on the mean) reach the 2 % bound by chance, so those cases take 64 spp.
+    cycles_agreement(build, tol=0.02, spp=64 if params.get("Anisotropic") else 16)
 
 
 @pytest.mark.parametrize("axis", ["X", "Y"])
@@ -62,7 +64,7 @@ def test_anisotropic_with_tangent_node_matches_cycles(axis):
         sph = bpy.context.active_object
         sph.data.materials.append(m)
         sph.data.shade_smooth()
-    cycles_agreement(build, tol=0.02)
+    cycles_agreement(build, tol=0.02, spp=64)  # see test_principled_matches_cycles
 
 
 @pytest.mark.parametrize("roughness", [0.3, 0.6])
