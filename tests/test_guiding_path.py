@@ -163,9 +163,16 @@ VARIANTS = {"learned": {}, "fixed_0.3": dict(guiding_bsdf_fraction=0.3, guiding_
             "adaptive_paper": dict(guiding_adaptive=True, guiding_estimator="PAPER"),
             # The paper's superpixel tables at the primary vertex, region tables deeper.
             "superpixel": dict(guiding_primary_tables="SUPERPIXEL")}
-CASES = [(s, b, v) for s in SCENES for b in (1, 8) for v in VARIANTS
-         if v not in ("fixed_0.3", "adaptive_paper", "superpixel") or s in ("door_ajar", "cornell_box")]
-UNB_ALPHA = 0.01 / (len(CASES) + 2)
+# The adaptive trial mixes passes of the two estimators tested everywhere; its own risk (the
+# mixing) does not depend on the scene, so it runs on every scene at 8 bounces and on two at 1.
+# Superpixel primary tables and the adaptive paper estimator: where they differ most (door_ajar
+# at 1 bounce, where the trial keeps guiding; the Cornell box at 8).
+SUBSETS = {"fixed_0.3": {("door_ajar", 1), ("door_ajar", 8), ("cornell_box", 1), ("cornell_box", 8)},
+           "adaptive": {(s, 8) for s in SCENES} | {("door_ajar", 1), ("cornell_box", 1)},
+           "adaptive_paper": {("door_ajar", 1), ("cornell_box", 8)},
+           "superpixel": {("door_ajar", 1), ("cornell_box", 8)}}
+CASES = [(s, b, v) for s in SCENES for b in (1, 8) for v in VARIANTS if v not in SUBSETS or (s, b) in SUBSETS[v]]
+UNB_ALPHA = 0.01 / 50  # Bonferroni over at most 50 comparisons (the cases and the two tests below)
 
 
 def render_set(name, seeds, bounces, variant, **overrides):
