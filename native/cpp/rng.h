@@ -52,7 +52,6 @@ class Rng {
     float a = uniform();
     return Vec2{a, uniform()};
   }
-  bool low_discrepancy() const { return qmc_; }
 
  private:
   // Dimensions past the first vertices gain little from stratification (the paths have

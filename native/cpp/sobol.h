@@ -32,8 +32,6 @@ inline uint32_t lk_permutation(uint32_t x, uint32_t seed) {
   return x;
 }
 
-inline uint32_t owen_scramble(uint32_t x, uint32_t seed) { return reverse_bits(lk_permutation(reverse_bits(x), seed)); }
-
 // The second Sobol' dimension (generator: Pascal's triangle mod 2), by byte tables, stored bit-
 // reversed (reversal is linear over XOR), which is the form the Owen scramble needs.
 struct Dim1Tables {

@@ -54,12 +54,6 @@ void GuidingTrial::end_pass(int pass, bool guided, const PassWork& work) {
   if (st_[0].passes >= per_strategy_ || ratio > kClearRatio || ratio < 1 / kClearRatio) finish(pass);
 }
 
-TrialDecision GuidingTrial::decide(double rel_var_guided, double work_guided, double rel_var_unguided,
-                                   double work_unguided) {
-  return rel_var_guided * work_guided < rel_var_unguided * work_unguided ? TrialDecision::Guided
-                                                                         : TrialDecision::Unguided;
-}
-
 void GuidingTrial::estimate() {
   // Relative variance as the benchmark's relMSE weighs errors: var / (mean² + 0.01), so that the
   // trial optimises the figure of merit the defaults are judged by (bench/common.py rel_mse). The
@@ -93,7 +87,8 @@ void GuidingTrial::estimate() {
 }
 
 void GuidingTrial::finish(int pass) {
-  decision_ = decide(st_[1].rel_var, st_[1].work / st_[1].passes, st_[0].rel_var, st_[0].work / st_[0].passes);
+  // Guided iff its efficiency (estimate() just computed both) is lower.
+  decision_ = st_[1].efficiency < st_[0].efficiency ? TrialDecision::Guided : TrialDecision::Unguided;
   decided_at_ = pass;
   for (int s = 0; s < 2; ++s) {  // the per-pixel sums are not needed any more
     std::vector<float>().swap(sum_[s]);

@@ -61,18 +61,11 @@ class GuidingTrial {
   struct Strategy {
     int passes = 0;
     double work = 0;         // summed cost units of its measured passes
-    double rel_var = 0;      // filled in when decided
+    double rel_var = 0;      // updated after every measured pair
     double efficiency = 0;   // rel_var × work per pass (lower is better)
   };
   const Strategy& guided() const { return st_[1]; }
   const Strategy& unguided() const { return st_[0]; }
-  int warmup() const { return warmup_; }
-  int per_strategy() const { return per_strategy_; }
-
-  // The decision rule alone (tests): guided iff its efficiency is lower.
-  static TrialDecision decide(double rel_var_guided, double work_guided, double rel_var_unguided,
-                              double work_unguided);
-
  private:
   void estimate();          // rel_var and efficiency of both strategies from the sums so far
   void finish(int pass);    // decide and free the sums

@@ -275,9 +275,7 @@ void Guide::begin_pass(int pass, int ntiles) {
     merged_tiles_ = 0;
     pass_records_ = 0;
     // Rebuild when the records have doubled (and early on): O(log) rebuilds.
-    if (pass <= 4 || stats_.injections >= stats_.injections_at_last_rebuild * 2 + 1) {
-      rebuild_regions();
-    }
+    if (pass <= 4 || stats_.injections >= stats_.injections_at_last_rebuild * 2 + 1) rebuild_regions();
     if (primary_superpixels() && rebuild_scheduled(pass) && !acc_.empty()) rebuild_voxels();
     return;
   }
@@ -309,22 +307,21 @@ void Guide::end_pass() {
     stats_.merge_tail_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     stats_.injections += pass_records_;
     stats_.injections_per_pass.push_back(pass_records_);
-    if (primary_superpixels()) {  // the superpixel tables' injections (vertex 1's NEE)
-      const uint64_t before = stats_.injections;
-      for (size_t t = 0; t < tile_records_.size(); ++t) merge(tile_records_[t], uint64_t(pass_));
-      stats_.primary_injections += stats_.injections - before;
-      stats_.injections = before;
-    }
+    if (primary_superpixels())  // the superpixel tables' injections (vertex 1's NEE)
+      for (size_t t = 0; t < tile_records_.size(); ++t)
+        stats_.primary_injections += merge(tile_records_[t], uint64_t(pass_));
     return;
   }
   if (set_.reference_mode) return;
-  const uint64_t before = stats_.injections;
-  for (size_t t = 0; t < tile_records_.size(); ++t) merge(tile_records_[t], uint64_t(pass_));
-  stats_.injections_per_pass.push_back(stats_.injections - before);
+  uint64_t merged = 0;
+  for (size_t t = 0; t < tile_records_.size(); ++t) merged += merge(tile_records_[t], uint64_t(pass_));
+  stats_.injections += merged;
+  stats_.injections_per_pass.push_back(merged);
   tile_records_.clear();
 }
 
-void Guide::merge(const std::vector<Injection>& recs, uint64_t salt) {
+uint64_t Guide::merge(const std::vector<Injection>& recs, uint64_t salt) {
+  uint64_t merged = 0;
   for (const Injection& r : recs) {
     if (r.cell < 0 || !(r.value > 0) || !std::isfinite(r.value)) continue;  // lit samples only (reference)
     VoxelAcc& a = acc_[r.cell];
@@ -340,8 +337,9 @@ void Guide::merge(const std::vector<Injection>& recs, uint64_t salt) {
       uint32_t j = rng.next() % (k + 1);
       if (j < 4) { a.rep[j] = r.y; a.rep_n[j] = r.ny; }
     }
-    ++stats_.injections;
+    ++merged;
   }
+  return merged;
 }
 
 void Guide::reference_injection(int pass) {
@@ -376,7 +374,7 @@ void Guide::reference_injection(int pass) {
       rows[y].push_back(Injection{grid_.voxel(sy.p), max_comp(D), sy.p, dot(sy.ng, bs.wi) < 0 ? sy.ng : -sy.ng});
     }
   });
-  for (size_t y = 0; y < rows.size(); ++y) merge(rows[y], uint64_t(pass));
+  for (size_t y = 0; y < rows.size(); ++y) stats_.injections += merge(rows[y], uint64_t(pass));
 }
 
 int Guide::populated_index(int64_t cell) const {

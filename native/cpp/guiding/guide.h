@@ -181,7 +181,7 @@ class Guide {
   void build_geometry_boxes(GuideCache* cache);
   void init_pixels();
   void reference_injection(int pass);
-  void merge(const std::vector<Injection>& recs, uint64_t salt);
+  uint64_t merge(const std::vector<Injection>& recs, uint64_t salt);  // returns the injections merged
   int populated_index(int64_t cell) const;
   float voxel_term(int pi, const Vec3& x, int64_t own, const Vec3* wi, BoxFaces* faces) const;
 
