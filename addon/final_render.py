@@ -62,6 +62,7 @@ def settings_dict(scene, props):
             "glossy_bounces": props.glossy_bounces, "transmission_bounces": props.transmission_bounces,
             "film_transparent": bool(scene.render.film_transparent), "seed": int(seed) & 0x7FFFFFFF,
             "sampling_pattern": props.sampling_pattern,
+            "russian_roulette": props.russian_roulette, "russian_roulette_depth": props.russian_roulette_depth,
             "filter_type": FILTERS[props.filter_type], "filter_width": float(props.filter_width),
             "guiding": bool(props.use_guiding), "guiding_resolution": props.guiding_resolution,
             "guiding_fit_to_primary": bool(props.guiding_fit_to_primary),

@@ -18,6 +18,10 @@ class VXPGRenderSettings(bpy.types.PropertyGroup):
          "Cycles): less noise per sample"),
         ('RANDOM', "Random", "Independent random numbers (for comparisons)")],
         description="Random number pattern of the path samples")
+    use_light_tree: BoolProperty(name="Light Tree", default=True,
+                                 description="Pick the light for each shadow ray by its power, distance and "
+                                 "orientation from the shading point (as Cycles): much less noise with many lights "
+                                 "or emissive meshes. Off: by power alone")
     use_animated_seed: BoolProperty(name="Animated Seed", description="Add the frame number to the seed",
                                     default=False)
     max_bounces: IntProperty(name="Total", description="Maximum number of bounces", default=12, min=0, max=1024)
@@ -27,6 +31,12 @@ class VXPGRenderSettings(bpy.types.PropertyGroup):
                                 min=0, max=1024)
     transmission_bounces: IntProperty(name="Transmission", description="Maximum number of transmission bounces",
                                       default=12, min=0, max=1024)
+    russian_roulette: EnumProperty(name="Russian Roulette", default='CYCLES', items=[
+        ('CYCLES', "Cycles", "Survive with probability sqrt(max throughput), as Cycles"),
+        ('THROUGHPUT', "Throughput", "Survive with probability max throughput (at most 0.95), as Mitsuba 3")],
+        description="How paths are ended early at random, without bias, where they carry little light")
+    russian_roulette_depth: IntProperty(name="Roulette From", default=2, min=0, max=1024,
+                                        description="First bounce at which Russian roulette may end a path")
     filter_type: EnumProperty(name="Filter Type", description="Pixel filter", default='BLACKMAN_HARRIS',
                               items=[('BOX', "Box", "Box filter"),
                                      ('BLACKMAN_HARRIS', "Blackman-Harris", "Blackman-Harris filter")])

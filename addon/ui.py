@@ -39,6 +39,7 @@ class RENDER_PT_vxpg_sampling(VXPGPanel, bpy.types.Panel):
         col.prop(p, "seed")
         col.prop(p, "use_animated_seed")
         col.prop(p, "sampling_pattern")
+        layout.prop(p, "use_light_tree")
 
 
 class RENDER_PT_vxpg_viewport(VXPGPanel, bpy.types.Panel):
@@ -101,6 +102,9 @@ class RENDER_PT_vxpg_light_paths(VXPGPanel, bpy.types.Panel):
         col.prop(p, "diffuse_bounces")
         col.prop(p, "glossy_bounces")
         col.prop(p, "transmission_bounces")
+        col = layout.column(align=True)
+        col.prop(p, "russian_roulette")
+        col.prop(p, "russian_roulette_depth")
 
 
 class RENDER_PT_vxpg_film(VXPGPanel, bpy.types.Panel):

@@ -345,8 +345,9 @@ def test_smooth_metal_mirror():
 # Lights
 # --------------------------------------------------------------------------------------------
 
-def make_scene(lights=(), world=None, triangles=None, emission_sampling="BOTH"):
+def make_scene(lights=(), world=None, triangles=None, emission_sampling="BOTH", light_tree=True):
     s = vx.Scene()
+    s.use_light_tree = light_tree
     for l in lights:
         s.add_light(l)
     if world is not None:
@@ -402,6 +403,23 @@ TWO_RECT = dict(type="RECT", L=(4.0, 4.0, 4.0), pos=tuple(P0 + 2.0 * unit([-0.6,
 TWO_SPHERE_C = P0 + 2.0 * unit([0.6, 0, 0.8])
 
 
+def triangle_grid(k=8, size=1.6, z=1.4, tilt=0.3):
+    """k x k small triangles on a tilted square above P0, each covering half a cell (no overlap)."""
+    tris = []
+    for i in range(k):
+        for j in range(k):
+            x0, y0 = -size / 2 + size * i / k, -size / 2 + size * j / k
+            h = size / k
+            q = [(x0, y0), (x0 + h, y0), (x0, y0 + h)]
+            tris.append([(x, y, z + tilt * x) for x, y in q])
+    return np.asarray(tris, np.float64)
+
+
+TRI_GRID = triangle_grid()
+TRI_GRID_C = TRI_GRID.reshape(-1, 3).mean(0)
+N_TREE = unit([0.4, -0.3, 1.0])
+
+
 def light_cases():
     sph_half = math.asin(0.3 / 2.0)
     return {
@@ -433,9 +451,15 @@ def light_cases():
                                       lambda: cone_grid(TRI.mean(0) - P0, max_angle(P0, TRI.mean(0) - P0, TRI))),
         "triangle_front_from_front": (lambda: make_scene(triangles=TRI, emission_sampling="FRONT"), P_TRI_FRONT,
                                       lambda: cone_grid(TRI.mean(0) - P_TRI_FRONT, max_angle(P_TRI_FRONT, TRI.mean(0) - P_TRI_FRONT, TRI))),
+        # 64 emissive triangles picked by the light tree from a point with a normal: the NEE
+        # direction density (tree selection x solid angle) against light_pdf from the same (p, n).
+        "triangle_grid_tree": (lambda: make_scene(triangles=TRI_GRID, emission_sampling="BOTH"), P0,
+                               lambda: cone_grid(TRI_GRID_C - P0, max_angle(P0, TRI_GRID_C - P0, TRI_GRID.reshape(-1, 3)),
+                                                 nz_fine=60, nphi=96), N_TREE),
         "world": (lambda: make_scene(world=(0.3, 0.4, 0.5)), P0, lambda: uniform_grid(48, 96, frame([0.2, 0.3, 1]), 4)),
         "two_lights": (
-            lambda: make_scene([dict(type="POINT", L=(1.0, 1.0, 1.0), pos=tuple(TWO_SPHERE_C), radius=0.4), TWO_RECT]), P0,
+            lambda: make_scene([dict(type="POINT", L=(1.0, 1.0, 1.0), pos=tuple(TWO_SPHERE_C), radius=0.4), TWO_RECT],
+                               light_tree=False), P0,
             lambda: Grid(edges(16, fine=[(math.cos(math.radians(60)), math.cos(math.radians(20)), 40)]),
                          edges(32, 0, 2 * np.pi, fine=[(0, 0.7, 30), (np.pi - 0.7, np.pi + 0.7, 40), (2 * np.pi - 0.7, 2 * np.pi, 30)]),
                          np.eye(3), 8, rule="midpoint")),
@@ -448,13 +472,14 @@ N_CHI2_CASES = len(BSDF_CASES) + len(LIGHT_CASES)
 
 @functools.lru_cache(maxsize=None)
 def light_run(name):
-    build, p, make_grid = LIGHT_CASES[name]
+    build, p, make_grid, *normal = LIGHT_CASES[name]
+    n = list(normal[0]) if normal else []  # the receiver normal the light tree weighs by
     scene = build()
     rng = np.random.default_rng(100 + list(LIGHT_CASES).index(name))
-    s = scene.sample_lights(list(p), f32(rng.random((N_SAMPLES, 3))))
+    s = scene.sample_lights(list(p), f32(rng.random((N_SAMPLES, 3))), n)
     grid = make_grid()
-    cells = grid.cell_integrals(lambda d: scene.light_pdf(list(p), f32(d)), refine=0 if grid.rule == "gauss" else 32)
-    return {"scene": scene, "p": p, "sample": s, "grid": grid, "pdf_cells": cells[..., 0]}
+    cells = grid.cell_integrals(lambda d: scene.light_pdf(list(p), f32(d), n), refine=0 if grid.rule == "gauss" else 32)
+    return {"scene": scene, "p": p, "n": n, "sample": s, "grid": grid, "pdf_cells": cells[..., 0]}
 
 
 @pytest.mark.parametrize("name", list(LIGHT_CASES))
@@ -484,7 +509,7 @@ def test_light_sample_pdf_matches_light_pdf(name):
     r = light_run(name)
     s = r["sample"]
     good = s["pdf"] > 0
-    lp = r["scene"].light_pdf(list(r["p"]), f32(s["wi"][good]))
+    lp = r["scene"].light_pdf(list(r["p"]), f32(s["wi"][good]), r["n"])
     close = np.isclose(lp, s["pdf"][good], rtol=2e-3)
     assert close.mean() > 0.999, f"{(~close).sum()} samples with pdf != light_pdf; e.g. {s['pdf'][good][~close][:5]} vs {lp[~close][:5]}"
 
@@ -509,13 +534,18 @@ def on_area(pos, n, au, av, ellipse=False):
     return f
 
 
-def on_triangle(q):
-    e1, e2 = TRI[1] - TRI[0], TRI[2] - TRI[0]
-    n = np.cross(e1, e2)
-    d = q - TRI[0]
-    b1 = np.cross(d, e2) @ n / (n @ n)
-    b2 = np.cross(e1, d) @ n / (n @ n)
-    return (np.abs(d @ unit(n)) < 1e-4) & (b1 >= -1e-4) & (b2 >= -1e-4) & (b1 + b2 <= 1 + 1e-4)
+def on_triangle_of(tri):
+    def f(q):
+        e1, e2 = tri[1] - tri[0], tri[2] - tri[0]
+        n = np.cross(e1, e2)
+        d = q - tri[0]
+        b1 = np.cross(d, e2) @ n / (n @ n)
+        b2 = np.cross(e1, d) @ n / (n @ n)
+        return (np.abs(d @ unit(n)) < 1e-4) & (b1 >= -1e-4) & (b2 >= -1e-4) & (b1 + b2 <= 1 + 1e-4)
+    return f
+
+
+on_triangle = on_triangle_of(TRI)
 
 
 def at_infinity(q_dist):
@@ -539,6 +569,7 @@ LIGHT_GEOMETRY = {
     "triangle_both_from_behind": {0: (TRI_L, on_triangle)},
     "triangle_front_from_front": {0: (TRI_L, on_triangle)},
     "world": {0: ((0.3, 0.4, 0.5), None)},
+    "triangle_grid_tree": {i: (TRI_L, on_triangle_of(TRI_GRID[i])) for i in range(len(TRI_GRID))},
     "two_lights": {0: ((1.0, 1.0, 1.0), on_sphere(TWO_SPHERE_C, 0.4)),
                    1: (TWO_RECT["L"], on_area(TWO_RECT["pos"], TWO_RECT["n"], TWO_RECT["axis_u"], TWO_RECT["axis_v"]))},
 }

@@ -120,6 +120,7 @@ def export_depsgraph(depsgraph, width, height, engine=None):
     report = ExportReport()
     motion = motion_matrices(engine, depsgraph, report)
     scn = core().Scene()
+    scn.use_light_tree = bool(depsgraph.scene.vxpg.use_light_tree)
     mats = materials.MaterialTable(scn, report)
     meshes = {}  # evaluated data pointer -> native mesh id (one prototype per mesh)
     n_lights = 0

@@ -189,6 +189,7 @@ class SceneSync:
 
     def _sync_lights(self, depsgraph):
         self.scn.clear_lights()
+        self.scn.use_light_tree = bool(depsgraph.scene.vxpg.use_light_tree)
 
         def on_light(obj, matrix):
             lights.export_light(self.scn, obj, matrix, self.report)

@@ -225,6 +225,13 @@ RenderSettings parse_settings(const nb::dict& d) {
       throw std::invalid_argument("sampling_pattern must be 'SOBOL_BURLEY' or 'RANDOM'");
     s.sampling_pattern = sp == "RANDOM" ? SamplingPattern::Random : SamplingPattern::SobolBurley;
   }
+  if (d.contains("russian_roulette")) {
+    std::string rr = nb::cast<std::string>(d["russian_roulette"]);
+    if (rr != "CYCLES" && rr != "THROUGHPUT")
+      throw std::invalid_argument("russian_roulette must be 'CYCLES' or 'THROUGHPUT'");
+    s.roulette = rr == "CYCLES" ? RouletteRule::Cycles : RouletteRule::Throughput;
+  }
+  s.roulette_depth = std::max(0, get_i(d, "russian_roulette_depth", s.roulette_depth));
   s.filter_type = get_i(d, "filter_type", 1);
   s.filter_width = get_f(d, "filter_width", 1.5f);
   GuideSettings& g = s.guide;
@@ -456,6 +463,10 @@ NB_MODULE(_core, m) {
   nb::class_<Scene>(m, "Scene")
       .def(nb::init<>())
       .def("set_dynamic", &Scene::set_dynamic)
+      .def_prop_rw("use_light_tree", &Scene::light_tree, &Scene::set_light_tree,
+                   "Pick finite lights by the light tree (True) or by power alone; set before commit()")
+      .def_prop_ro("light_tree_depth", [](const Scene& s) { return s.light_sampler().tree().depth(); })
+      .def_prop_ro("light_tree_nodes", [](const Scene& s) { return s.light_sampler().tree().size(); })
       .def_prop_ro("dynamic", &Scene::dynamic)
       .def("add_mesh",
            [](Scene& s, Arr<float> P, Arr<uint32_t> tri, nb::object N, nb::object Nc, nb::object uv, nb::object slot,
@@ -628,15 +639,16 @@ NB_MODULE(_core, m) {
         return std::vector<float>{a.x, a.y, a.z, b.x, b.y, b.z};
       })
       // Test hooks: light sampling as the integrator does it (selection pmf included).
-      .def("sample_lights", [](const Scene& s, std::vector<float> p, Arr<float> u) {
+      .def("sample_lights", [](const Scene& s, std::vector<float> p, Arr<float> u, std::vector<float> nrm) {
         size_t n = u.shape(0);
         std::vector<float> wi(3 * n), pdf(n), Le(3 * n), dist(n);
         std::vector<int32_t> delta(n), light(n);
         Vec3 P(p[0], p[1], p[2]);
+        const Vec3 N = nrm.size() == 3 ? Vec3(nrm[0], nrm[1], nrm[2]) : Vec3(0);
         for (size_t i = 0; i < n; ++i) {
           const float* uu = u.data() + 3 * i;
           float pmf = 0;
-          int li = s.light_sampler().sample(uu[0], &pmf);
+          int li = s.light_sampler().sample(uu[0], P, N, &pmf);
           LightSample ls;
           light[i] = li;
           if (li < 0 || !sample_light(s.lights()[li], P, Vec2{uu[1], uu[2]}, &ls)) continue;
@@ -650,12 +662,21 @@ NB_MODULE(_core, m) {
         d["Le"] = make_array<float>({n, 3}, Le); d["dist"] = make_array<float>({n}, dist);
         d["delta"] = make_array<int32_t>({n}, delta); d["light"] = make_array<int32_t>({n}, light);
         return d;
-      })
+      }, "p"_a, "u"_a, "n"_a = std::vector<float>())
+      // Selection probability of every light from (p, n) (n empty: no receiver cosine).
+      .def("light_selection_pmf", [](const Scene& s, std::vector<float> p, std::vector<float> nrm) {
+        const Vec3 P(p[0], p[1], p[2]);
+        const Vec3 N = nrm.size() == 3 ? Vec3(nrm[0], nrm[1], nrm[2]) : Vec3(0);
+        std::vector<float> out(s.lights().size());
+        for (size_t i = 0; i < out.size(); ++i) out[i] = s.light_sampler().pmf(P, N, int(i));
+        return make_array<float>({out.size()}, out);
+      }, "p"_a, "n"_a = std::vector<float>())
       // pdf with which NEE from p would have produced direction wi: the value MIS uses.
-      .def("light_pdf", [](const Scene& s, std::vector<float> p, Arr<float> wi) {
+      .def("light_pdf", [](const Scene& s, std::vector<float> p, Arr<float> wi, std::vector<float> nrm) {
         size_t n = wi.shape(0);
         std::vector<float> out(n, 0.0f);
         Vec3 P(p[0], p[1], p[2]);
+        const Vec3 N = nrm.size() == 3 ? Vec3(nrm[0], nrm[1], nrm[2]) : Vec3(0);
         const auto& L = s.lights();
         for (size_t i = 0; i < n; ++i) {
           Vec3 d(wi.data()[3 * i], wi.data()[3 * i + 1], wi.data()[3 * i + 2]);
@@ -665,18 +686,18 @@ NB_MODULE(_core, m) {
           float acc = 0;
           for (int li : s.analytic_lights()) {
             float t = intersect_light(L[li], P, d);
-            if (t < tg) acc += s.light_sampler().pmf(li) * light_pdf(L[li], P, d, t);
+            if (t < tg) acc += s.light_sampler().pmf(P, N, li) * light_pdf(L[li], P, d, t);
           }
           if (hit) {
             SurfacePoint sp = s.surface(h, d);
-            if (sp.light >= 0) acc += s.light_sampler().pmf(sp.light) * light_pdf(L[sp.light], P, d, h.t);
+            if (sp.light >= 0) acc += s.light_sampler().pmf(P, N, sp.light) * light_pdf(L[sp.light], P, d, h.t);
           } else {
-            for (int li : s.infinite_lights()) acc += s.light_sampler().pmf(li) * light_pdf(L[li], P, d, kInf);
+            for (int li : s.infinite_lights()) acc += s.light_sampler().pmf(P, N, li) * light_pdf(L[li], P, d, kInf);
           }
           out[i] = acc;
         }
         return make_array<float>({n}, out);
-      })
+      }, "p"_a, "wi"_a, "n"_a = std::vector<float>())
       // Radiance an escaped ray in direction wi (unit) sees: every infinite light, the world texture.
       .def("world_emitted", [](const Scene& s, Arr<float> wi) {
         size_t n = wi.shape(0);
@@ -691,7 +712,7 @@ NB_MODULE(_core, m) {
       })
       // Light selection probability of the world light (-1 without one: a black world).
       .def_prop_ro("world_light_pmf", [](const Scene& s) {
-        return s.world_light() >= 0 ? s.light_sampler().pmf(s.world_light()) : -1.0f;
+        return s.world_light() >= 0 ? s.light_sampler().pmf(Vec3(0), Vec3(0), s.world_light()) : -1.0f;
       });
 
   nb::class_<Renderer>(m, "Renderer")

@@ -15,7 +15,7 @@ PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 
   Color beta(1);
   bool prev_singular = true;  // camera rays count as singular: no MIS against NEE
   float prev_pdf = 0;
-  Vec3 prev_p = o;
+  Vec3 prev_p = o, prev_n(0);  // last real vertex and its shading normal (light-tree pmf)
   int bounce = 0, n_diffuse = 0, n_glossy = 0, n_transmission = 0;
   bool terminal = false;  // a bounce limit was reached: only emission at the next vertex
   Guide* guide = gc.guide;
@@ -37,7 +37,7 @@ PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 
   int transparent_hits = 0;
 
   auto mis_emitter = [&](int li, const Vec3& dir, float t) -> float {
-    return emit_scale * emitter_mis(scene, li, prev_p, dir, t + t_acc, prev_pdf, prev_singular);
+    return emit_scale * emitter_mis(scene, li, prev_p, prev_n, dir, t + t_acc, prev_pdf, prev_singular);
   };
 
   for (;;) {
@@ -93,12 +93,7 @@ PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 
     }
     if (bsdf.empty()) break;
 
-    // Russian roulette from bounce 2 on (Cycles: p = min(sqrt(max(throughput)), 1)).
-    if (bounce >= 2) {
-      float q = std::min(std::sqrt(std::max(0.0f, max_comp(beta))), 1.0f);
-      if (!(rng.uniform() < q)) break;
-      beta = beta / q;
-    }
+    if (!roulette_survives(s, bounce, beta, rng)) break;
 
     // Next-event estimation (at the vertex after a guided one it is part of D, weighted by w_b).
     Color nee = direct_light_nee(scene, sp_hit, bsdf, wo, rng);
@@ -175,6 +170,7 @@ PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 
     prev_singular = (bs.flags & kLobeSingular) != 0;
     prev_pdf = bs.pdf;
     prev_p = sp_hit.p;
+    prev_n = sp_hit.ns;
     t_acc = 0;
     passed_transparent = false;
     if (guide_here) {

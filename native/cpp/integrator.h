@@ -15,8 +15,15 @@ enum class SamplingPattern : uint8_t {
   Random,       // independent PCG32 numbers
 };
 
+enum class RouletteRule : uint8_t {
+  Cycles,      // survive with q = min(sqrt(max beta), 1): Cycles' rule, kept for parity tests
+  Throughput,  // survive with q = min(max beta, 0.95): Mitsuba 3's rule (no eta^2: opaque paths)
+};
+
 struct RenderSettings {
   SamplingPattern sampling_pattern = SamplingPattern::SobolBurley;
+  RouletteRule roulette = RouletteRule::Cycles;
+  int roulette_depth = 2;  // first bounce at which Russian roulette may end a path
   int max_bounces = 12, diffuse_bounces = 4, glossy_bounces = 4, transmission_bounces = 12;
   bool film_transparent = false;
   uint64_t seed = 0;
@@ -54,6 +61,17 @@ PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 
 // The PATH estimator (integrator_guided.cpp): BSDF / region-guide mixture at every vertex.
 PathResult trace_path_guided(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 d, float tmin, float tmax,
                              Rng& rng, PathAux* aux, const GuideContext& gc);
+
+// Russian roulette at a vertex of bounce `bounce`: false ends the path; a surviving path's
+// throughput is divided by its survival probability, so the estimate stays unbiased.
+inline bool roulette_survives(const RenderSettings& s, int bounce, Color& beta, Rng& rng) {
+  if (bounce < s.roulette_depth) return true;
+  const float m = std::max(0.0f, max_comp(beta));
+  const float q = s.roulette == RouletteRule::Cycles ? std::min(std::sqrt(m), 1.0f) : std::min(m, 0.95f);
+  if (!(rng.uniform() < q)) return false;
+  beta = beta / q;
+  return true;
+}
 
 // MIS weight of technique a against b; written as 1 / (1 + (b/a)^k) so extreme pdfs neither
 // underflow nor overflow.

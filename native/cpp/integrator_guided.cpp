@@ -71,7 +71,7 @@ PathResult trace_path_guided(const Scene& scene, const RenderSettings& s, Vec3 o
   Color beta(1);
   bool prev_singular = true;  // camera rays: no MIS against NEE
   float prev_pdf = 0;
-  Vec3 prev_p = o;
+  Vec3 prev_p = o, prev_n(0);  // last real vertex and its shading normal (light-tree pmf)
   MixVertex prev;  // the vertex the current ray left from
   PendingContinuation pend;
   union RecordSlot {  // uninitialised storage: no per-path clearing of kMaxRecorded records
@@ -95,7 +95,7 @@ PathResult trace_path_guided(const Scene& scene, const RenderSettings& s, Vec3 o
     float tt = t + t_acc;
     int64_t cell = prev.guided() ? light_cell(scene.lights()[li], prev_p + dir * tt, tt) : -1;
     if (aux && cell >= 0) ++aux->work.guide_evals;
-    return emitter_mis(scene, li, prev_p, dir, tt, prev.pdf(G, prev_pdf, dir, cell), false);
+    return emitter_mis(scene, li, prev_p, prev_n, dir, tt, prev.pdf(G, prev_pdf, dir, cell), false);
   };
 
   for (;;) {
@@ -167,12 +167,7 @@ PathResult trace_path_guided(const Scene& scene, const RenderSettings& s, Vec3 o
     }
     if (bsdf.empty()) break;
 
-    // Russian roulette from bounce 2 on (Cycles: p = min(sqrt(max(throughput)), 1)).
-    if (bounce >= 2) {
-      float q = std::min(std::sqrt(std::max(0.0f, max_comp(beta))), 1.0f);
-      if (!(rng.uniform() < q)) break;
-      beta = beta / q;
-    }
+    if (!roulette_survives(s, bounce, beta, rng)) break;
 
     // This vertex's mixture: guided only where its region has learned a table.
     MixVertex here;
@@ -264,6 +259,7 @@ PathResult trace_path_guided(const Scene& scene, const RenderSettings& s, Vec3 o
     prev_singular = (flags & kLobeSingular) != 0;
     prev_pdf = pend.p_bsdf;
     prev_p = sp_hit.p;
+    prev_n = sp_hit.ns;
     prev = here;
     t_acc = 0;
     o = offset_ray_origin(sp_hit.p, sp_hit.ng, wi);

@@ -236,29 +236,59 @@ Color infinite_emitted(const Light& l, const Vec3& d) {
   return Color(0);
 }
 
-void LightSampler::build(const std::vector<Light>& lights) {
+void LightSampler::build(const std::vector<Light>& lights, bool use_tree) {
+  entry_.clear();
   cdf_.clear();
   pmf_.assign(lights.size(), 0.0f);
-  double total = 0;
-  for (const Light& l : lights) total += std::max(0.0f, l.power);
-  if (!(total > 0)) return;
-  double acc = 0;
-  cdf_.resize(lights.size());
+  in_tree_.assign(lights.size(), 0);
+  p_tree_ = 0;
+  double total = 0, tree_power = 0;
+  std::vector<int> tree_ids;
   for (size_t i = 0; i < lights.size(); ++i) {
-    pmf_[i] = float(std::max(0.0f, lights[i].power) / total);
-    acc += std::max(0.0f, lights[i].power) / total;
-    cdf_[i] = float(acc);
+    const float w = lights[i].power;
+    if (!(w > 0)) continue;  // never picked
+    total += w;
+    if (use_tree && !lights[i].infinite()) {
+      tree_ids.push_back(int(i));
+      in_tree_[i] = 1;
+      tree_power += w;
+    } else {
+      entry_.push_back(int(i));
+    }
+  }
+  tree_.build(lights, tree_ids);
+  if (!(total > 0)) return;
+  if (!tree_ids.empty()) entry_.push_back(-1);
+  double acc = 0;
+  for (int e : entry_) {
+    const double p = (e < 0 ? tree_power : lights[e].power) / total;
+    if (e < 0) p_tree_ = float(p);
+    else pmf_[e] = float(p);
+    acc += p;
+    cdf_.push_back(float(acc));
   }
   cdf_.back() = 1.0f;
 }
 
-int LightSampler::sample(float u, float* pmf) const {
+int LightSampler::sample(float u, const Vec3& p, const Vec3& n, float* pmf) const {
   if (cdf_.empty()) return -1;
-  int i = int(std::upper_bound(cdf_.begin(), cdf_.end(), u) - cdf_.begin());
-  if (i >= int(cdf_.size())) i = int(cdf_.size()) - 1;
-  while (pmf_[i] == 0 && i > 0) --i;  // never return a zero-probability light
-  *pmf = pmf_[i];
-  return pmf_[i] > 0 ? i : -1;
+  int k = int(std::upper_bound(cdf_.begin(), cdf_.end(), u) - cdf_.begin());
+  k = std::min(k, int(cdf_.size()) - 1);
+  if (entry_[k] >= 0) {
+    *pmf = pmf_[entry_[k]];
+    return entry_[k];
+  }
+  const float lo = k > 0 ? cdf_[k - 1] : 0.0f, width = cdf_[k] - lo;
+  const float ut = width > 0 ? std::clamp((u - lo) / width, 0.0f, 0x1.fffffep-1f) : 0.0f;
+  float tp = 0;
+  const int li = tree_.sample(ut, p, n, &tp);
+  *pmf = p_tree_ * tp;
+  return li >= 0 && *pmf > 0 ? li : -1;
+}
+
+float LightSampler::pmf(const Vec3& p, const Vec3& n, int i) const {
+  if (i < 0 || i >= int(pmf_.size())) return 0;
+  return in_tree_[i] ? p_tree_ * tree_.pmf(p, n, i) : pmf_[i];
 }
 
 }  // namespace vxpg

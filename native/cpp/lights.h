@@ -4,6 +4,7 @@
 #pragma once
 #include <vector>
 #include "envmap.h"
+#include "light_tree.h"
 #include "math.h"
 #include "sampling.h"
 
@@ -55,16 +56,26 @@ float intersect_light(const Light& l, const Vec3& o, const Vec3& d);
 Color infinite_emitted(const Light& l, const Vec3& d);
 float spot_attenuation(const Light& l, const Vec3& dir_from_light);
 
-// Discrete distribution over lights by power (pbrt's PowerLightSampler).
+// Light selection for NEE. Infinite lights (world, sun) are picked by power; the finite ones
+// either by a light tree (light_tree.h: power, distance and orientation seen from the shading
+// point, Cycles' default) or, with the tree off, by power alone (pbrt's PowerLightSampler).
+// (p, n) is the shading point and its normal; n = 0 drops the receiver cosine.
 class LightSampler {
  public:
-  void build(const std::vector<Light>& lights);
-  int sample(float u, float* pmf) const;
-  float pmf(int i) const { return (i >= 0 && i < int(pmf_.size())) ? pmf_[i] : 0; }
+  void build(const std::vector<Light>& lights, bool use_tree);
+  int sample(float u, const Vec3& p, const Vec3& n, float* pmf) const;
+  float pmf(const Vec3& p, const Vec3& n, int i) const;
   bool empty() const { return cdf_.empty(); }
+  const LightTree& tree() const { return tree_; }
 
  private:
-  std::vector<float> cdf_, pmf_;
+  // Power distribution over entries: lights outside the tree, and the tree itself as one entry.
+  std::vector<int> entry_;  // light index, or -1 for the tree
+  std::vector<float> cdf_;
+  std::vector<float> pmf_;  // per light: its entry's probability (lights outside the tree)
+  std::vector<uint8_t> in_tree_;
+  float p_tree_ = 0;
+  LightTree tree_;
 };
 
 }  // namespace vxpg

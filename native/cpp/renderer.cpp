@@ -4,6 +4,10 @@
 #include <ctime>
 #include <stdexcept>
 #include <thread>
+#if defined(__SSE2__)
+#include <pmmintrin.h>
+#include <xmmintrin.h>
+#endif
 
 namespace vxpg {
 
@@ -69,6 +73,16 @@ Renderer::Renderer(std::shared_ptr<Scene> scene, const RenderSettings& settings,
       trial_ = std::make_unique<GuidingTrial>(c.width, c.height, g.adaptive_warmup, g.adaptive_passes, q, rc);
     }
   }
+}
+
+// Render threads flush denormals to zero (FTZ/DAZ, as Cycles' render threads): throughput and
+// pdf products deep in a path can underflow into the slow denormal range for no visible gain.
+// The flags are per thread and these threads end with their pass, so nothing else is affected.
+static void flush_denormals() {
+#if defined(__SSE2__)
+  _MM_SET_FLUSH_ZERO_MODE(_MM_FLUSH_ZERO_ON);
+  _MM_SET_DENORMALS_ZERO_MODE(_MM_DENORMALS_ZERO_ON);
+#endif
 }
 
 Color superpixel_color(const Guide& g, size_t pixel) {
@@ -193,6 +207,7 @@ RenderStats Renderer::render(int samples, double time_limit, int threads, const 
     pool.reserve(nthreads);
     for (int t = 0; t < nthreads; ++t) {
       pool.emplace_back([&, t] {
+        flush_denormals();
         for (int tile; !stopped() && (tile = next.fetch_add(1)) < ntiles;) {
           render_tile(pass, tile, guided, &tally[t]);
           tile_done[tile].store(true, std::memory_order_release);

@@ -465,7 +465,7 @@ void Scene::build_lights() {
       analytic_.push_back(int(i));
     if (l.infinite()) infinite_.push_back(int(i));
   }
-  sampler_.build(lights_);
+  sampler_.build(lights_, light_tree_);
 }
 
 bool Scene::intersect(const Vec3& o, const Vec3& d, float tmin, float tmax, Hit* h) const {

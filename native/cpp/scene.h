@@ -75,6 +75,9 @@ class Scene {
   Scene& operator=(const Scene&) = delete;
 
   void set_dynamic(bool d);
+  // Finite lights picked by the light tree (default) or by power alone (light_tree.h).
+  void set_light_tree(bool on) { check_editable(); if (on != light_tree_) lights_dirty_ = true; light_tree_ = on; }
+  bool light_tree() const { return light_tree_; }
   bool dynamic() const { return dynamic_; }
   int add_mesh(Mesh&& m);
   // Dynamic scenes only: replace a mesh's data (its instances keep referring to it), free one, or
@@ -163,6 +166,7 @@ class Scene {
   bool committed_ = false;
   bool dynamic_ = false;
   bool top_dirty_ = true, lights_dirty_ = true;
+  bool light_tree_ = true;
   uint64_t geometry_version_ = 0;
 };
 

@@ -78,10 +78,11 @@ inline void surface_bsdf(const Scene& scene, const SurfacePoint& sp, const Vec3&
 }
 
 // MIS weight of emission from light `li` reached by a BSDF ray from p (pdf bsdf_pdf).
-inline float emitter_mis(const Scene& scene, int li, const Vec3& p, const Vec3& d, float t, float bsdf_pdf,
-                         bool singular) {
+// (p, n: the vertex the ray left and its shading normal, as NEE there saw them.)
+inline float emitter_mis(const Scene& scene, int li, const Vec3& p, const Vec3& n, const Vec3& d, float t,
+                         float bsdf_pdf, bool singular) {
   if (singular || li < 0) return 1.0f;
-  float lp = scene.light_sampler().pmf(li) * light_pdf(scene.lights()[li], p, d, t);
+  float lp = scene.light_sampler().pmf(p, n, li) * light_pdf(scene.lights()[li], p, d, t);
   return power_heuristic(bsdf_pdf, lp);
 }
 
@@ -181,7 +182,7 @@ inline Color direct_light_nee(const Scene& scene, const SurfacePoint& sp, const 
   Vec2 u2 = rng.uniform2();
   if (ls_sampler.empty() || !bsdf.has_non_singular()) return Color(0);
   float pmf;
-  int li = ls_sampler.sample(u_light, &pmf);
+  int li = ls_sampler.sample(u_light, sp.p, sp.ns, &pmf);
   LightSample ls;
   if (li < 0 || !sample_light(scene.lights()[li], sp.p, u2, &ls)) return Color(0);
   float bpdf;
@@ -216,7 +217,7 @@ inline Color direct_light_mis(const Scene& scene, const SurfacePoint& sp, const 
   Color Le(0), T(1);
   float t_acc = 0;
   for (int i = 0; i <= kMaxTransparentHits; ++i) {
-    auto w = [&](int li, float t) { return emitter_mis(scene, li, sp.p, bs.wi, t + t_acc, bs.pdf, singular); };
+    auto w = [&](int li, float t) { return emitter_mis(scene, li, sp.p, sp.ns, bs.wi, t + t_acc, bs.pdf, singular); };
     Hit h;
     bool hit = scene.intersect(o, bs.wi, 0, kInf, &h);
     Le += T * emission_along_ray(scene, o, bs.wi, 0, hit ? h.t : kInf, false, true, w);
