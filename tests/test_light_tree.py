@@ -19,40 +19,11 @@ from addon.final_render import settings_dict
 from helpers import msb
 
 W, H = 64, 48
-N_TRIS = 240
+N_TRIS = msb.MANY_LIGHTS_TRIANGLES
 
 
 def build_many_lights():
-    """A room-sized floor and back wall lit by N_TRIS small emissive triangles in three meshes
-    (front-, back-, two-sided emission), scattered over a 6 x 6 x 2 m volume with random
-    orientations and strengths, plus a point, a sphere, a spot and an area lamp."""
-    scene = msb.reset()
-    rng = np.random.default_rng(12)
-    msb.quad("Floor", (-4, -4, 0), (4, -4, 0), (4, 4, 0), (-4, 4, 0), msb.material("Grey", color=(0.6, 0.6, 0.6)))
-    msb.quad("Wall", (-4, 4, 0), (4, 4, 0), (4, 4, 4), (-4, 4, 4), msb.material("Wall", color=(0.5, 0.55, 0.6)))
-    kinds = [("emission_front", "Front"), ("emission", "Both"), ("emission_back", "Back")]
-    for k, (kind, label) in enumerate(kinds):
-        verts, faces = [], []
-        for t in range(N_TRIS // len(kinds)):
-            c = rng.uniform([-3, -3, 0.6], [3, 3, 2.6])
-            e1, e2 = rng.normal(size=3), rng.normal(size=3)
-            s = rng.uniform(0.03, 0.12)
-            base = len(verts)
-            verts += [tuple(c), tuple(c + s * e1), tuple(c + s * e2)]
-            faces.append((base, base + 1, base + 2))
-        color = [(1.0, 0.4, 0.2), (0.3, 1.0, 0.4), (0.3, 0.5, 1.0)][k]
-        mat = msb.material(f"Emit{label}", "emission_front", color=color, strength=float(rng.uniform(20, 60)))
-        if kind == "emission":
-            _all_emission(mat)
-        elif kind == "emission_back":
-            _back_emission(mat)
-        msb.mesh_object(f"Emitters{label}", verts, faces, mat)
-    msb.light("Point", 'POINT', (2.5, -2.0, 1.5), energy=40.0, shadow_soft_size=0.0)
-    msb.light("Sphere", 'POINT', (-2.5, 1.0, 2.0), energy=60.0, shadow_soft_size=0.2)
-    msb.light("Spot", 'SPOT', (0.0, -3.0, 3.0), rot=(math.radians(40), 0, 0), energy=300.0,
-              spot_size=math.radians(40), spot_blend=0.3, shadow_soft_size=0.05)
-    msb.light("Area", 'AREA', (1.5, 2.0, 3.0), rot=(math.radians(20), 0, 0), energy=80.0, size=0.6)
-    msb.camera((0.0, -7.5, 3.0), (0.0, 0.5, 1.0), lens=28)
+    scene = msb.many_lights_scene()
     scene.render.resolution_x, scene.render.resolution_y = W, H
     p = scene.vxpg
     p.use_guiding = False
@@ -60,24 +31,6 @@ def build_many_lights():
     p.filter_type = 'BOX'
     p.filter_width = 1.0
     return scene
-
-
-def _all_emission(mat):
-    """Emission on both sides: drop the Backfacing mix of msb's one-sided emitter."""
-    nt = mat.node_tree
-    em = next(n for n in nt.nodes if n.bl_idname == "ShaderNodeEmission")
-    out = next(n for n in nt.nodes if n.bl_idname == "ShaderNodeOutputMaterial")
-    nt.links.new(em.outputs[0], out.inputs["Surface"])
-
-
-def _back_emission(mat):
-    """Emission on the back side only: swap the mix inputs."""
-    nt = mat.node_tree
-    mix = next(n for n in nt.nodes if n.bl_idname == "ShaderNodeMixShader")
-    em = next(n for n in nt.nodes if n.bl_idname == "ShaderNodeEmission")
-    black = next(n for n in nt.nodes if n.bl_idname == "ShaderNodeBsdfDiffuse")
-    nt.links.new(black.outputs[0], mix.inputs[1])
-    nt.links.new(em.outputs[0], mix.inputs[2])
 
 
 @functools.lru_cache(maxsize=None)

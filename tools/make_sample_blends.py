@@ -432,8 +432,75 @@ def interior():
     save(scene, "interior", samples=64, max_bounces=8)
 
 
+MANY_LIGHTS_TRIANGLES = 240
+
+
+def many_lights_scene():
+    """A floor and back wall lit by MANY_LIGHTS_TRIANGLES small emissive triangles in three meshes
+    (front-, back-, two-sided emission), scattered over a 6 x 6 x 2 m volume with random
+    orientations and strengths, plus a point, a sphere, a spot and an area lamp."""
+    scene = reset()
+    import numpy as np  # only this generated scene needs it
+    rng = np.random.default_rng(12)
+    quad("Floor", (-4, -4, 0), (4, -4, 0), (4, 4, 0), (-4, 4, 0), material("Grey", color=(0.6, 0.6, 0.6)))
+    quad("Wall", (-4, 4, 0), (4, 4, 0), (4, 4, 4), (-4, 4, 4), material("Wall", color=(0.5, 0.55, 0.6)))
+    kinds = [("emission_front", "Front"), ("emission", "Both"), ("emission_back", "Back")]
+    for k, (kind, label) in enumerate(kinds):
+        verts, faces = [], []
+        for t in range(MANY_LIGHTS_TRIANGLES // len(kinds)):
+            c = rng.uniform([-3, -3, 0.6], [3, 3, 2.6])
+            e1, e2 = rng.normal(size=3), rng.normal(size=3)
+            s = rng.uniform(0.03, 0.12)
+            base = len(verts)
+            verts += [tuple(c), tuple(c + s * e1), tuple(c + s * e2)]
+            faces.append((base, base + 1, base + 2))
+        color = [(1.0, 0.4, 0.2), (0.3, 1.0, 0.4), (0.3, 0.5, 1.0)][k]
+        mat = material(f"Emit{label}", "emission_front", color=color, strength=float(rng.uniform(20, 60)))
+        if kind == "emission":
+            _all_emission(mat)
+        elif kind == "emission_back":
+            _back_emission(mat)
+        mesh_object(f"Emitters{label}", verts, faces, mat)
+    light("Point", 'POINT', (2.5, -2.0, 1.5), energy=40.0, shadow_soft_size=0.0)
+    light("Sphere", 'POINT', (-2.5, 1.0, 2.0), energy=60.0, shadow_soft_size=0.2)
+    light("Spot", 'SPOT', (0.0, -3.0, 3.0), rot=(math.radians(40), 0, 0), energy=300.0,
+          spot_size=math.radians(40), spot_blend=0.3, shadow_soft_size=0.05)
+    light("Area", 'AREA', (1.5, 2.0, 3.0), rot=(math.radians(20), 0, 0), energy=80.0, size=0.6)
+    camera((0.0, -7.5, 3.0), (0.0, 0.5, 1.0), lens=28)
+    return scene
+
+
+def _all_emission(mat):
+    """Emission on both sides: drop the Backfacing mix of the one-sided emitter."""
+    nt = mat.node_tree
+    em = next(n for n in nt.nodes if n.bl_idname == "ShaderNodeEmission")
+    out = next(n for n in nt.nodes if n.bl_idname == "ShaderNodeOutputMaterial")
+    nt.links.new(em.outputs[0], out.inputs["Surface"])
+
+
+def _back_emission(mat):
+    """Emission on the back side only: swap the mix inputs."""
+    nt = mat.node_tree
+    mix = next(n for n in nt.nodes if n.bl_idname == "ShaderNodeMixShader")
+    em = next(n for n in nt.nodes if n.bl_idname == "ShaderNodeEmission")
+    black = next(n for n in nt.nodes if n.bl_idname == "ShaderNodeBsdfDiffuse")
+    nt.links.new(black.outputs[0], mix.inputs[1])
+    nt.links.new(em.outputs[0], mix.inputs[2])
+
+
+def many_lights():
+    """Not a shipped sample: the many-light scene of tests/test_light_tree.py and the light-tree
+    benchmark (`--out DIR many_lights`)."""
+    scene = many_lights_scene()
+    scene.render.resolution_x, scene.render.resolution_y = 256, 256
+    save(scene, "many_lights", samples=64, max_bounces=8)
+
+
 SCENES = {"cornell_box": cornell_box, "door_ajar": door_ajar, "glossy_spheres": glossy_spheres,
           "instances": instances, "studio": studio, "interior": interior}
+
+
+EXTRA_SCENES = {"many_lights": many_lights}  # generated on request only
 
 
 def script_args(argv):
@@ -449,7 +516,7 @@ def main(argv):
         if len(argv) < 2:
             raise SystemExit("error: --out needs a directory")
         OUT, argv = os.path.abspath(argv[1]), argv[2:]
-    unknown = [a for a in argv if a not in SCENES]
+    unknown = [a for a in argv if a not in SCENES and a not in EXTRA_SCENES]
     if unknown:
         raise SystemExit(f"error: unknown sample scene(s) {unknown}; choose from {sorted(SCENES)}")
     os.makedirs(OUT, exist_ok=True)
@@ -459,7 +526,7 @@ def main(argv):
         import addon
         addon.register()
     for name in (argv or list(SCENES)):
-        SCENES[name]()
+        {**SCENES, **EXTRA_SCENES}[name]()
     if addon is not None:
         addon.unregister()  # Blender 4.5's bpy module hangs at exit otherwise
     if not bpy.app.binary_path:
