@@ -20,8 +20,8 @@ NCORES = os.cpu_count() or 1
 RES = (256, 256)
 BASE = ["filter_type=BOX", "filter_width=1.0", "use_guiding=0"]
 RULES = {
-    "Cycles, from bounce 2 (default)": ["russian_roulette=CYCLES", "russian_roulette_depth=2"],
-    "Cycles, from bounce 4": ["russian_roulette=CYCLES", "russian_roulette_depth=4"],
+    "Cycles, from bounce 2 (Cycles-like, the old default)": ["russian_roulette=CYCLES", "russian_roulette_depth=2"],
+    "Cycles, from bounce 4 (default)": ["russian_roulette=CYCLES", "russian_roulette_depth=4"],
     "Throughput (Mitsuba), from bounce 2": ["russian_roulette=THROUGHPUT", "russian_roulette_depth=2"],
     "Throughput (Mitsuba), from bounce 5": ["russian_roulette=THROUGHPUT", "russian_roulette_depth=5"],
     "off": ["russian_roulette_depth=1024"],
@@ -69,7 +69,7 @@ def main():
           f"{'/'.join(f'{x:.2f}' for x in info['load'])}; {(time.time() - t0) / 60:.1f} min. Unguided VXPG, 256², 8 "
           f"bounces, box filter 1 px, {args.budget:g} CPU-s per render (wall limit = budget / cores), seeds 1 and 2 "
           "interleaved; relMSE against a roulette-off reference. Lower relMSE x CPU-s is better; the last column is "
-          "relative to Cycles' rule. Rerun: `build/venv313/bin/python bench/bench_roulette.py`.\n",
+          "relative to Cycles' rule from bounce 2. Rerun: `build/venv313/bin/python bench/bench_roulette.py`.\n",
           md_table(["scene", "rule", "spp/CPU-s", "relMSE", "relMSE x CPU-s", "vs Cycles' rule"], rows), ""]
     with open(os.path.join(RESULTS, "roulette.md"), "w") as f:
         f.write("\n".join(md))
