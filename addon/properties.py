@@ -35,7 +35,7 @@ class VXPGRenderSettings(bpy.types.PropertyGroup):
         ('CYCLES', "Cycles", "Survive with probability sqrt(max throughput), as Cycles"),
         ('THROUGHPUT', "Throughput", "Survive with probability max throughput (at most 0.95), as Mitsuba 3")],
         description="How paths are ended early at random, without bias, where they carry little light")
-    russian_roulette_depth: IntProperty(name="Roulette From", default=4, min=0, max=1024,
+    russian_roulette_depth: IntProperty(name="Roulette From", default=2, min=0, max=1024,
                                         description="First bounce at which Russian roulette may end a path")
     filter_type: EnumProperty(name="Filter Type", description="Pixel filter", default='BLACKMAN_HARRIS',
                               items=[('BOX', "Box", "Box filter"),

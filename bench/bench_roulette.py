@@ -20,8 +20,8 @@ NCORES = os.cpu_count() or 1
 RES = (256, 256)
 BASE = ["filter_type=BOX", "filter_width=1.0", "use_guiding=0"]
 RULES = {
-    "Cycles, from bounce 2 (Cycles-like, the old default)": ["russian_roulette=CYCLES", "russian_roulette_depth=2"],
-    "Cycles, from bounce 4 (default)": ["russian_roulette=CYCLES", "russian_roulette_depth=4"],
+    "Cycles, from bounce 2 (default)": ["russian_roulette=CYCLES", "russian_roulette_depth=2"],
+    "Cycles, from bounce 4": ["russian_roulette=CYCLES", "russian_roulette_depth=4"],
     "Throughput (Mitsuba), from bounce 2": ["russian_roulette=THROUGHPUT", "russian_roulette_depth=2"],
     "Throughput (Mitsuba), from bounce 5": ["russian_roulette=THROUGHPUT", "russian_roulette_depth=5"],
     "off": ["russian_roulette_depth=1024"],

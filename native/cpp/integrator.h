@@ -23,7 +23,7 @@ enum class RouletteRule : uint8_t {
 struct RenderSettings {
   SamplingPattern sampling_pattern = SamplingPattern::SobolBurley;
   RouletteRule roulette = RouletteRule::Cycles;
-  int roulette_depth = 4;  // first bounce at which Russian roulette may end a path (bench_roulette.py)
+  int roulette_depth = 2;  // first bounce at which Russian roulette may end a path (docs/light-sampling.md)
   int max_bounces = 12, diffuse_bounces = 4, glossy_bounces = 4, transmission_bounces = 12;
   bool film_transparent = false;
   uint64_t seed = 0;
