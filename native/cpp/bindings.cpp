@@ -211,6 +211,13 @@ Camera parse_camera(const nb::dict& d) {
   return c;
 }
 
+// Receiver normal of the light-sampling test hooks: empty means none (no receiver cosine).
+Vec3 hook_normal(const std::vector<float>& n) {
+  if (n.empty()) return Vec3(0);
+  if (n.size() != 3) throw std::invalid_argument("n must be empty or 3 numbers");
+  return Vec3(n[0], n[1], n[2]);
+}
+
 RenderSettings parse_settings(const nb::dict& d) {
   RenderSettings s;
   s.max_bounces = get_i(d, "max_bounces", s.max_bounces);
@@ -644,7 +651,7 @@ NB_MODULE(_core, m) {
         std::vector<float> wi(3 * n), pdf(n), Le(3 * n), dist(n);
         std::vector<int32_t> delta(n), light(n);
         Vec3 P(p[0], p[1], p[2]);
-        const Vec3 N = nrm.size() == 3 ? Vec3(nrm[0], nrm[1], nrm[2]) : Vec3(0);
+        const Vec3 N = hook_normal(nrm);
         for (size_t i = 0; i < n; ++i) {
           const float* uu = u.data() + 3 * i;
           float pmf = 0;
@@ -666,7 +673,7 @@ NB_MODULE(_core, m) {
       // Selection probability of every light from (p, n) (n empty: no receiver cosine).
       .def("light_selection_pmf", [](const Scene& s, std::vector<float> p, std::vector<float> nrm) {
         const Vec3 P(p[0], p[1], p[2]);
-        const Vec3 N = nrm.size() == 3 ? Vec3(nrm[0], nrm[1], nrm[2]) : Vec3(0);
+        const Vec3 N = hook_normal(nrm);
         std::vector<float> out(s.lights().size());
         for (size_t i = 0; i < out.size(); ++i) out[i] = s.light_sampler().pmf(P, N, int(i));
         return make_array<float>({out.size()}, out);
@@ -676,7 +683,7 @@ NB_MODULE(_core, m) {
         size_t n = wi.shape(0);
         std::vector<float> out(n, 0.0f);
         Vec3 P(p[0], p[1], p[2]);
-        const Vec3 N = nrm.size() == 3 ? Vec3(nrm[0], nrm[1], nrm[2]) : Vec3(0);
+        const Vec3 N = hook_normal(nrm);
         const auto& L = s.lights();
         for (size_t i = 0; i < n; ++i) {
           Vec3 d(wi.data()[3 * i], wi.data()[3 * i + 1], wi.data()[3 * i + 2]);

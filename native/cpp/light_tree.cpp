@@ -9,8 +9,6 @@ namespace vxpg {
 
 namespace {
 
-constexpr float kOneMinusEps = 0x1.fffffep-1f;
-
 // cos(max(0, a - b)) from the cosines and sines of angles a, b in [0, pi].
 inline float cos_sub_clamped(float cos_a, float sin_a, float cos_b, float sin_b) {
   return cos_a > cos_b ? 1.0f : cos_a * cos_b + sin_a * sin_b;
@@ -262,11 +260,11 @@ int LightTree::sample(float u, const Vec3& p, const Vec3& n, float* pmf) const {
     if (!(ia + ib > 0)) return -1;
     const float pa = ia / (ia + ib);
     if (u < pa) {
-      u = std::min(u / pa, kOneMinusEps);
+      u = std::min(u / pa, kOneMinusEpsilon);
       pm *= pa;
       i = i + 1;
     } else {
-      u = std::min((u - pa) / (1 - pa), kOneMinusEps);
+      u = std::min((u - pa) / (1 - pa), kOneMinusEpsilon);
       pm *= 1 - pa;
       i = nodes_[i].second;
     }

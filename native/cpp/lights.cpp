@@ -279,7 +279,7 @@ int LightSampler::sample(float u, const Vec3& p, const Vec3& n, float* pmf) cons
     return entry_[k];
   }
   const float lo = k > 0 ? cdf_[k - 1] : 0.0f, width = cdf_[k] - lo;
-  const float ut = width > 0 ? std::clamp((u - lo) / width, 0.0f, 0x1.fffffep-1f) : 0.0f;
+  const float ut = width > 0 ? std::clamp((u - lo) / width, 0.0f, kOneMinusEpsilon) : 0.0f;
   float tp = 0;
   const int li = tree_.sample(ut, p, n, &tp);
   *pmf = p_tree_ * tp;

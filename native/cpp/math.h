@@ -9,6 +9,7 @@ namespace vxpg {
 constexpr float kPi = 3.14159265358979323846f;
 constexpr float kInvPi = 0.31830988618379067154f;
 constexpr float kInf = 1e30f;
+constexpr float kOneMinusEpsilon = 0x1.fffffep-1f;  // largest float below 1: keeps a rescaled u in [0, 1)
 
 struct Vec3 {
   float x = 0, y = 0, z = 0;
