@@ -17,7 +17,7 @@ import time
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from common import RESULTS, ROOT, bounce_sets, machine, md_table, read_combined, rel_mse, run_cli  # noqa: E402
+from common import ROOT, bounce_sets, machine, md_table, read_combined, rel_mse, run_cli, write_report  # noqa: E402
 
 SCENES = ["cornell_box", "door_ajar", "many_lights"]
 VARIANTS = {"VXPG": ("VXPG", []), "VXPG, light tree off": ("VXPG", ["use_light_tree=0"]), "Cycles": ("CYCLES", [])}
@@ -80,9 +80,7 @@ def main():
                     "VXPG / Cycles at equal spp", "tree / no tree", "CPU-s VXPG / no tree / Cycles",
                     "relMSE x CPU-s, VXPG / Cycles", "reference relMSE"], rows), ""]
     stem = "noise_per_sample" + (f"_{args.label}" if args.label else "")
-    with open(os.path.join(RESULTS, stem + ".md"), "w") as f:
-        f.write("\n".join(md))
-    print("\n".join(md))
+    write_report(stem, md)
 
 
 if __name__ == "__main__":

@@ -14,7 +14,7 @@ import time
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from common import RESULTS, ROOT, bounce_sets, machine, md_table, read_combined, rel_mse, run_cli  # noqa: E402
+from common import ROOT, bounce_sets, machine, md_table, read_combined, rel_mse, run_cli, write_report  # noqa: E402
 
 NCORES = os.cpu_count() or 1
 RES = (256, 256)
@@ -71,9 +71,7 @@ def main():
           "interleaved; relMSE against a roulette-off reference. Lower relMSE x CPU-s is better; the last column is "
           "relative to Cycles' rule from bounce 2. Rerun: `build/venv313/bin/python bench/bench_roulette.py`.\n",
           md_table(["scene", "rule", "spp/CPU-s", "relMSE", "relMSE x CPU-s", "vs Cycles' rule"], rows), ""]
-    with open(os.path.join(RESULTS, "roulette.md"), "w") as f:
-        f.write("\n".join(md))
-    print("\n".join(md))
+    write_report("roulette", md)
 
 
 if __name__ == "__main__":

@@ -13,7 +13,7 @@ import time
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from common import RESULTS, ROOT, bounce_sets, machine, md_table, run_cli  # noqa: E402
+from common import ROOT, bounce_sets, machine, md_table, run_cli, write_report  # noqa: E402
 
 NCORES = os.cpu_count() or 1
 
@@ -46,9 +46,7 @@ def main():
           "(export excluded). Rerun: `build/venv313/bin/python bench/bench_threads.py`.\n",
           md_table(["scene", "spp", "wall s, 1 thread", f"wall s, {NCORES} threads", "speed-up", "efficiency"], rows),
           ""]
-    with open(os.path.join(RESULTS, "threads.md"), "w") as f:
-        f.write("\n".join(md))
-    print("\n".join(md))
+    write_report("threads", md)
 
 
 if __name__ == "__main__":

@@ -11,7 +11,7 @@ import sys
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from common import RESULTS, md_table  # noqa: E402
+from common import RESULTS, md_table, write_report  # noqa: E402
 
 SCENES = {"door_ajar": "guiding.json", "interior": "guiding_interior.json", "studio": "guiding_studio.json",
           "cornell_box": "guiding_cornell_box.json", "glossy_spheres": "guiding_glossy_spheres.json"}
@@ -36,9 +36,7 @@ def main():
           "Rerun: `bench/bench_guiding.py --scene S` per scene, then `bench/summarize_guiding.py`.\n",
           md_table(["scene", "CPU-s", "unguided relMSE x CPU-s"] + [m for m in methods if m != "VXPG unguided"], rows),
           ""]
-    with open(os.path.join(RESULTS, "guiding_summary.md"), "w") as f:
-        f.write("\n".join(md))
-    print("\n".join(md))
+    write_report("guiding_summary", md)
 
 
 if __name__ == "__main__":
