@@ -3,7 +3,7 @@ import os
 import threading
 import time
 
-from . import passes
+from . import denoise, passes
 from .export import export_depsgraph
 from .native import core
 
@@ -103,6 +103,26 @@ class FinalRender:
         self.scene = depsgraph.scene
         self.props = self.scene.vxpg
         self.view_layer = depsgraph.view_layer_eval
+        self.warnings = []  # warnings of the render itself (the export's are in its report)
+
+    def _denoise(self, native_passes):
+        """Replace Combined by its denoised image, keeping the raw one as Noisy Image; returns the
+        seconds taken, or None (with a warning, the noisy image kept) when denoising failed."""
+        props = self.props
+        noisy = native_passes["Combined"]
+        native_passes["Noisy Image"] = noisy
+        self.engine.update_stats("", "Denoising")
+        t = time.perf_counter()
+        try:
+            native_passes["Combined"] = denoise.denoise_passes(
+                native_passes, props.denoising_input_passes, props.denoising_prefilter, props.denoising_quality,
+                props.threads)
+        except denoise.DenoiseError as e:
+            self.warnings.append(f"Denoising skipped: {e}")
+            self.engine.report({'WARNING'}, f"VXPG: Denoising skipped: {e}")
+            print(f"VXPG: Denoising skipped: {e}")
+            return None
+        return time.perf_counter() - t
 
     def run(self):
         engine, props = self.engine, self.props
@@ -160,6 +180,7 @@ class FinalRender:
                 engine.update_result(result)
                 last_upload = time.perf_counter()
         native_passes = renderer.passes()
+        denoise_seconds = self._denoise(native_passes) if props.use_denoising and renderer.samples_done else None
         passes.write_passes(layer, native_passes)
         engine.end_result(result)  # a cancelled render keeps its partial image
         wall = time.perf_counter() - t0
@@ -167,9 +188,12 @@ class FinalRender:
         stats = {"view_layer": self.view_layer.name, "spp": spp, "wall_seconds": wall,
                  "cpu_seconds": time.process_time() - cpu0, "resolution": [width, height],
                  "first_sample_seconds": first_sample, "cancelled": cancelled,
-                 "warnings": list(exported.report.warnings), **{k: v for k, v in exported.stats.items()
+                 "denoise_seconds": denoise_seconds,
+                 "warnings": list(exported.report.warnings) + self.warnings, **{k: v for k, v in exported.stats.items()
                                                                  if k != "camera"}}
         done = f"Done: {spp} samples in {wall:.2f} s" + (" (cancelled)" if cancelled else "")
+        if denoise_seconds is not None:
+            done += f" | denoised in {denoise_seconds:.2f} s"
         if renderer.guiding:
             stats["guide"] = renderer.guide_stats()
             done += guide_summary(stats["guide"])

@@ -8,11 +8,13 @@ class Pass:
     channels: int
     chan_id: str
     type: str       # 'COLOR' | 'VECTOR' | 'VALUE'
-    enabled_by: str  # "" = always; "vl.<prop>" view layer flag; "vxpg.<prop>" our view-layer flag
+    enabled_by: str  # "" = always; "vl.<prop>" view layer flag; "vxpg.<prop>" our view-layer flag;
+    #                  "scene.<prop>" our render setting (scene.vxpg)
 
 
 PASSES = (
     Pass("Combined", 4, "RGBA", 'COLOR', ""),
+    Pass("Noisy Image", 4, "RGBA", 'COLOR', "scene.use_denoising"),  # Combined before denoising
     Pass("Depth", 1, "Z", 'VALUE', "vl.use_pass_z"),
     Pass("Normal", 3, "XYZ", 'VECTOR', "vl.use_pass_normal"),
     Pass("Position", 3, "XYZ", 'VECTOR', "vl.use_pass_position"),
@@ -29,20 +31,21 @@ PASSES = (
 )
 
 
-def enabled(p, view_layer):
+def enabled(p, view_layer, scene=None):
     if not p.enabled_by:
         return True
     owner, prop = p.enabled_by.split(".")
-    target = view_layer if owner == "vl" else getattr(view_layer, "vxpg", None)
+    target = {"vl": view_layer, "vxpg": getattr(view_layer, "vxpg", None),
+              "scene": getattr(scene, "vxpg", None)}[owner]
     return bool(getattr(target, prop, False))
 
 
-def enabled_passes(view_layer):
-    return [p for p in PASSES if enabled(p, view_layer)]
+def enabled_passes(view_layer, scene=None):
+    return [p for p in PASSES if enabled(p, view_layer, scene)]
 
 
 def register_passes(engine, scene, view_layer):
-    for p in enabled_passes(view_layer):
+    for p in enabled_passes(view_layer, scene):
         engine.register_pass(scene, view_layer, p.name, p.channels, p.chan_id, p.type)
 
 

@@ -42,6 +42,27 @@ class VXPGRenderSettings(bpy.types.PropertyGroup):
                                      ('BLACKMAN_HARRIS', "Blackman-Harris", "Blackman-Harris filter")])
     filter_width: FloatProperty(name="Width", description="Pixel filter width", default=1.5, min=0.01, max=10.0,
                                 subtype='PIXEL')
+    # Denoising (Open Image Denoise) and adaptive sampling, named as Cycles'
+    use_denoising: BoolProperty(name="Denoise", default=False, description="Denoise the final render with "
+                                "Open Image Denoise (the raw image is kept as the Noisy Image pass). Off by "
+                                "default so that renders stay unbiased and comparable")
+    use_viewport_denoising: BoolProperty(name="Viewport Denoise", default=False,
+                                         description="Denoise the viewport image (on a background thread)")
+    denoising_input_passes: EnumProperty(name="Passes", default='RGB_ALBEDO_NORMAL', items=[
+        ('RGB', "None", "Denoise the colour alone"),
+        ('RGB_ALBEDO', "Albedo", "Use the albedo pass to keep texture detail"),
+        ('RGB_ALBEDO_NORMAL', "Albedo and Normal", "Use albedo and normal passes to keep texture and "
+         "geometric detail")], description="Passes used by the denoiser besides the noisy image")
+    denoising_prefilter: EnumProperty(name="Prefilter", default='ACCURATE', items=[
+        ('NONE', "None", "No prefiltering: for noise-free albedo and normal passes"),
+        ('FAST', "Fast", "Denoise colour and guiding passes together"),
+        ('ACCURATE', "Accurate", "Denoise the guiding passes first (keeps the most detail)")],
+        description="How the albedo and normal passes are cleaned before denoising")
+    denoising_quality: EnumProperty(name="Quality", default='HIGH', items=[
+        ('HIGH', "High", "Best quality"), ('BALANCED', "Balanced", "Faster, a little less detail"),
+        ('FAST', "Fast", "Fastest (interactive use)")], description="Denoiser quality and speed")
+    viewport_denoising_start_sample: IntProperty(name="Start Sample", default=1, min=0, max=1 << 24,
+                                                 description="Denoise the viewport image from this sample on")
     threads: IntProperty(name="Threads", description="Render threads (0 = all cores)", default=0, min=0, max=1024)
     # Voxel Path Guiding (Lu et al. 2024)
     use_guiding: BoolProperty(name="Path Guiding", description="Voxel Path Guiding: learn from earlier samples "

@@ -56,6 +56,29 @@ class RENDER_PT_vxpg_viewport(VXPGPanel, bpy.types.Panel):
         col.prop(p, "viewport_pause")
 
 
+class RENDER_PT_vxpg_denoising(VXPGPanel, bpy.types.Panel):
+    bl_label = "Denoise"
+    bl_parent_id = "RENDER_PT_vxpg_sampling"
+
+    def draw(self, context):
+        p = context.scene.vxpg
+        layout = self.layout
+        layout.use_property_split = True
+        col = layout.column(heading="Denoise", align=True)
+        col.prop(p, "use_denoising", text="Render")
+        col.prop(p, "use_viewport_denoising", text="Viewport")
+        col = layout.column()
+        col.active = p.use_denoising or p.use_viewport_denoising
+        col.prop(p, "denoising_input_passes")
+        sub = col.column()
+        sub.active = p.denoising_input_passes != 'RGB'
+        sub.prop(p, "denoising_prefilter")
+        col.prop(p, "denoising_quality")
+        sub = col.column()
+        sub.active = p.use_viewport_denoising
+        sub.prop(p, "viewport_denoising_start_sample")
+
+
 class RENDER_PT_vxpg_guiding(VXPGPanel, bpy.types.Panel):
     bl_label = "Guiding"
 
@@ -154,7 +177,7 @@ class VIEWLAYER_PT_vxpg_passes(VXPGPanel, bpy.types.Panel):
         col.prop(vl.vxpg, "use_pass_guiding_debug")
 
 
-_classes = (RENDER_PT_vxpg_sampling, RENDER_PT_vxpg_viewport, RENDER_PT_vxpg_guiding, RENDER_PT_vxpg_light_paths, RENDER_PT_vxpg_film, RENDER_PT_vxpg_performance,
+_classes = (RENDER_PT_vxpg_sampling, RENDER_PT_vxpg_viewport, RENDER_PT_vxpg_denoising, RENDER_PT_vxpg_guiding, RENDER_PT_vxpg_light_paths, RENDER_PT_vxpg_film, RENDER_PT_vxpg_performance,
             VIEWLAYER_PT_vxpg_passes)
 
 

@@ -3,7 +3,8 @@
 preview and prints, as its last line, one JSON object with spp, wall/cpu seconds, resolution.
 
   python tools/vxpg_render.py scene.blend --out out.exr [--samples N] [--seed N] [--time-limit S]
-      [--resolution W H] [--frames A-B] [--threads N] [--engine VXPG|CYCLES] [--set name=value ...]
+      [--resolution W H] [--frames A-B] [--threads N] [--engine VXPG|CYCLES] [--denoise]
+      [--set name=value ...]
 
 --set assigns any scene.vxpg setting by name (e.g. --set max_bounces=8); `cycles.<name>=value`
 assigns scene.cycles settings when rendering with --engine CYCLES.
@@ -33,6 +34,8 @@ def parse_args(argv):
     ap.add_argument("--threads", type=int)
     ap.add_argument("--guiding", dest="guiding", action="store_true", default=None, help="VXPG path guiding on")
     ap.add_argument("--no-guiding", dest="guiding", action="store_false", help="VXPG path guiding off")
+    ap.add_argument("--denoise", action="store_true", default=None,
+                    help="denoise the result (Open Image Denoise; the raw image stays as the Noisy Image pass)")
     ap.add_argument("--set", action="append", default=[], metavar="name=value")
     ap.add_argument("--no-png", action="store_true", help="skip the PNG preview")
     return ap.parse_args(argv)
@@ -64,6 +67,8 @@ def apply_settings(scene, args):
         p.threads = args.threads
     if args.guiding is not None:
         p.use_guiding = args.guiding
+    if args.denoise:
+        p.use_denoising = True
     if args.resolution:
         scene.render.resolution_x, scene.render.resolution_y = args.resolution
         scene.render.resolution_percentage = 100
@@ -198,6 +203,7 @@ def main(argv):
             extra = {"first_sample_seconds": st[0]["first_sample_seconds"] if st else None,
                      "export_seconds": st[0]["export_seconds"] if st else None,
                      "triangles": st[0]["triangles"] if st else None,
+                     "denoise_seconds": st[0]["denoise_seconds"] if st else None,
                      "guide": st[0].get("guide") if st else None}
         else:
             spp = 0
