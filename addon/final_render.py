@@ -73,7 +73,16 @@ def settings_dict(scene, props):
             "guiding_bsdf_fraction": float(props.guiding_bsdf_fraction),
             "guiding_learn_bsdf_fraction": bool(props.guiding_learn_bsdf_fraction),
             "guiding_region_size": props.guiding_region_size, "guiding_adaptive": bool(props.guiding_adaptive),
-            "guiding_primary_tables": props.guiding_primary_tables}
+            "guiding_primary_tables": props.guiding_primary_tables,
+            "use_adaptive_sampling": bool(props.use_adaptive_sampling),
+            "adaptive_threshold": float(props.adaptive_threshold), "adaptive_min_samples": props.adaptive_min_samples}
+
+
+def adaptive_summary(sample_count, renderer):
+    """Samples per pixel of an adaptive render: mean, min, max, and the minimum it started from."""
+    c = sample_count.reshape(-1)
+    return {"mean": float(c.mean()), "min": int(c.min()), "max": int(c.max()),
+            "min_samples": renderer.adaptive_min_samples, "converged": bool(renderer.converged)}
 
 
 def guide_summary(g):
@@ -153,7 +162,7 @@ class FinalRender:
             return not (engine.test_break() or _cancel.is_set())
 
         chunk = 1
-        while renderer.samples_done < samples:
+        while renderer.samples_done < samples and not renderer.converged:
             remaining = 0.0
             if time_limit > 0:
                 remaining = time_limit - (time.perf_counter() - t0)
@@ -171,7 +180,7 @@ class FinalRender:
                 cancelled = True
                 break
             if renderer.samples_done < target:
-                break  # the time limit stopped the native loop inside this chunk
+                break  # the time limit (or adaptive convergence) stopped the native loop in this chunk
             # Grow chunks until one takes about a second, so uploads stay cheap and regular.
             if time.perf_counter() - c0 < self.UPDATE_INTERVAL / 2:
                 chunk *= 2
@@ -194,6 +203,8 @@ class FinalRender:
         done = f"Done: {spp} samples in {wall:.2f} s" + (" (cancelled)" if cancelled else "")
         if denoise_seconds is not None:
             done += f" | denoised in {denoise_seconds:.2f} s"
+        if props.use_adaptive_sampling:
+            stats["adaptive"] = adaptive_summary(native_passes["Sample Count"], renderer)
         if renderer.guiding:
             stats["guide"] = renderer.guide_stats()
             done += guide_summary(stats["guide"])

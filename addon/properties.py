@@ -22,6 +22,16 @@ class VXPGRenderSettings(bpy.types.PropertyGroup):
                                  description="Pick the light for each shadow ray by its power, distance and "
                                  "orientation from the shading point (as Cycles): much less noise with many lights "
                                  "or emissive meshes. Off: by power alone")
+    use_adaptive_sampling: BoolProperty(name="Noise Threshold", default=False,
+                                        description="Adaptive sampling (as Cycles): stop sampling pixels once "
+                                        "their estimated noise is below the threshold; the Sample Count pass "
+                                        "shows how many each pixel received")
+    adaptive_threshold: FloatProperty(name="Noise Threshold", default=0.01, min=0.0, max=1.0, precision=4,
+                                      description="Noise level at which a pixel stops receiving samples "
+                                      "(Cycles' scale; typical values 0.1 to 0.001). 0: sample every pixel")
+    adaptive_min_samples: IntProperty(name="Min Samples", default=0, min=0, max=4096,
+                                      description="Samples every pixel gets before its noise is judged "
+                                      "(0 = automatic from the threshold: 64 at 0.01, as Cycles)")
     use_animated_seed: BoolProperty(name="Animated Seed", description="Add the frame number to the seed",
                                     default=False)
     max_bounces: IntProperty(name="Total", description="Maximum number of bounces", default=12, min=0, max=1024)

@@ -32,8 +32,16 @@ class RENDER_PT_vxpg_sampling(VXPGPanel, bpy.types.Panel):
         p = context.scene.vxpg
         layout = self.layout
         layout.use_property_split = True
+        row = layout.row(heading="Noise Threshold")
+        row.prop(p, "use_adaptive_sampling", text="")
+        sub = row.row()
+        sub.active = p.use_adaptive_sampling
+        sub.prop(p, "adaptive_threshold", text="")
         col = layout.column(align=True)
-        col.prop(p, "samples")
+        col.prop(p, "samples", text="Max Samples" if p.use_adaptive_sampling else "Samples")
+        sub = col.column(align=True)
+        sub.active = p.use_adaptive_sampling
+        sub.prop(p, "adaptive_min_samples")
         col.prop(p, "time_limit")
         col = layout.column(align=True)
         col.prop(p, "seed")

@@ -356,3 +356,18 @@ def test_texture_and_image_edits_in_the_viewport(handler_session):
     edit()
     blue = s.wait(samples=2).pixels[..., :3].reshape(-1, 3).sum(0)
     assert blue[2] / blue[0] > 1.2 * red[2] / red[0], (red, blue)
+
+
+def test_adaptive_sampling_lets_the_viewport_go_idle(handler_session):
+    """With a noise threshold and no sample limit, the viewport stops once every pixel converged."""
+    scene = open_sample("cornell_box")
+    p = scene.vxpg
+    p.viewport_samples = 0
+    p.use_adaptive_sampling, p.adaptive_threshold = True, 0.3
+    p.use_guiding = False
+    s = handler_session(scene, 32, 32)
+    end = time.perf_counter() + 30
+    while s.status()["running"] and time.perf_counter() < end:
+        time.sleep(0.01)
+    st = s.status()
+    assert st["idle"] and not st["running"] and 0 < st["samples"] < 4096, st

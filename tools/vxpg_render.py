@@ -205,6 +205,8 @@ def main(argv):
                      "triangles": st[0]["triangles"] if st else None,
                      "denoise_seconds": st[0]["denoise_seconds"] if st else None,
                      "guide": st[0].get("guide") if st else None}
+            if st and "adaptive" in st[0]:
+                extra["adaptive"] = st[0]["adaptive"]
         else:
             spp = 0
             for line in stats_lines:

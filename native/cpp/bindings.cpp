@@ -309,6 +309,10 @@ RenderSettings parse_settings(const nb::dict& d, nb::dict* defaults = nullptr) {
   g.adaptive_passes = std::max(2, r.i("guiding_adaptive_passes", g.adaptive_passes));
   g.adaptive_query_cost = r.f("guiding_adaptive_query_cost", g.adaptive_query_cost);
   g.adaptive_record_cost = r.f("guiding_adaptive_record_cost", g.adaptive_record_cost);
+  AdaptiveSamplingSettings& a = s.adaptive;
+  a.enabled = r.b("use_adaptive_sampling", a.enabled);
+  a.threshold = std::max(0.0f, r.f("adaptive_threshold", a.threshold));
+  a.min_samples = std::max(0, r.i("adaptive_min_samples", a.min_samples));
   r.reject_unread();
   return s;
 }
@@ -799,6 +803,10 @@ NB_MODULE(_core, m) {
            "samples"_a, "time_limit"_a = 0.0, "threads"_a = 0, "progress"_a = nb::none())
       .def("cancel", &Renderer::cancel)
       .def_prop_ro("samples_done", &Renderer::samples_done)
+      .def_prop_ro("converged", &Renderer::converged,
+                   "Adaptive sampling: every pixel reached the noise threshold (no more passes run)")
+      .def_prop_ro("adaptive_min_samples", [](const Renderer& r) { return r.convergence().min_samples(); },
+                   "Adaptive sampling: samples every pixel gets before convergence is checked (0: off)")
       .def("passes", [](const Renderer& r) { return film_passes(r.film(), r.guide()); })
       .def_prop_ro("guiding", [](const Renderer& r) { return r.guide() != nullptr; })
       .def("guide_stats", [](const Renderer& r) {

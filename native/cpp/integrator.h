@@ -3,6 +3,7 @@
 // With a Guide, the first bounce (and optionally the second) combines the BSDF sample with a
 // VXPG guided sample by MIS for the reflected direct light D(y); see integrator.cpp.
 #pragma once
+#include "adaptive_sampling.h"
 #include "guiding/guide.h"
 #include "rng.h"
 #include "scene.h"
@@ -30,6 +31,7 @@ struct RenderSettings {
   int filter_type = 1;  // 0 box, 1 Blackman-Harris
   float filter_width = 1.5f;
   GuideSettings guide;
+  AdaptiveSamplingSettings adaptive;
 };
 
 struct PathAux {     // first-hit data for the denoising / data / guiding debug passes

@@ -82,7 +82,7 @@ void InteractiveRenderer::run(InteractiveJob job, uint64_t id) {
       status_.guide_cache_builds = cache_.builds;
     }
     double render_seconds = 0;
-    while (!stop_ && (job.max_samples <= 0 || r.samples_done() < job.max_samples)) {
+    while (!stop_ && !r.converged() && (job.max_samples <= 0 || r.samples_done() < job.max_samples)) {
       if (paused_) {
         std::this_thread::sleep_for(std::chrono::milliseconds(5));
         continue;

@@ -60,6 +60,7 @@ Renderer::Renderer(std::shared_ptr<Scene> scene, const RenderSettings& settings,
   if (c.width <= 0 || c.height <= 0) throw std::runtime_error("Renderer: resolution must be positive");
   filter_.build(settings_.filter_type == 0 ? FilterType::Box : FilterType::BlackmanHarris, settings_.filter_width);
   film_.allocate(c.width, c.height);
+  convergence_ = PixelConvergence(settings_.adaptive, c.width, c.height, kTile);
   tiles_x_ = (c.width + kTile - 1) / kTile;
   tiles_y_ = (c.height + kTile - 1) / kTile;
   if (settings_.guide.enabled) {
@@ -125,9 +126,11 @@ void Renderer::render_tile(int pass, int tile, bool guided, ThreadTally* tally) 
   cam_frame.t = normalize(cam.cam_to_world.vector(Vec3(0, 1, 0)));
   cam_frame.n = normalize(cam.cam_to_world.vector(Vec3(0, 0, 1)));
   const bool measure = trial_ && trial_->measuring(pass);
+  if (!convergence_.tile_active(tile)) return;  // adaptive sampling: every pixel converged
   for (int y = y0; y < y1; ++y) {
     for (int x = x0; x < x1; ++x) {
       size_t pix = size_t(y) * W + x;
+      if (!convergence_.pixel_active(pix)) continue;
       Rng rng = settings_.sampling_pattern == SamplingPattern::SobolBurley
                     ? Rng::sobol(gen_seed_, pix, uint32_t(pass - gen_start_))
                     : Rng(settings_.seed, pix, uint64_t(pass));
@@ -152,6 +155,7 @@ void Renderer::render_tile(int pass, int tile, bool guided, ThreadTally* tally) 
       }
       tally->work.add(aux.work);
       if (measure) trial_->add_sample(pix, guided, r.L);
+      convergence_.add(pix, int(film_.count[pix]), r.L);
       float* c = &film_.combined[4 * pix];
       c[0] += r.L.x; c[1] += r.L.y; c[2] += r.L.z; c[3] += r.alpha;
       film_.count[pix] += 1;
@@ -214,7 +218,7 @@ RenderStats Renderer::render(int samples, double time_limit, int threads, const 
     if (progress && !progress(samples_done_, samples, frac)) cb_cancel = true;
     if (cb_cancel) cancel_ = true;
   };
-  while (samples_done_ < samples && !stopped()) {
+  while (samples_done_ < samples && !stopped() && !convergence_.all_converged()) {
     if (time_limit > 0 && st.samples_done > 0 && elapsed() >= time_limit) break;
     const int pass = samples_done_;
     // Unguided passes of the adaptive trial (or after it chose unguided) leave the guide alone.
@@ -259,6 +263,10 @@ RenderStats Renderer::render(int samples, double time_limit, int threads, const 
     st.work.add(work);
     if (trial_) trial_->end_pass(pass, guided, work);
     ++samples_done_;
+    // Convergence is judged only once the guiding trial has decided: the trial compares whole
+    // passes of guided and unguided samples over the same pixels.
+    if (!trial_ || trial_->decision() != TrialDecision::Trial)
+      convergence_.update(samples_done_, film_.combined, film_.count);
     ++st.samples_done;
     if (st.first_sample_seconds < 0) st.first_sample_seconds = elapsed();
     last_cb = Clock::now();

@@ -56,6 +56,9 @@ class Renderer {
   Guide* guide() { return guide_.get(); }
   // The adaptive guiding trial (null when guiding is off or not adaptive).
   const GuidingTrial* trial() const { return trial_.get(); }
+  // Adaptive sampling: true once every pixel has converged (render() then returns at once).
+  bool converged() const { return convergence_.all_converged(); }
+  const PixelConvergence& convergence() const { return convergence_; }
 
  private:
   struct ThreadTally {  // one render thread's counts
@@ -72,6 +75,7 @@ class Renderer {
   RenderSettings settings_;
   PixelFilter filter_;
   Film film_;
+  PixelConvergence convergence_;
   std::atomic<bool> cancel_{false};
   int samples_done_ = 0;
   int tiles_x_ = 0, tiles_y_ = 0;
