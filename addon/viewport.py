@@ -18,6 +18,7 @@ from .export import camera as export_camera
 from .export.sync import SceneSync
 from .final_render import settings_dict
 from .native import core
+from .viewport_denoise import DenoiseOptions, ViewportDenoiser
 
 
 class Frame:
@@ -28,6 +29,8 @@ class Frame:
         self.version, self.samples, self.preview = d["version"], d["samples"], d["preview"]
         self.job = d["job"]
         self.pixels = d["pixels"]
+        self.albedo, self.normal = d.get("albedo"), d.get("normal")  # with denoising guides only
+    denoised = False
 
 
 class ViewportSession:
@@ -43,6 +46,9 @@ class ViewportSession:
         self._job = 0
         self._change_time = None
         self._drawn_version = 0
+        self._drawn_denoised = 0
+        self._denoise = None  # DenoiseOptions while viewport denoising is on
+        self._denoiser = None  # created at the first use
         self.errors = []
         ViewportSession.live.add(self)
 
@@ -57,8 +63,13 @@ class ViewportSession:
         ch = self.sync.full(depsgraph) if first else self.sync.update(depsgraph, updates or ())
         settings = settings_dict(scene, props)
         limits = (int(props.viewport_pixel_size), int(props.viewport_samples))
+        denoise = denoise_options(props)
         self.renderer.set_paused(bool(props.viewport_pause))
-        if ch.any or settings != self._settings or limits != self._limits or not self._running():
+        aux_changed = (denoise is not None and denoise.aux) != (self._denoise is not None and self._denoise.aux)
+        if denoise != self._denoise and self._denoiser is not None:
+            self._denoiser.reset_error()  # a settings change retries a denoiser that failed
+        self._denoise = denoise
+        if ch.any or settings != self._settings or limits != self._limits or aux_changed or not self._running():
             self._settings, self._limits = settings, limits
             self._restart(t)
         return ch
@@ -81,12 +92,23 @@ class ViewportSession:
 
     # -- outputs -------------------------------------------------------------------------------
     def frame(self):
-        """Latest finished image (a Frame) or None; copies only when a newer one exists. After a
-        change the previous image stays on screen until the new job's first one arrives."""
+        """Latest image to show (a Frame) or None; copies only when a newer one exists. After a
+        change the previous image stays on screen until the new job's first one arrives. With
+        viewport denoising: the newest denoised image of the current job once there is one."""
         d = self.renderer.frame(self._frame.version if self._frame is not None else 0)
         if d is not None:
             self._frame = Frame(d)
-        return self._frame
+        if self._denoise is None:
+            return self._frame
+        den = self._denoiser_for_job()
+        den.submit(self._frame, self._denoise)
+        return den.result() or self._frame
+
+    def _denoiser_for_job(self):
+        if self._denoiser is None:
+            self._denoiser = ViewportDenoiser()
+        self._denoiser.set_job(self._job)
+        return self._denoiser
 
     def status(self):
         st = self.renderer.status()
@@ -101,6 +123,14 @@ class ViewportSession:
         f = self._frame
         if st["error"]:
             return f"VXPG: {st['error']}"
+        den_note = ""
+        if self._denoise is not None and self._denoiser is not None:
+            if self._denoiser.error:
+                den_note = f" | {self._denoiser.error}"
+            else:
+                shown = self._denoiser.result()
+                if shown is not None and shown.job == self._job:
+                    den_note = f" | Denoised at {shown.samples}"
         if f is None or f.job != self._job:
             return "Rendering"
         if f.preview:
@@ -108,20 +138,38 @@ class ViewportSession:
         limit = self._limits[1]
         rate = st["samples_per_second"] * f.width * f.height * 1e-6
         text = f"Sample {f.samples}/{limit}" if limit > 0 else f"Sample {f.samples}"
-        return f"{text} | {rate:.2f} Msamples/s"
+        return f"{text} | {rate:.2f} Msamples/s{den_note}"
 
     def needs_redraw(self):
         """True when a newer image than the last one drawn is waiting (the redraw poll)."""
-        return self.renderer.status()["version"] > self._drawn_version
+        if self.renderer.status()["version"] > self._drawn_version:
+            return True
+        den = self._denoiser.result() if self._denoise is not None and self._denoiser is not None else None
+        return den is not None and den.version > self._drawn_denoised
 
     def mark_drawn(self, frame):
         if frame is not None:
             self._drawn_version = max(self._drawn_version, frame.version)
+            if frame.denoised:
+                self._drawn_denoised = max(self._drawn_denoised, frame.version)
 
     def is_rendering(self):
         """True while the image can still change (view_draw keeps requesting redraws)."""
         st = self.renderer.status()
-        return st["running"] or (self._frame is None or self._frame.version < st["version"])
+        denoising = self._denoise is not None and self._denoiser is not None and self._denoiser.busy()
+        return st["running"] or denoising or (self._frame is None or self._frame.version < st["version"])
+
+    def wait_denoised(self, samples=1, timeout=60.0):
+        """Tests: block until a denoised image of the current job with at least `samples`
+        samples is shown (or the denoiser failed); returns what frame() returns."""
+        end = time.perf_counter() + timeout
+        while time.perf_counter() < end:
+            f = self.frame()
+            if (f is not None and f.denoised and f.job == self._job and f.samples >= samples) or \
+                    (self._denoiser is not None and self._denoiser.error):
+                return f
+            time.sleep(0.002)
+        return self.frame()
 
     def wait(self, samples=None, timeout=60.0):
         """Tests and benchmarks: block until the current job has an image (with at least `samples`
@@ -145,6 +193,9 @@ class ViewportSession:
 
     def free(self):
         self.renderer.stop()
+        if self._denoiser is not None:
+            self._denoiser.free()
+            self._denoiser = None
         self._frame = None
         ViewportSession.live.discard(self)
 
@@ -157,4 +208,13 @@ class ViewportSession:
         if self.view is None or self.sync.scn is None or self._settings is None:
             return
         pixel_size, samples = self._limits
-        self._job = self.renderer.start(self.sync.scn, self._settings, self.view, pixel_size, samples)
+        aux = self._denoise is not None and self._denoise.aux
+        self._job = self.renderer.start(self.sync.scn, self._settings, self.view, pixel_size, samples, aux)
+
+
+def denoise_options(props):
+    """The viewport's DenoiseOptions from the render settings, or None when it is off."""
+    if not props.use_viewport_denoising:
+        return None
+    return DenoiseOptions(props.denoising_input_passes, props.denoising_prefilter, props.denoising_quality,
+                          props.viewport_denoising_start_sample, props.threads)

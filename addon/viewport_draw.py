@@ -44,7 +44,7 @@ class ViewportDraw:
 
     def _upload(self, gpu, frame):
         w, h = int(frame.width), int(frame.height)
-        key = (w, h, frame.version)
+        key = (w, h, frame.version, bool(getattr(frame, "denoised", False)))
         if self._texture is not None and key == self._key:
             return
         data = to_half_range(frame.pixels).reshape(-1)

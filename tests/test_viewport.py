@@ -371,3 +371,55 @@ def test_adaptive_sampling_lets_the_viewport_go_idle(handler_session):
         time.sleep(0.01)
     st = s.status()
     assert st["idle"] and not st["running"] and 0 < st["samples"] < 4096, st
+
+
+def _smoothness(px):
+    return float(np.mean(np.abs(np.diff(np.asarray(px)[..., :3], axis=1))))
+
+
+def test_viewport_denoising_shows_denoised_frames_of_the_current_job(handler_session):
+    scene = open_sample("cornell_box")
+    p = scene.vxpg
+    p.viewport_samples, p.use_guiding = 64, False
+    p.use_viewport_denoising, p.viewport_denoising_start_sample = True, 2
+    s = handler_session(scene, 96, 96)
+    f = s.wait_denoised(samples=2)
+    assert f is not None and f.denoised and f.samples >= 2, s.stats_text()
+    raw = s._frame
+    assert np.isfinite(f.pixels).all()
+    assert _smoothness(f.pixels) < 0.5 * _smoothness(raw.pixels)
+    assert "Denoised at" in s.stats_text()
+    # view_draw's call never waits for the denoiser.
+    t = time.perf_counter()
+    for _ in range(20):
+        s.frame()
+    assert (time.perf_counter() - t) / 20 < 0.02
+    # An edit starts a new job: nothing of the old job is shown or denoised after it.
+    old_job = s._job
+    first_mesh(scene).location.x += 0.01
+    edit()
+    assert s._job != old_job
+    f2 = s.frame()
+    assert not (f2.denoised and f2.job == old_job)
+    f2 = s.wait_denoised(samples=2)
+    assert f2.denoised and f2.job == s._job
+    versions = list(s._denoiser.denoised_versions)
+    assert versions == sorted(set(versions)), f"a frame was denoised twice: {versions}"
+    end = time.perf_counter() + 30  # the final image (sample limit) is denoised too
+    while (s.status()["running"] or s._denoiser.busy()) and time.perf_counter() < end:
+        s.frame()
+        time.sleep(0.01)
+    assert s.frame().denoised and s.frame().samples == 64
+
+
+def test_viewport_denoising_without_the_library_keeps_raw_frames(handler_session, monkeypatch):
+    from addon import denoise
+    monkeypatch.setattr(denoise, "_loaded", None)
+    monkeypatch.setenv(denoise.ENV_LIBRARY, "/nonexistent/libOpenImageDenoise.so.2")
+    scene = open_sample("cornell_box")
+    scene.vxpg.viewport_samples = 8
+    scene.vxpg.use_viewport_denoising = True
+    s = handler_session(scene, 32, 32)
+    f = s.wait_denoised(samples=1, timeout=20)
+    assert f is not None and not f.denoised
+    assert "library not found" in s.stats_text()

@@ -1015,7 +1015,7 @@ NB_MODULE(_core, m) {
       .def(nb::init<int>(), "threads"_a = 0)
       .def("start",
            [](InteractiveRenderer& ir, std::shared_ptr<Scene> s, nb::dict settings, nb::dict camera,
-              int preview_pixel_size, int max_samples) {
+              int preview_pixel_size, int max_samples, bool aux) {
              if (!s || !s->committed()) throw std::runtime_error("start: scene is not committed");
              InteractiveJob job;
              job.scene = std::move(s);
@@ -1024,10 +1024,13 @@ NB_MODULE(_core, m) {
              if (job.camera.width <= 0 || job.camera.height <= 0) throw std::invalid_argument("start: empty view");
              job.preview_pixel_size = std::max(1, preview_pixel_size);
              job.max_samples = max_samples;
+             job.aux = aux;
              nb::gil_scoped_release nogil;
              return ir.start(std::move(job));
            },
-           "scene"_a, "settings"_a, "camera"_a, "preview_pixel_size"_a = 4, "max_samples"_a = 0)
+           "scene"_a, "settings"_a, "camera"_a, "preview_pixel_size"_a = 4, "max_samples"_a = 0, "aux"_a = false,
+           "Start a progressive job (stopping the current one); aux: publish albedo and normal for the "
+           "denoiser with every full-resolution image. Returns the job id.")
       .def("stop", [](InteractiveRenderer& ir) { nb::gil_scoped_release nogil; ir.stop(); })
       .def("set_paused", &InteractiveRenderer::set_paused)
       .def_prop_ro("paused", &InteractiveRenderer::paused)
@@ -1041,6 +1044,9 @@ NB_MODULE(_core, m) {
         d["width"] = f.width; d["height"] = f.height; d["samples"] = f.samples; d["preview"] = f.preview;
         d["version"] = f.version; d["job"] = f.job;
         d["pixels"] = make_array<float>({size_t(f.height), size_t(f.width), 4}, f.rgba);
+        const std::vector<size_t> s3{size_t(f.height), size_t(f.width), 3};
+        d["albedo"] = f.albedo.empty() ? nb::none() : nb::object(nb::cast(make_array<float>(s3, f.albedo)));
+        d["normal"] = f.normal.empty() ? nb::none() : nb::object(nb::cast(make_array<float>(s3, f.normal)));
         return d;
       }, "since"_a = 0)
       .def("status", [](const InteractiveRenderer& ir) {

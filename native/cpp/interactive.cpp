@@ -40,13 +40,20 @@ InteractiveRenderer::Status InteractiveRenderer::status() const {
   return status_;
 }
 
-void InteractiveRenderer::publish(const Film& f, int samples, bool preview, uint64_t id) {
+void InteractiveRenderer::publish(const Film& f, int samples, bool preview, bool aux, uint64_t id) {
   const size_t n = size_t(f.width) * f.height;
   std::lock_guard<std::mutex> lk(m_);
   latest_.rgba.resize(4 * n);  // reuses the buffer when the size is unchanged
+  latest_.albedo.resize(aux ? 3 * n : 0);
+  latest_.normal.resize(aux ? 3 * n : 0);
   for (size_t i = 0; i < n; ++i) {
     float c = f.count[i], inv = c > 0 ? 1 / c : 0;
     for (int k = 0; k < 4; ++k) latest_.rgba[4 * i + k] = f.combined[4 * i + k] * inv;
+    if (!aux) continue;
+    for (int k = 0; k < 3; ++k) {
+      latest_.albedo[3 * i + k] = f.albedo[3 * i + k] * inv;
+      latest_.normal[3 * i + k] = f.dnormal[3 * i + k] * inv;
+    }
   }
   latest_.width = f.width;
   latest_.height = f.height;
@@ -71,7 +78,7 @@ void InteractiveRenderer::run(InteractiveJob job, uint64_t id) {
       Renderer preview(job.scene, ps, threads_, &pc, &stop_);
       preview.render(1, 0, threads_, nullptr);
       if (stop_) return;
-      publish(preview.film(), 0, true, id);
+      publish(preview.film(), 0, true, false, id);
       std::lock_guard<std::mutex> lk(m_);
       status_.first_frame_seconds = seconds();
     }
@@ -91,7 +98,7 @@ void InteractiveRenderer::run(InteractiveJob job, uint64_t id) {
       r.render(r.samples_done() + 1, 0, threads_, nullptr);
       if (stop_) break;
       render_seconds += std::chrono::duration<double>(Clock::now() - p0).count();
-      publish(r.film(), r.samples_done(), false, id);
+      publish(r.film(), r.samples_done(), false, job.aux, id);
       std::lock_guard<std::mutex> lk(m_);
       status_.samples = r.samples_done();
       status_.job_seconds = seconds();

@@ -21,6 +21,9 @@ struct InteractiveFrame {
   uint64_t version = 0;     // increases with every published image
   uint64_t job = 0;         // the job that produced it
   std::vector<float> rgba;  // width*height*4, rows bottom-up, averaged
+  // With InteractiveJob::aux, the denoiser's guides (3 floats per pixel, averaged): albedo and
+  // the camera-space normal of the Denoising Normal pass. Empty otherwise.
+  std::vector<float> albedo, normal;
 };
 
 struct InteractiveJob {
@@ -29,6 +32,7 @@ struct InteractiveJob {
   Camera camera;
   int preview_pixel_size = 4;  // 1 = no preview pass
   int max_samples = 0;         // 0 = until stopped
+  bool aux = false;            // publish albedo and normal with each full-resolution image
 };
 
 class InteractiveRenderer {
@@ -58,7 +62,7 @@ class InteractiveRenderer {
 
  private:
   void run(InteractiveJob job, uint64_t id);
-  void publish(const Film& f, int samples, bool preview, uint64_t id);
+  void publish(const Film& f, int samples, bool preview, bool aux, uint64_t id);
   int threads_;
   std::thread thread_;
   std::atomic<bool> stop_{false}, paused_{false};
