@@ -31,6 +31,24 @@ def resolution(scene):
             int(r.resolution_y * r.resolution_percentage / 100))
 
 
+def border_window(scene, width, height):
+    """The render region (Ctrl-B) in pixels from the bottom left, (x, y, w, h), or None for the
+    whole frame. Computed as Blender's pipeline does (border * size in float32, truncated), so
+    the result is exactly the rectangle Blender expects from the engine."""
+    import numpy as np
+    r = scene.render
+    if not r.use_border:
+        return None
+    f32 = np.float32
+    x0, x1 = int(f32(r.border_min_x) * f32(width)), int(f32(r.border_max_x) * f32(width))
+    y0, y1 = int(f32(r.border_min_y) * f32(height)), int(f32(r.border_max_y) * f32(height))
+    if x1 <= x0 or y1 <= y0:
+        raise RuntimeError("The render region is empty: draw a larger region (Ctrl-B) or turn Render Region off")
+    if (x0, y0, x1, y1) == (0, 0, width, height):
+        return None
+    return x0, y0, x1 - x0, y1 - y0
+
+
 def _available_memory():
     try:
         with open("/proc/meminfo") as f:
@@ -139,15 +157,19 @@ class FinalRender:
         t0 = time.perf_counter()
         cpu0 = time.process_time()
         width, height = resolution(self.scene)
-        check_resolution(width, height, props)
+        window = border_window(self.scene, width, height)
+        out_w, out_h = (window[2], window[3]) if window else (width, height)
+        check_resolution(out_w, out_h, props)
         engine.update_stats("", "Exporting scene")
         exported = export_depsgraph(self.depsgraph, width, height, engine)
         for w in exported.report.warnings:
             engine.report({'WARNING'}, w)
             print(w)
         engine.update_stats("", "Preparing guide" if props.use_guiding else "Preparing")
-        renderer = core().Renderer(exported.scene, settings_dict(self.scene, props), props.threads)
-        result = engine.begin_result(0, 0, width, height, layer=self.view_layer.name)
+        renderer = core().Renderer(exported.scene, settings_dict(self.scene, props), props.threads, window)
+        # Blender's result covers the render region only (it pastes it into the full frame itself
+        # unless Crop to Render Region is on), so the engine writes from (0, 0) of the region.
+        result = engine.begin_result(0, 0, out_w, out_h, layer=self.view_layer.name)
         layer = result.layers[0]
         samples, time_limit = props.samples, props.time_limit
         first_sample = None
@@ -156,7 +178,7 @@ class FinalRender:
 
         def progress(done, total, frac):
             elapsed = time.perf_counter() - t0
-            rate = done * width * height / max(elapsed, 1e-9) / 1e6
+            rate = done * out_w * out_h / max(elapsed, 1e-9) / 1e6
             engine.update_stats("", f"Sample {done}/{total} | {elapsed:.1f} s | {rate:.2f} Msamples/s")
             engine.update_progress(min(1.0, (done + frac) / max(total, 1)))
             return not (engine.test_break() or _cancel.is_set())
@@ -196,6 +218,7 @@ class FinalRender:
         spp = renderer.samples_done
         stats = {"view_layer": self.view_layer.name, "spp": spp, "wall_seconds": wall,
                  "cpu_seconds": time.process_time() - cpu0, "resolution": [width, height],
+                 "border": list(window) if window else None,
                  "first_sample_seconds": first_sample, "cancelled": cancelled,
                  "denoise_seconds": denoise_seconds,
                  "warnings": list(exported.report.warnings) + self.warnings, **{k: v for k, v in exported.stats.items()

@@ -178,6 +178,13 @@ Light parse_light(const nb::dict& d) {
   return l;
 }
 
+void check_window(const std::vector<int>& w, int width, int height) {
+  if (w[2] <= 0 || w[3] <= 0 || w[0] < 0 || w[1] < 0 || w[0] + w[2] > width || w[1] + w[3] > height)
+    throw std::invalid_argument("render window " + std::to_string(w[2]) + "x" + std::to_string(w[3]) + " at (" +
+                                std::to_string(w[0]) + ", " + std::to_string(w[1]) + ") is not inside the " +
+                                std::to_string(width) + "x" + std::to_string(height) + " frame");
+}
+
 Camera parse_camera(const nb::dict& d) {
   Camera c;
   float m[16];
@@ -189,6 +196,12 @@ Camera parse_camera(const nb::dict& d) {
   c.clip_end = get_f(d, "clip_end", 1e30f);
   c.width = get_i(d, "width", 0);
   c.height = get_i(d, "height", 0);
+  if (d.contains("window") && !d["window"].is_none()) {  // [x, y, w, h]: a render region
+    auto w = nb::cast<std::vector<int>>(d["window"]);
+    if (w.size() != 4) throw std::invalid_argument("camera window must be [x, y, width, height]");
+    check_window(w, c.width, c.height);
+    c.set_window(w[0], w[1], w[2], w[3]);
+  }
   // Panoramic projection and thin lens: optional keys (the viewport's region cameras have neither).
   std::string pano = d.contains("panorama") ? nb::cast<std::string>(d["panorama"]) : std::string("NONE");
   if (pano == "EQUIRECTANGULAR") c.panorama = Panorama::Equirectangular;
@@ -767,11 +780,21 @@ NB_MODULE(_core, m) {
       });
 
   nb::class_<Renderer>(m, "Renderer")
-      .def("__init__", [](Renderer* r, std::shared_ptr<Scene> s, nb::dict settings, int threads) {
+      .def("__init__", [](Renderer* r, std::shared_ptr<Scene> s, nb::dict settings, int threads, nb::object window) {
         RenderSettings rs = parse_settings(settings);  // needs the GIL
+        if (!s || !s->committed()) throw std::runtime_error("Renderer: scene is not committed");
+        Camera cam = s->camera();
+        if (!window.is_none()) {
+          auto w = nb::cast<std::vector<int>>(window);
+          if (w.size() != 4) throw std::invalid_argument("window must be (x, y, width, height)");
+          check_window(w, cam.width, cam.height);
+          cam.set_window(w[0], w[1], w[2], w[3]);
+        }
         nb::gil_scoped_release nogil;                 // the guide's set-up traces rays
-        new (r) Renderer(std::move(s), rs, threads);
-      }, "scene"_a, "settings"_a, "threads"_a = 0)
+        new (r) Renderer(std::move(s), rs, threads, &cam);
+      }, "scene"_a, "settings"_a, "threads"_a = 0, "window"_a = nb::none(),
+      "A final-render session of the scene's camera; window (x, y, width, height), pixels from the "
+      "bottom left: render only that region of the frame (border render)")
       .def("render",
            [](Renderer& r, int samples, double time_limit, int threads, nb::object progress) {
              std::string cb_error;

@@ -17,6 +17,9 @@ struct Camera {
   bool ortho = false;
   float clip_start = 1e-4f, clip_end = 1e30f;
   int width = 1, height = 1;
+  // Border render (render region): the camera renders pixels [window_x, window_x + width) x
+  // [window_y, window_y + height) of a full_width x full_height frame; 0 = the window is the frame.
+  int window_x = 0, window_y = 0, full_width = 0, full_height = 0;
 
   // Panoramic projection (replaces inv_proj when not None). Angles in radians, lengths in mm.
   Panorama panorama = Panorama::None;
@@ -32,6 +35,31 @@ struct Camera {
   float blades_rotation = 0, aperture_ratio = 1;
 
   bool has_dof() const { return aperture_size > 0; }
+  int frame_width() const { return full_width > 0 ? full_width : width; }
+  int frame_height() const { return full_height > 0 ? full_height : height; }
+  // Restrict to the window (x, y, w, h) of the current frame, in pixels, y up.
+  void set_window(int x, int y, int w, int h) {
+    full_width = frame_width();
+    full_height = frame_height();
+    window_x += x;
+    window_y += y;
+    width = w;
+    height = h;
+  }
+  // The same view with 1/n of the pixels per side (the viewport's navigation preview).
+  Camera downscaled(int n) const {
+    Camera c = *this;
+    c.width = std::max(1, width / n);
+    c.height = std::max(1, height / n);
+    if (full_width > 0) {
+      // Keep the window where it is in the frame: scale the frame by the window's own ratio.
+      c.full_width = std::max(1, int(float(full_width) * c.width / width + 0.5f));
+      c.full_height = std::max(1, int(float(full_height) * c.height / height + 0.5f));
+      c.window_x = int(float(window_x) * c.width / width + 0.5f);
+      c.window_y = int(float(window_y) * c.height / height + 0.5f);
+    }
+    return c;
+  }
   Vec3 position() const { return cam_to_world.point(Vec3(0, 0, 0)); }
   Vec3 forward() const { return normalize(cam_to_world.vector(Vec3(0, 0, -1))); }
 
@@ -125,7 +153,9 @@ struct Camera {
 
   bool generate(float fx, float fy, const Vec2* lens_u, Vec3* o, Vec3* d, float* tmin, float* tmax) const {
     if (panorama != Panorama::None) return generate_panorama(fx, fy, lens_u, o, d, tmin, tmax);
-    float nx = 2 * fx / width - 1, ny = 2 * fy / height - 1;
+    fx += window_x;
+    fy += window_y;
+    float nx = 2 * fx / frame_width() - 1, ny = 2 * fy / frame_height() - 1;
     auto unproject = [&](float z) {
       const float* m = inv_proj;
       float x = m[0] * nx + m[1] * ny + m[2] * z + m[3];
@@ -176,7 +206,7 @@ struct Camera {
 
   bool generate_panorama(float fx, float fy, const Vec2* lens_u, Vec3* o, Vec3* d, float* tmin, float* tmax) const {
     // Cycles maps the raster onto the view plane [0,1]^2 offset by the camera shift.
-    float u = fx / width + shift_x, v = fy / height + shift_y;
+    float u = (fx + window_x) / frame_width() + shift_x, v = (fy + window_y) / frame_height() + shift_y;
     Vec3 D;
     if (!panorama_direction(u, v, &D)) {
       *o = position();

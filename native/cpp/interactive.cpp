@@ -70,9 +70,7 @@ void InteractiveRenderer::run(InteractiveJob job, uint64_t id) {
   try {
     if (job.preview_pixel_size > 1) {
       // Same view at 1/N resolution: the camera maps the whole frame to any pixel count.
-      Camera pc = job.camera;
-      pc.width = std::max(1, job.camera.width / job.preview_pixel_size);
-      pc.height = std::max(1, job.camera.height / job.preview_pixel_size);
+      Camera pc = job.camera.downscaled(job.preview_pixel_size);
       RenderSettings ps = job.settings;
       ps.guide.enabled = false;
       Renderer preview(job.scene, ps, threads_, &pc, &stop_);

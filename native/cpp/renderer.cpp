@@ -131,9 +131,12 @@ void Renderer::render_tile(int pass, int tile, bool guided, ThreadTally* tally) 
     for (int x = x0; x < x1; ++x) {
       size_t pix = size_t(y) * W + x;
       if (!convergence_.pixel_active(pix)) continue;
+      // Random streams by the pixel's place in the whole frame: a border render draws the same
+      // numbers as the full frame there (as Cycles), so its pixels match a full render's.
+      const size_t frame_pix = size_t(y + cam.window_y) * cam.frame_width() + size_t(x + cam.window_x);
       Rng rng = settings_.sampling_pattern == SamplingPattern::SobolBurley
-                    ? Rng::sobol(gen_seed_, pix, uint32_t(pass - gen_start_))
-                    : Rng(settings_.seed, pix, uint64_t(pass));
+                    ? Rng::sobol(gen_seed_, frame_pix, uint32_t(pass - gen_start_))
+                    : Rng(settings_.seed, frame_pix, uint64_t(pass));
       // Motion blur: one shutter time per camera sample, shared by all rays of its path (drawn
       // only for scenes with motion so that static renders keep their random streams).
       if (scene_->has_motion()) Scene::set_thread_time(rng.uniform());
