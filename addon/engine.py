@@ -60,11 +60,12 @@ class VXPGRenderEngine(bpy.types.RenderEngine):
         if vp is None:
             return
         try:
-            vp.set_view_from_region(context.region, context.region_data, context.space_data)
+            vp.set_view_from_region(context.region, context.region_data, context.space_data, depsgraph.scene)
             frame = vp.frame()
             if self._draw is None:
                 self._draw = ViewportDraw()
-            self._draw.draw(self, depsgraph.scene, (context.region.width, context.region.height), frame)
+            self._draw.draw(self, depsgraph.scene, (context.region.width, context.region.height), frame,
+                            vp.window(frame))
             vp.mark_drawn(frame)
             self.update_stats("", self._viewport_error or vp.stats_text())
             if vp.is_rendering():

@@ -49,6 +49,8 @@ class ViewportSession:
         self._drawn_denoised = 0
         self._denoise = None  # DenoiseOptions while viewport denoising is on
         self._denoiser = None  # created at the first use
+        self._windows = {}     # job -> render region [x, y, w, h] of its view (None: whole view)
+        self._empty_view = False  # the render region is empty: nothing to show
         self.errors = []
         ViewportSession.live.add(self)
 
@@ -84,8 +86,12 @@ class ViewportSession:
         self._restart(t)
         return True
 
-    def set_view_from_region(self, region, rv3d, space):
-        return self.set_view(export_camera.region_camera_dict(region, rv3d, space))
+    def set_view_from_region(self, region, rv3d, space, scene=None):
+        return self.set_view(export_camera.region_camera_dict(region, rv3d, space, scene))
+
+    def window(self, frame):
+        """Where `frame` goes in the region: (x, y, w, h), or None for the whole region."""
+        return self._windows.get(frame.job) if frame is not None else None
 
     def set_view_from_scene_camera(self, depsgraph, width, height):
         return self.set_view(export_camera.camera_dict(depsgraph, width, height, self.sync.report))
@@ -95,6 +101,8 @@ class ViewportSession:
         """Latest image to show (a Frame) or None; copies only when a newer one exists. After a
         change the previous image stays on screen until the new job's first one arrives. With
         viewport denoising: the newest denoised image of the current job once there is one."""
+        if self._empty_view:
+            return None
         d = self.renderer.frame(self._frame.version if self._frame is not None else 0)
         if d is not None:
             self._frame = Frame(d)
@@ -209,7 +217,15 @@ class ViewportSession:
             return
         pixel_size, samples = self._limits
         aux = self._denoise is not None and self._denoise.aux
+        window = self.view.get("window")
+        self._empty_view = window is not None and (window[2] <= 0 or window[3] <= 0)
+        if self._empty_view:
+            self.renderer.stop()  # the render region is outside the view: show nothing
+            self._frame = None
+            return
         self._job = self.renderer.start(self.sync.scn, self._settings, self.view, pixel_size, samples, aux)
+        self._windows = {j: w for j, w in self._windows.items() if j >= self._job - 4}
+        self._windows[self._job] = window
 
 
 def denoise_options(props):

@@ -55,8 +55,9 @@ class ViewportDraw:
         self._texture = gpu.types.GPUTexture((w, h), format='RGBA16F', data=buf)
         self._key = key
 
-    def draw(self, engine, scene, region_size, frame):
-        """Draw `frame` stretched over (0, 0)-region_size; a None frame draws nothing."""
+    def draw(self, engine, scene, region_size, frame, window=None):
+        """Draw `frame` stretched over (0, 0)-region_size, or over `window` (x, y, w, h in region
+        pixels: the render region); a None frame draws nothing."""
         if frame is None or frame.width <= 0 or frame.height <= 0:
             return
         gpu, presets = self._modules()
@@ -65,7 +66,10 @@ class ViewportDraw:
         gpu.state.blend_set('ALPHA_PREMULT')
         engine.bind_display_space_shader(scene)
         try:
-            presets.draw_texture_2d(self._texture, (0, 0), region_w, region_h)
+            if window is None:
+                presets.draw_texture_2d(self._texture, (0, 0), region_w, region_h)
+            else:
+                presets.draw_texture_2d(self._texture, (window[0], window[1]), window[2], window[3])
         finally:
             engine.unbind_display_space_shader()
             gpu.state.blend_set('NONE')

@@ -423,3 +423,52 @@ def test_viewport_denoising_without_the_library_keeps_raw_frames(handler_session
     f = s.wait_denoised(samples=1, timeout=20)
     assert f is not None and not f.denoised
     assert "library not found" in s.stats_text()
+
+
+def test_viewport_render_region_renders_only_the_region(handler_session):
+    from types import SimpleNamespace
+    from addon.export.camera import region_window
+    scene = open_sample("cornell_box")
+    scene.vxpg.use_guiding = False
+    scene.vxpg.viewport_samples = 2
+    s = handler_session(scene, 64, 48)
+    full = s.wait(samples=2)
+    view = dict(s.view)
+    # The 3D view's own render border (not looking through the camera).
+    region = SimpleNamespace(width=64, height=48)
+    rv3d = SimpleNamespace(view_perspective='PERSP')
+    space = SimpleNamespace(camera=None, use_render_border=True, render_border_min_x=0.25,
+                            render_border_max_x=0.75, render_border_min_y=0.5, render_border_max_y=1.0)
+    window = region_window(region, rv3d, space, scene)
+    assert window == [16, 24, 32, 24]
+    s.set_view(dict(view, window=window))
+    part = s.wait(samples=2)
+    assert (part.width, part.height) == (32, 24) and s.window(part) == window
+    np.testing.assert_allclose(part.pixels, full.pixels[24:48, 16:48], rtol=1e-3, atol=1e-5)
+    space.use_render_border = False
+    assert region_window(region, rv3d, space, scene) is None
+    space.use_render_border, space.render_border_min_x, space.render_border_max_x = True, 0.5, 0.5
+    s.set_view(dict(view, window=region_window(region, rv3d, space, scene)))  # empty: nothing drawn
+    assert s.frame() is None and not s.status()["running"]
+
+
+def test_camera_view_region_window_is_the_scene_render_region():
+    """Looking through the camera, the scene's Render Region maps into the camera frame."""
+    from types import SimpleNamespace
+    from addon.export.camera import region_window
+    scene = open_sample("cornell_box")
+    r = scene.render
+    r.resolution_x, r.resolution_y, r.resolution_percentage = 80, 60, 100
+    cam = scene.camera
+    dg = bpy.context.evaluated_depsgraph_get()
+    # A region showing exactly the camera frame (zoomed so that the frame fills it).
+    persp = cam.calc_matrix_camera(dg, x=80, y=60) @ cam.matrix_world.normalized().inverted()
+    region = SimpleNamespace(width=80, height=60)
+    rv3d = SimpleNamespace(view_perspective='CAMERA', perspective_matrix=persp)
+    space = SimpleNamespace(camera=cam, use_render_border=False)
+    r.use_border = False
+    assert region_window(region, rv3d, space, scene) is None
+    r.use_border = True
+    r.border_min_x, r.border_max_x, r.border_min_y, r.border_max_y = 0.25, 0.5, 0.5, 1.0
+    x, y, w, h = region_window(region, rv3d, space, scene)
+    assert abs(x - 20) <= 1 and abs(y - 30) <= 1 and abs(w - 20) <= 1 and abs(h - 30) <= 1, (x, y, w, h)

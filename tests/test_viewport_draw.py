@@ -198,3 +198,10 @@ def test_lazy_import_uses_gpu_module_at_first_draw(monkeypatch):
     assert rec.log == []
     draw.draw(FakeEngine(rec), SCENE, (10, 10), Frame(2, 2, 1))
     assert len(rec.textures) == 1 and len(rec.draws) == 1
+
+
+def test_render_region_draws_at_its_place(setup):
+    rec, draw, engine = setup
+    draw.draw(engine, SCENE, (40, 30), Frame(8, 6, 1), window=(10, 12, 8, 6))
+    d = rec.draws[-1]
+    assert d["position"] == (10, 12) and (d["width"], d["height"]) == (8, 6)

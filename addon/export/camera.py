@@ -101,7 +101,48 @@ def _depth_of_field(data, cam_obj, depsgraph, report):
             "aperture_rotation": float(dof.aperture_rotation), "aperture_ratio": float(dof.aperture_ratio)}
 
 
-def region_camera_dict(region, rv3d, space):
+def _camera_frame_in_region(region, rv3d, space, scene):
+    """(xmin, ymin, xmax, ymax) of the scene camera's frame in region pixels (camera view)."""
+    from bpy_extras.view3d_utils import location_3d_to_region_2d
+    cam = space.camera
+    mw = cam.matrix_world.normalized()
+    pts = [location_3d_to_region_2d(region, rv3d, mw @ v) for v in cam.data.view_frame(scene=scene)]
+    if any(p is None for p in pts):
+        return None
+    xs, ys = [p.x for p in pts], [p.y for p in pts]
+    return min(xs), min(ys), max(xs), max(ys)
+
+
+def region_window(region, rv3d, space, scene):
+    """The viewport's render region as [x, y, w, h] in region pixels, or None for the whole view:
+    looking through the camera, the scene's Render Region (Ctrl-B) inside the camera frame;
+    otherwise the viewport's own render border (Ctrl-B in the 3D view), as Cycles uses them."""
+    width, height = int(region.width), int(region.height)
+    if rv3d.view_perspective == 'CAMERA' and space.camera is not None and space.camera.type == 'CAMERA':
+        if not scene.render.use_border:
+            return None
+        frame = _camera_frame_in_region(region, rv3d, space, scene)
+        if frame is None:
+            return None
+        fx0, fy0, fx1, fy1 = frame
+        r = scene.render
+        box = (fx0 + r.border_min_x * (fx1 - fx0), fy0 + r.border_min_y * (fy1 - fy0),
+               fx0 + r.border_max_x * (fx1 - fx0), fy0 + r.border_max_y * (fy1 - fy0))
+    elif getattr(space, "use_render_border", False):
+        box = (space.render_border_min_x * width, space.render_border_min_y * height,
+               space.render_border_max_x * width, space.render_border_max_y * height)
+    else:
+        return None
+    x0, y0 = max(0, int(box[0])), max(0, int(box[1]))
+    x1, y1 = min(width, int(box[2])), min(height, int(box[3]))
+    if x1 <= x0 or y1 <= y0:
+        return [0, 0, 0, 0]  # the region is outside the view: nothing to render
+    if (x0, y0, x1, y1) == (0, 0, width, height):
+        return None
+    return [x0, y0, x1 - x0, y1 - y0]
+
+
+def region_camera_dict(region, rv3d, space, scene=None):
     """A 3D viewport's view (any navigation, or looking through the camera) as a native camera dict:
     rays come from the region's own view and window matrices, so they match what Blender draws."""
     width, height = int(region.width), int(region.height)
@@ -118,5 +159,6 @@ def region_camera_dict(region, rv3d, space):
         clip_start = 0.0
     return {"cam_to_world": [list(row) for row in cam_to_world], "inv_proj": [list(row) for row in
                                                                            rv3d.window_matrix.inverted()],
-            "ortho": ortho, "clip_start": clip_start, "clip_end": clip_end, "width": width, "height": height}
+            "ortho": ortho, "clip_start": clip_start, "clip_end": clip_end, "width": width, "height": height,
+            "window": region_window(region, rv3d, space, scene) if scene is not None else None}
 
