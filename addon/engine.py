@@ -22,6 +22,7 @@ class VXPGRenderEngine(bpy.types.RenderEngine):
         self._viewport = None  # created at the first view_update (Rendered shading only)
         self._draw = None
         self._viewport_error = None
+        self.persistent = None  # final renders with Persistent Data: the kept scene (persistent.py)
 
     def __del__(self):
         vp = getattr(self, "_viewport", None)

@@ -6,6 +6,7 @@ import time
 from . import denoise, passes
 from .export import export_depsgraph
 from .native import core
+from .persistent import PersistentScene
 
 _cancel = threading.Event()
 
@@ -151,6 +152,18 @@ class FinalRender:
             return None
         return time.perf_counter() - t
 
+    def _export(self, width, height):
+        """(ExportResult, GuideCache or None): with Persistent Data the engine's kept scene,
+        updated with what changed since its last frame; otherwise a fresh export."""
+        engine = self.engine
+        if not self.scene.render.use_persistent_data:
+            engine.persistent = None  # free what an earlier persistent render kept
+            return export_depsgraph(self.depsgraph, width, height, engine), None
+        if getattr(engine, "persistent", None) is None:
+            engine.persistent = PersistentScene()
+        store = engine.persistent
+        return store.export(self.depsgraph, width, height, engine), store.guide_cache
+
     def run(self):
         engine, props = self.engine, self.props
         _cancel.clear()
@@ -161,12 +174,12 @@ class FinalRender:
         out_w, out_h = (window[2], window[3]) if window else (width, height)
         check_resolution(out_w, out_h, props)
         engine.update_stats("", "Exporting scene")
-        exported = export_depsgraph(self.depsgraph, width, height, engine)
+        exported, cache = self._export(width, height)
         for w in exported.report.warnings:
             engine.report({'WARNING'}, w)
             print(w)
         engine.update_stats("", "Preparing guide" if props.use_guiding else "Preparing")
-        renderer = core().Renderer(exported.scene, settings_dict(self.scene, props), props.threads, window)
+        renderer = core().Renderer(exported.scene, settings_dict(self.scene, props), props.threads, window, cache)
         # Blender's result covers the render region only (it pastes it into the full frame itself
         # unless Crop to Render Region is on), so the engine writes from (0, 0) of the region.
         result = engine.begin_result(0, 0, out_w, out_h, layer=self.view_layer.name)
@@ -226,6 +239,8 @@ class FinalRender:
         done = f"Done: {spp} samples in {wall:.2f} s" + (" (cancelled)" if cancelled else "")
         if denoise_seconds is not None:
             done += f" | denoised in {denoise_seconds:.2f} s"
+        if cache is not None:  # persistent data: renders so far that reused the guide's geometry
+            stats["persistent"]["guide_cache_hits"] = cache.hits
         if props.use_adaptive_sampling:
             stats["adaptive"] = adaptive_summary(native_passes["Sample Count"], renderer)
         if renderer.guiding:

@@ -6,7 +6,9 @@ preview and prints, as its last line, one JSON object with spp, wall/cpu seconds
       [--resolution W H] [--frames A-B] [--threads N] [--engine VXPG|CYCLES] [--denoise]
       [--set name=value ...]
 
---set assigns any scene.vxpg setting by name (e.g. --set max_bounces=8); `cycles.<name>=value`
+--set assigns any scene.vxpg setting by name (e.g. --set max_bounces=8 --set use_adaptive_sampling=1
+--set adaptive_threshold=0.02); `render.<name>=value` assigns scene.render settings (e.g.
+render.use_persistent_data=1, render.use_border=1 render.border_min_x=0.25); `cycles.<name>=value`
 assigns scene.cycles settings when rendering with --engine CYCLES.
 """
 import argparse
@@ -79,6 +81,8 @@ def apply_settings(scene, args):
         target = p
         if name.startswith("cycles."):
             target, name = scene.cycles, name[len("cycles."):]
+        elif name.startswith("render."):
+            target, name = scene.render, name[len("render."):]
         setattr(target, name, _coerce(target, name, value))
 
 
@@ -205,8 +209,9 @@ def main(argv):
                      "triangles": st[0]["triangles"] if st else None,
                      "denoise_seconds": st[0]["denoise_seconds"] if st else None,
                      "guide": st[0].get("guide") if st else None}
-            if st and "adaptive" in st[0]:
-                extra["adaptive"] = st[0]["adaptive"]
+            for key in ("adaptive", "persistent", "border"):
+                if st and st[0].get(key) is not None:
+                    extra[key] = st[0][key]
         else:
             spp = 0
             for line in stats_lines:

@@ -1,4 +1,5 @@
-"""Incremental depsgraph -> native scene sync for the viewport.
+"""Incremental depsgraph -> native scene sync for the viewport and for final renders with
+Persistent Data (frames of an animation, repeated F12).
 
 The native scene is dynamic (every mesh a prototype BVH under a small top level), so each kind of
 edit touches only its own data:
@@ -6,7 +7,9 @@ edit touches only its own data:
   geometry                            -> that mesh is re-exported into its existing slot
   material                            -> that material is re-translated
   light / world                       -> lights / world re-exported (cheap)
-Counters in `counts` make this testable (tests/test_viewport.py).
+Counters in `counts` make this testable (tests/test_viewport.py, tests/test_persistent_data.py).
+For final renders (`final=True`) the world is baked like export_depsgraph does and instances take
+their motion-blur matrices (`motion`) each frame.
 """
 import time
 from collections import Counter
@@ -19,6 +22,10 @@ from .images import ImageCache
 
 # Data-blocks whose geometry is what an object renders (an update on them is a geometry edit).
 _GEOMETRY_DATA = (bpy.types.Mesh, bpy.types.Curve, bpy.types.MetaBall)
+
+
+def _world_ptr(scene):
+    return _ptr(scene.world) if scene.world is not None else None
 
 
 def _ptr(idb):
@@ -42,17 +49,21 @@ class SyncChanges:
 
 
 class SceneSync:
-    def __init__(self):
+    def __init__(self, final=False):
+        self.final = final
+        self.motion = None  # final renders: {instance key: matrices over the shutter} of this frame
         self.report = ExportReport()
         self.scn = None
         self.counts = Counter()  # meshes, materials, lights, worlds, instance_rebuilds, full_syncs
         self._meshes = {}        # mesh key -> native mesh id
         self._free = []          # native mesh slots whose data was freed (reused before growing)
         self.last_seconds = 0.0
+        self._world_ptr = None
 
     # -- full export ---------------------------------------------------------------------------
-    def full(self, depsgraph):
+    def full(self, depsgraph, motion=None):
         t0 = time.perf_counter()
+        self.motion = motion
         self.report = ExportReport()
         self.scn = core().Scene()
         self.scn.set_dynamic(True)
@@ -72,14 +83,17 @@ class SceneSync:
         return ch
 
     # -- incremental ---------------------------------------------------------------------------
-    def update(self, depsgraph, updates):
+    def update(self, depsgraph, updates, motion=None):
         """Apply depsgraph.updates; returns SyncChanges (nothing changed -> .any is False)."""
         if self.scn is None:
-            return self.full(depsgraph)
+            return self.full(depsgraph, motion)
         t0 = time.perf_counter()
         ch = SyncChanges()
         dirty_meshes, dirty_mats = set(), []  # original data / object pointers with new geometry
-        instances = lights_dirty = world_dirty = False
+        # Motion blur: matrices over the shutter move with the frame even when nothing is tagged.
+        instances = motion is not None or self.motion is not None
+        self.motion = motion
+        lights_dirty = world_dirty = False
         for u in updates:
             idb = u.id
             if isinstance(idb, bpy.types.Object):
@@ -120,8 +134,10 @@ class SceneSync:
                 instances = lights_dirty = True
             elif isinstance(idb, bpy.types.Scene):
                 # Objects linked/unlinked, frame or render-setting changes: re-walk (cheap) and
-                # let the caller re-read the settings.
-                instances = lights_dirty = world_dirty = True
+                # let the caller re-read the settings. The world only if another one was
+                # assigned (its own edits come as World updates; a final render's bake is slow).
+                instances = lights_dirty = True
+                world_dirty = world_dirty or self._world_ptr != _world_ptr(depsgraph.scene)
                 ch.settings = True
         for mat in dirty_mats:
             if self.mats.update(mat):
@@ -171,8 +187,8 @@ class SceneSync:
             used[key] = mid
             return mid
 
-        groups = walk_instances(depsgraph, report, mesh_id_for, self.mats, geometry=True)
-        signature = [(k, [m.tobytes() for m in v[0]], v[1]) for k, v in groups.items()]
+        groups = walk_instances(depsgraph, report, mesh_id_for, self.mats, geometry=True, motion=self.motion)
+        signature = [(k, [m.tobytes() for m in v[0]], v[1], [m.tobytes() for m in v[2]]) for k, v in groups.items()]
         if not exported[0] and signature == getattr(self, "_signature", None) and set(used) == set(self._meshes):
             return False  # e.g. a selection change: nothing to render differently
         self._signature = signature
@@ -198,5 +214,6 @@ class SceneSync:
         self.counts["lights"] += 1
 
     def _sync_world(self, depsgraph):
-        world.export_world(self.scn, depsgraph.scene, self.report, self.world_images)
+        self._world_ptr = _world_ptr(depsgraph.scene)
+        world.export_world(self.scn, depsgraph.scene, self.report, self.world_images, bake=self.final)
         self.counts["worlds"] += 1

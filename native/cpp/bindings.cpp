@@ -779,8 +779,15 @@ NB_MODULE(_core, m) {
         return s.world_light() >= 0 ? s.light_sampler().pmf(Vec3(0), Vec3(0), s.world_light()) : -1.0f;
       });
 
+  nb::class_<GuideCache>(m, "GuideCache",
+                         "The guide's voxel geometry of a dynamic scene, reused while its geometry is unchanged")
+      .def(nb::init<>())
+      .def_ro("hits", &GuideCache::hits, "renders that reused the geometry")
+      .def_ro("builds", &GuideCache::builds, "renders that built it");
+
   nb::class_<Renderer>(m, "Renderer")
-      .def("__init__", [](Renderer* r, std::shared_ptr<Scene> s, nb::dict settings, int threads, nb::object window) {
+      .def("__init__", [](Renderer* r, std::shared_ptr<Scene> s, nb::dict settings, int threads, nb::object window,
+                          GuideCache* cache) {
         RenderSettings rs = parse_settings(settings);  // needs the GIL
         if (!s || !s->committed()) throw std::runtime_error("Renderer: scene is not committed");
         Camera cam = s->camera();
@@ -791,10 +798,12 @@ NB_MODULE(_core, m) {
           cam.set_window(w[0], w[1], w[2], w[3]);
         }
         nb::gil_scoped_release nogil;                 // the guide's set-up traces rays
-        new (r) Renderer(std::move(s), rs, threads, &cam);
-      }, "scene"_a, "settings"_a, "threads"_a = 0, "window"_a = nb::none(),
+        new (r) Renderer(std::move(s), rs, threads, &cam, nullptr, cache);
+      }, "scene"_a, "settings"_a, "threads"_a = 0, "window"_a = nb::none(), "cache"_a = nb::none(),
+      nb::keep_alive<1, 6>(),
       "A final-render session of the scene's camera; window (x, y, width, height), pixels from the "
-      "bottom left: render only that region of the frame (border render)")
+      "bottom left: render only that region of the frame (border render); cache: a GuideCache kept "
+      "between renders of the same dynamic scene (persistent data) to reuse the guide's geometry")
       .def("render",
            [](Renderer& r, int samples, double time_limit, int threads, nb::object progress) {
              std::string cb_error;
