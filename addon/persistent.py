@@ -39,7 +39,9 @@ class PersistentScene:
         scn = self.sync.scn
         cam = camera.export_camera(scn, depsgraph, width, height, self.sync.report)
         delta = {k: v - before.get(k, 0) for k, v in self.sync.counts.items() if v - before.get(k, 0)}
-        stats = {"export_seconds": time.perf_counter() - t0, "bvh_seconds": scn.build_seconds,
+        # export_seconds includes the BVH update here (SceneSync commits as it goes).
+        total = time.perf_counter() - t0
+        stats = {"export_seconds": total, "bvh_seconds": scn.build_seconds, "scene_seconds": total,
                  "triangles": scn.num_triangles, "lights": scn.num_lights, "camera": cam,
                  "images": scn.num_images, "persistent": {"frame": self.frames, "full": ch.full, "exported": delta}}
         return ExportResult(scn, self.sync.report, stats)

@@ -13,8 +13,10 @@ RESULTS = os.path.join(ROOT, "bench", "results")
 
 
 def run_cli(blend, out, engine="VXPG", samples=None, resolution=None, seed=None, time_limit=None, sets=(),
-            png=False):
+            png=False, frames=None):
     cmd = [PY, CLI, blend, "--out", out, "--engine", engine]
+    if frames is not None:
+        cmd += ["--frames", frames]
     if samples is not None:
         cmd += ["--samples", str(samples)]
     if resolution:

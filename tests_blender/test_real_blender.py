@@ -237,3 +237,45 @@ def test_missing_numpy_is_reported_clearly(blender):
     out = r.stdout + r.stderr
     assert r.returncode == 0, out[-2000:]
     assert "NOT-ENABLED" in out and "apt-get install python3-numpy" in out, out[-2000:]
+
+
+def test_artist_settings_region_adaptive_denoise_persistent(blender):
+    """What an artist ticks in a real Blender: Render Region with Crop, Noise Threshold, Denoise and
+    Persistent Data over a 2-frame animation. The result is the cropped region, each pixel got at
+    most the sample limit, frame 2 reused the kept scene, and Denoise either ran or (a build
+    without Open Image Denoise, like Debian's) said why and kept the noisy image."""
+    import ast
+    expr = ("import bpy; s = bpy.context.scene; r = s.render; r.resolution_percentage = 25; "
+            "r.use_border = True; r.use_crop_to_border = True; r.border_min_x, r.border_max_x = 0.25, 0.75; "
+            "r.border_min_y, r.border_max_y = 0.5, 1.0; r.use_persistent_data = True; "
+            "s.vxpg.samples = 64; s.vxpg.use_adaptive_sampling = True; s.vxpg.adaptive_threshold = 0.1; "
+            "s.vxpg.adaptive_min_samples = 16; s.vxpg.use_denoising = True")
+    r = blender.run(["env", "VXPG_VERBOSE=1", "blender", "-b", "/vxpg/sample_blends/cornell_box.blend",
+                     "--python-expr", expr, "-E", "VXPG", "-F", "OPEN_EXR_MULTILAYER", "-o",
+                     "/scratch/batch/artist_####", "-s", "1", "-e", "2", "-a"], timeout=600)
+    log = r.stdout + r.stderr
+    assert r.returncode == 0, log[-3000:]
+    assert "Traceback" not in log and "Segmentation fault" not in log, log[-3000:]
+    stats = [ast.literal_eval(ln.split("VXPG: ", 1)[1]) for ln in log.splitlines() if ln.startswith("VXPG: {")]
+    assert len(stats) == 2, log[-3000:]
+    import bpy  # the bpy module: the file's resolution
+    bpy.ops.wm.open_mainfile(filepath=os.path.join(ROOT, "sample_blends", "cornell_box.blend"))
+    w, h = (bpy.context.scene.render.resolution_x * 25 // 100, bpy.context.scene.render.resolution_y * 25 // 100)
+    x0, x1, y0, y1 = int(0.25 * w), int(0.75 * w), int(0.5 * h), int(1.0 * h)
+    for st in stats:
+        assert st["border"] == [x0, y0, x1 - x0, y1 - y0]
+        assert 16 <= st["adaptive"]["min"] <= st["adaptive"]["max"] <= 64
+    assert stats[0]["persistent"]["full"] and not stats[1]["persistent"]["full"]
+    assert stats[1]["persistent"]["exported"].get("meshes", 0) == 0
+    denoised = [st["denoise_seconds"] is not None for st in stats]
+    if not all(denoised):
+        assert all(any(w_.startswith("Denoising skipped: Open Image Denoise") for w_ in st["warnings"])
+                   for st in stats), [st["warnings"] for st in stats]
+    import OpenEXR
+    for f in ("artist_0001.exr", "artist_0002.exr"):
+        with OpenEXR.File(blender.host(f"/scratch/batch/{f}"), separate_channels=True) as exr:
+            ch = {n: np.asarray(c.pixels) for p in exr.parts for n, c in p.channels.items()}
+        comb = next(v for k, v in ch.items() if k.endswith("Combined.R"))
+        assert comb.shape == (y1 - y0, x1 - x0), comb.shape
+        assert any(k.endswith("Noisy Image.R") for k in ch), sorted(ch)
+        assert np.isfinite(comb).all() and comb.mean() > 1e-3

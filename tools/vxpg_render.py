@@ -74,11 +74,19 @@ def apply_settings(scene, args):
     if args.resolution:
         scene.render.resolution_x, scene.render.resolution_y = args.resolution
         scene.render.resolution_percentage = 100
+    apply_sets(scene, args, cycles=False)
+
+
+def apply_sets(scene, args, cycles):
+    """The --set items: scene.vxpg / scene.render ones (cycles=False), or the cycles.* ones, which
+    go after configure_cycles so that they can override its parity settings."""
     for item in args.set:
         if "=" not in item:
             raise SystemExit(f"error: --set expects name=value, got '{item}'")
         name, value = item.split("=", 1)
-        target = p
+        if name.startswith("cycles.") != cycles:
+            continue
+        target = scene.vxpg
         if name.startswith("cycles."):
             target, name = scene.cycles, name[len("cycles."):]
         elif name.startswith("render."):
@@ -170,6 +178,8 @@ def main(argv):
     apply_settings(scene, args)
     if args.engine == 'CYCLES':
         configure_cycles(scene)
+        scene.cycles.use_denoising = bool(args.denoise)
+        apply_sets(scene, args, cycles=True)
     else:
         scene.render.engine = 'VXPG'
     set_exr(scene)
@@ -206,6 +216,7 @@ def main(argv):
             warnings = sorted({w for s in st for w in s["warnings"]})
             extra = {"first_sample_seconds": st[0]["first_sample_seconds"] if st else None,
                      "export_seconds": st[0]["export_seconds"] if st else None,
+                     "scene_seconds": st[0]["scene_seconds"] if st else None,
                      "triangles": st[0]["triangles"] if st else None,
                      "denoise_seconds": st[0]["denoise_seconds"] if st else None,
                      "guide": st[0].get("guide") if st else None}

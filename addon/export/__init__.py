@@ -145,7 +145,8 @@ def export_depsgraph(depsgraph, width, height, engine=None):
     t_export = time.perf_counter() - t0
     scn.commit()
     scene_warnings(scn, report, mats)
-    stats = {"export_seconds": t_export, "bvh_seconds": scn.build_seconds, "triangles": scn.num_triangles,
+    stats = {"export_seconds": t_export, "bvh_seconds": scn.build_seconds,
+             "scene_seconds": time.perf_counter() - t0, "triangles": scn.num_triangles,
              "instances": n_inst, "meshes": len(meshes), "lights": scn.num_lights, "camera": cam,
              "images": scn.num_images, "image_bytes": mats.images.bytes,
              "images_decoded_natively": mats.images.native_decoded}

@@ -1,0 +1,137 @@
+"""Time to a clean image, the way artists render: denoising + adaptive sampling (+ guiding), VXPG
+against Cycles with and without its path guiding, at 1920x1080, 8 bounces, box filter 1 px.
+
+For each configuration and seed, renders with growing time limits (doubling) until the mean
+LDR FLIP against a long unguided reference is at most the threshold; the time to threshold is
+interpolated (log-log) between the last two budgets, in process CPU-seconds of the whole run
+(export, render, denoise). The reference's two halves give the noise floor of the metric.
+Results: bench/results/denoise.md (+ .json).
+
+    build/venv313/bin/python bench/bench_denoise.py [--scenes door_ajar interior] [--ref-cpu 1200]
+"""
+import argparse
+import json
+import math
+import os
+import sys
+import tempfile
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from common import (RESULTS, ROOT, bounce_sets, flip_ldr, machine, md_table, read_combined,  # noqa: E402
+                    rel_mse, run_cli, write_report)
+
+NCORES = os.cpu_count() or 2
+CONFIGS = {
+    "VXPG denoise+adaptive+guiding": ("VXPG", ["use_denoising=1", "use_adaptive_sampling=1", "use_guiding=1"]),
+    "VXPG denoise+adaptive": ("VXPG", ["use_denoising=1", "use_adaptive_sampling=1", "use_guiding=0"]),
+    "Cycles denoise+adaptive": ("CYCLES", ["cycles.use_denoising=1", "cycles.use_adaptive_sampling=1",
+                                           "cycles.denoiser=OPENIMAGEDENOISE"]),
+    "Cycles denoise+adaptive+guiding": ("CYCLES", ["cycles.use_denoising=1", "cycles.use_adaptive_sampling=1",
+                                                   "cycles.denoiser=OPENIMAGEDENOISE", "cycles.use_guiding=1",
+                                                   "cycles.use_surface_guiding=1"]),
+}
+COMMON = bounce_sets(8) + ["filter_type=BOX", "filter_width=1.0"]
+
+
+def reference(blend, scene, res, ref_cpu, cache):
+    """Two unguided halves (seeds 77, 78) of ref_cpu CPU-seconds in all, cached under build/."""
+    halves = []
+    for seed in (77, 78):
+        out = os.path.join(cache, f"ref_{scene}_{res[0]}x{res[1]}_{int(ref_cpu)}_{seed}.exr")
+        meta = out + ".json"
+        if not os.path.exists(meta):
+            r = run_cli(blend, out, "VXPG", samples=1 << 20, resolution=res, seed=seed,
+                        time_limit=ref_cpu / 2 / NCORES, sets=COMMON + ["use_guiding=0"])
+            with open(meta, "w") as f:
+                json.dump(r, f)
+        with open(meta) as f:
+            halves.append((read_combined(out), json.load(f)["spp"]))
+    (a, na), (b, nb) = halves
+    return (a * na + b * nb) / (na + nb), flip_ldr(a, b), na + nb
+
+
+def time_to_threshold(blend, res, engine, sets, seed, ref, threshold, tmp, budgets):
+    """[(budget wall s, cpu s, flip, spp)], and the interpolated CPU-seconds to the threshold."""
+    points = []
+    for wall in budgets:
+        out = os.path.join(tmp, f"run_{engine}_{seed}_{wall}.exr")
+        r = run_cli(blend, out, engine, samples=1 << 16, resolution=res, seed=seed, time_limit=wall,
+                    sets=COMMON + sets)
+        img = read_combined(out)
+        f = flip_ldr(img, ref)
+        points.append((wall, r["cpu_seconds"], f, r["spp"], rel_mse(img, ref)))
+        if f <= threshold:
+            break
+    if points[-1][2] > threshold:
+        return points, None
+    if len(points) == 1:
+        return points, points[0][1]
+    (_, c0, f0, _, _), (_, c1, f1, _, _) = points[-2], points[-1]
+    t = (math.log(threshold) - math.log(f0)) / (math.log(f1) - math.log(f0))
+    return points, math.exp(math.log(c0) + t * (math.log(c1) - math.log(c0)))
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--scenes", nargs="+", default=["door_ajar", "interior"])
+    ap.add_argument("--res", type=int, nargs=2, default=[1920, 1080])
+    ap.add_argument("--ref-cpu", type=float, default=1200.0)
+    ap.add_argument("--threshold", type=float, default=0.05)
+    ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--budgets", type=float, nargs="+", default=[4, 8, 16, 32, 64, 128])
+    args = ap.parse_args()
+    res = tuple(args.res)
+    cache = os.path.join(ROOT, "build", "bench_cache")
+    os.makedirs(cache, exist_ok=True)
+    tmp = tempfile.mkdtemp(prefix="vxpg_denoise_")
+    t_start = time.time()
+    results, md = {}, []
+    for scene in args.scenes:
+        blend = os.path.join(ROOT, "sample_blends", scene + ".blend")
+        ref, floor, ref_spp = reference(blend, scene, res, args.ref_cpu, cache)
+        rows, detail = [], []
+        times = {}
+        for name, (engine, sets) in CONFIGS.items():
+            per_seed = []
+            for seed in args.seeds:
+                points, t = time_to_threshold(blend, res, engine, sets, seed, ref, args.threshold, tmp, args.budgets)
+                per_seed.append(t)
+                for p in points:
+                    detail.append([name, seed, f"{p[0]:g}", f"{p[1]:.1f}", p[3], f"{p[2]:.4f}", f"{p[4]:.4g}"])
+            reached = [t for t in per_seed if t is not None]
+            mean = sum(reached) / len(reached) if len(reached) == len(per_seed) else None
+            times[name] = mean
+            results.setdefault(scene, {})[name] = {"cpu_seconds_to_threshold": per_seed}
+        base = times.get("Cycles denoise+adaptive")
+        best_cycles = min([t for k, t in times.items() if k.startswith("Cycles") and t is not None], default=None)
+        for name, t in times.items():
+            rows.append([name, f"{t:.1f}" if t is not None else f"> {args.budgets[-1]:g} s wall",
+                         f"{t / base:.2f}x" if t and base else "-",
+                         f"{t / best_cycles:.2f}x" if t and best_cycles else "-"])
+        md += [f"## {scene}, {res[0]}x{res[1]}, 8 bounces, FLIP <= {args.threshold}",
+               f"Reference: unguided VXPG, {ref_spp} spp over two seeds ({args.ref_cpu:g} CPU-s); FLIP between "
+               f"its halves (noise floor of each half): {floor:.4f}.", "",
+               md_table(["configuration", "CPU-s to threshold (mean of seeds)", "vs Cycles denoise+adaptive",
+                         "vs best Cycles"], rows), "",
+               "<details><summary>every run</summary>", "",
+               md_table(["configuration", "seed", "time limit (wall s)", "CPU-s", "spp", "FLIP", "relMSE"], detail),
+               "", "</details>", ""]
+    m = machine()
+    head = ["# Time to a clean image: denoise + adaptive sampling (+ guiding)", "",
+            f"Measured {time.strftime('%Y-%m-%d %H:%M')} on {m['cpu']} ({m['cores']} cores), load average "
+            f"{m['load'][0]:.2f}/{m['load'][1]:.2f}/{m['load'][2]:.2f}; {(time.time() - t_start) / 60:.0f} min. "
+            f"Rerun: `build/venv313/bin/python bench/bench_denoise.py`.",
+            "Each configuration renders with time limits doubling from "
+            f"{args.budgets[0]:g} s until the mean LDR FLIP (sRGB after exposing the reference's mean to 0.18) "
+            f"against the reference is <= {args.threshold}; CPU-seconds are the whole process (export, render, "
+            "denoise), interpolated log-log between the last two runs. Cycles: CPU, OIDN, adaptive sampling at "
+            "its default threshold 0.01, same bounces, box filter 1 px; VXPG: its defaults (threshold 0.01, "
+            "adaptive guiding). Target: VXPG <= 0.5x Cycles' time.", ""]
+    write_report("denoise", head + md)
+    with open(os.path.join(RESULTS, "denoise.json"), "w") as f:
+        json.dump(results, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()
