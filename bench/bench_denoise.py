@@ -1,5 +1,8 @@
 """Time to a clean image, the way artists render: denoising + adaptive sampling (+ guiding), VXPG
-against Cycles with and without its path guiding, at 1920x1080, 8 bounces, box filter 1 px.
+against Cycles with and without its path guiding, 8 bounces, box filter 1 px, at 480x270 by
+default: at 1920x1080 a reference clean enough for FLIP 0.05 is out of reach on 2 cores (the two
+halves of a 1200 CPU-s door_ajar reference, 162 spp each, are FLIP 0.18 apart; every denoised
+render then scores about 0.16 against it, whatever its quality).
 
 For each configuration and seed, renders with growing time limits (doubling) until the mean
 LDR FLIP against a long unguided reference is at most the threshold; the time to threshold is
@@ -75,11 +78,11 @@ def time_to_threshold(blend, res, engine, sets, seed, ref, threshold, tmp, budge
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--scenes", nargs="+", default=["door_ajar", "interior"])
-    ap.add_argument("--res", type=int, nargs=2, default=[1920, 1080])
-    ap.add_argument("--ref-cpu", type=float, default=1200.0)
+    ap.add_argument("--res", type=int, nargs=2, default=[480, 270])
+    ap.add_argument("--ref-cpu", type=float, default=800.0)
     ap.add_argument("--threshold", type=float, default=0.05)
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2])
-    ap.add_argument("--budgets", type=float, nargs="+", default=[4, 8, 16, 32, 64, 128])
+    ap.add_argument("--budgets", type=float, nargs="+", default=[1, 2, 4, 8, 16, 32])
     args = ap.parse_args()
     res = tuple(args.res)
     cache = os.path.join(ROOT, "build", "bench_cache")
@@ -119,6 +122,9 @@ def main():
                "", "</details>", ""]
     m = machine()
     head = ["# Time to a clean image: denoise + adaptive sampling (+ guiding)", "",
+            f"Resolution {res[0]}x{res[1]}, not the 1920x1080 asked for: a 1080p reference of 1200 CPU-s "
+            "(door_ajar, 2 x 162 spp) has halves FLIP 0.18 apart, so no render can be judged against 0.05 there; "
+            "the reference here gets 16x the samples per pixel for the same CPU time.", "",
             f"Measured {time.strftime('%Y-%m-%d %H:%M')} on {m['cpu']} ({m['cores']} cores), load average "
             f"{m['load'][0]:.2f}/{m['load'][1]:.2f}/{m['load'][2]:.2f}; {(time.time() - t_start) / 60:.0f} min. "
             f"Rerun: `build/venv313/bin/python bench/bench_denoise.py`.",
