@@ -87,8 +87,8 @@ build/.installed42: $(WHEEL311) | $(V42)/.ok
 	touch $@
 
 demo: build/.installed313
-	$(V313)/bin/python tools/vxpg_render.py sample_blends/door_ajar.blend --out build/demo/door_ajar.exr
-	$(V313)/bin/python tools/vxpg_render.py sample_blends/interior.blend --out build/demo/interior.exr
+	$(V313)/bin/python tools/vxpg_render.py sample_blends/door_ajar.blend --out build/demo/door_ajar.exr --force --denoise
+	$(V313)/bin/python tools/vxpg_render.py sample_blends/interior.blend --out build/demo/interior.exr --force --denoise
 
 render: build/.installed313
 	$(V313)/bin/python tools/vxpg_render.py $(BLEND) --out $(OUT) $(ARGS)

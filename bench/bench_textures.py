@@ -324,7 +324,7 @@ def child_profile(blend, out_txt):
 def render(tmp, tag, blend, engine, samples, resolution=RES, sets=SETS):
     out = os.path.join(tmp, f"{tag}.exr")
     log = os.path.join(tmp, f"{tag}.log")
-    args = [blend, "--out", out, "--engine", engine, "--samples", str(samples),
+    args = [blend, "--out", out, "--force", "--engine", engine, "--samples", str(samples),
             "--resolution", str(resolution[0]), str(resolution[1]), "--no-png"]
     for s in sets:
         args += ["--set", s]

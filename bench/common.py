@@ -14,7 +14,7 @@ RESULTS = os.path.join(ROOT, "bench", "results")
 
 def run_cli(blend, out, engine="VXPG", samples=None, resolution=None, seed=None, time_limit=None, sets=(),
             png=False, frames=None):
-    cmd = [PY, CLI, blend, "--out", out, "--engine", engine]
+    cmd = [PY, CLI, blend, "--out", out, "--engine", engine, "--force"]  # benchmarks reuse their scratch names
     if frames is not None:
         cmd += ["--frames", frames]
     if samples is not None:

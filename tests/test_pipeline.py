@@ -235,6 +235,69 @@ def test_cli_exits_under_this_blender(tmp_path):
     assert last_json_line(r.stdout)["spp"] == 1
 
 
+def _cli_cornell(tmp_path, out, *extra, blend=None):
+    return run_cli([blend or os.path.join(SAMPLE_BLENDS, "cornell_box.blend"), "--out", str(out), "--samples", "1",
+                    "--resolution", "8", "8", *extra], tmp_path)
+
+
+def test_cli_refuses_to_overwrite_its_input(tmp_path):
+    """Found broken: `--out scene.blend` replaced the user's scene with an EXR and exited 0."""
+    import hashlib
+    import shutil
+    blend = tmp_path / "scene.blend"
+    shutil.copy(os.path.join(SAMPLE_BLENDS, "cornell_box.blend"), blend)
+    digest = hashlib.sha256(blend.read_bytes()).hexdigest()
+    for out in (blend, tmp_path / "scene.exr"):  # the input itself; and an EXR whose preview is fine
+        r = _cli_cornell(tmp_path, out, "--force", blend=str(blend))
+        if out == blend:
+            assert r.returncode != 0 and "must name an .exr file" in r.stderr, r.stderr[-2000:]
+    assert hashlib.sha256(blend.read_bytes()).hexdigest() == digest, "the input .blend was modified"
+    link = tmp_path / "alias.exr"  # an .exr name that is the input file through a symlink
+    os.symlink(blend, link)
+    r = _cli_cornell(tmp_path, link, "--force", blend=str(blend))
+    assert r.returncode != 0 and "refusing to overwrite the input file" in r.stderr, r.stderr[-2000:]
+    assert hashlib.sha256(blend.read_bytes()).hexdigest() == digest
+
+
+def test_cli_never_overwrites_the_exr_with_its_preview(tmp_path):
+    """Found broken: `--out x.png` wrote the EXR to x.png, then the PNG preview over it."""
+    r = _cli_cornell(tmp_path, tmp_path / "x.png")
+    assert r.returncode != 0 and "must name an .exr file" in r.stderr and not (tmp_path / "x.png").exists()
+    r = _cli_cornell(tmp_path, tmp_path / "x.exr")
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert (tmp_path / "x.exr").read_bytes()[:4] == b"\x76\x2f\x31\x01"  # OpenEXR magic
+    assert (tmp_path / "x.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_cli_existing_outputs_need_force(tmp_path):
+    out = tmp_path / "o.exr"
+    out.write_bytes(b"precious")
+    r = _cli_cornell(tmp_path, out)
+    assert r.returncode != 0 and "exists; use --force" in r.stderr
+    assert out.read_bytes() == b"precious"
+    r = _cli_cornell(tmp_path, out, "--force")
+    assert r.returncode == 0 and out.read_bytes()[:4] == b"\x76\x2f\x31\x01"
+
+
+def test_cli_ctrl_c_cancels_with_a_nonzero_exit_and_keeps_the_partial_frame(tmp_path):
+    """Found broken: Ctrl-C ended the render and the CLI exited 0 as if the frame were complete."""
+    import signal
+    import time
+    out = tmp_path / "c.exr"
+    cmd = [CLI_PY, CLI, os.path.join(SAMPLE_BLENDS, "cornell_box.blend"), "--out", str(out), "--samples", "100000",
+           "--resolution", "64", "64", "--frames", "1-3", "--no-png"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
+                            env=cli_env(tmp_path))
+    time.sleep(8)  # Blender loaded and rendering frame 1
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, (proc.returncode, stderr[-2000:])
+    info = last_json_line(stdout)
+    assert info["cancelled"] is True and len(info["frames"]) == 1 and info["frames"][0]["cancelled"]
+    assert 0 < info["spp"] < 100000
+    assert (tmp_path / "c_0001.exr").is_file() and not (tmp_path / "c_0002.exr").exists()
+
+
 # --- instancing ----------------------------------------------------------------------------------
 
 def test_instances_blend_exports_all_instances():

@@ -4,12 +4,16 @@ preview and prints, as its last line, one JSON object with spp, wall/cpu seconds
 
   python tools/vxpg_render.py scene.blend --out out.exr [--samples N] [--seed N] [--time-limit S]
       [--resolution W H] [--frames A-B] [--threads N] [--engine VXPG|CYCLES] [--denoise]
-      [--set name=value ...]
+      [--set name=value ...] [--no-png] [--force]
 
 --set assigns any scene.vxpg setting by name (e.g. --set max_bounces=8 --set use_adaptive_sampling=1
 --set adaptive_threshold=0.02); `render.<name>=value` assigns scene.render settings (e.g.
 render.use_persistent_data=1, render.use_border=1 render.border_min_x=0.25); `cycles.<name>=value`
 assigns scene.cycles settings when rendering with --engine CYCLES.
+
+Outputs are checked before anything loads: --out must end in .exr, no output may be the input
+.blend, and existing outputs are refused unless --force. Ctrl-C cancels the current frame (its
+partial image is written), skips the rest of a range, and exits 130 with "cancelled": true.
 """
 import argparse
 import json
@@ -40,7 +44,52 @@ def parse_args(argv):
                     help="denoise the result (Open Image Denoise; the raw image stays as the Noisy Image pass)")
     ap.add_argument("--set", action="append", default=[], metavar="name=value")
     ap.add_argument("--no-png", action="store_true", help="skip the PNG preview")
+    ap.add_argument("--force", action="store_true", help="overwrite outputs that exist already")
     return ap.parse_args(argv)
+
+
+def output_paths(args, frames):
+    """[(frame, exr path, png path or None)], checked before anything renders: --out names an
+    .exr file; no output may be the input .blend or another output; existing files only with
+    --force. Raises SystemExit with the reason."""
+    out = os.path.abspath(args.out)
+    base, ext = os.path.splitext(out)
+    if ext.lower() != ".exr":
+        raise SystemExit(f"error: --out must name an .exr file (the PNG preview goes beside it), not '{args.out}'")
+    plan = []
+    for f in frames:
+        exr = out if len(frames) == 1 else f"{base}_{f:04d}{ext}"
+        png = None if args.no_png else os.path.splitext(exr)[0] + ".png"
+        plan.append((f, exr, png))
+    src = os.path.realpath(args.blend)
+    for _, exr, png in plan:
+        for p in filter(None, (exr, png)):
+            if os.path.realpath(p) == src:
+                raise SystemExit(f"error: refusing to overwrite the input file {args.blend} with an output")
+            if os.path.isdir(p):
+                raise SystemExit(f"error: output {p} is a directory")
+            if os.path.exists(p) and not args.force:
+                raise SystemExit(f"error: {p} exists; use --force to overwrite it")
+    return plan
+
+
+class Interrupt:
+    """Ctrl-C (SIGINT) cancels the frame being rendered like Esc (its partial image is written)
+    and stops the frame range; a second Ctrl-C quits at once."""
+
+    def __init__(self):
+        self.cancelled = False
+
+    def install(self, final_render):
+        import signal
+
+        def handler(signum, frame):
+            if self.cancelled:
+                os._exit(130)
+            self.cancelled = True
+            final_render.request_cancel()
+            print("vxpg_render: cancelling (Ctrl-C again to quit at once)", file=sys.stderr)
+        signal.signal(signal.SIGINT, handler)
 
 
 def _coerce(target, name, text):
@@ -149,7 +198,7 @@ def save_png(scene, path):
 
 def frame_list(args, scene):
     if not args.frames:
-        return [scene.frame_current]
+        return [scene.frame_current if scene is not None else 0]
     m = re.fullmatch(r"(-?\d+)(?:-(-?\d+))?", args.frames)
     if not m:
         raise SystemExit(f"error: --frames expects A-B or N, got '{args.frames}'")
@@ -164,6 +213,7 @@ def main(argv):
     args = parse_args(argv)
     if not os.path.isfile(args.blend):
         raise SystemExit(f"error: no such file: {args.blend}")
+    output_paths(args, frame_list(args, None))  # refuse bad outputs before loading Blender
     os.environ.setdefault("BLENDER_USER_RESOURCES", os.path.join(ROOT, "build", "blender_user"))
     import bpy
     sys.path.insert(0, ROOT)
@@ -184,17 +234,16 @@ def main(argv):
         scene.render.engine = 'VXPG'
     set_exr(scene)
     scene.render.use_file_extension = False
-    frames = frame_list(args, scene)
+    plan = output_paths(args, frame_list(args, scene))
     stats_lines = []
     bpy.app.handlers.render_stats.append(lambda info, *a: stats_lines.append(info))
-    out_dir = os.path.dirname(os.path.abspath(args.out))
-    os.makedirs(out_dir, exist_ok=True)
+    os.makedirs(os.path.dirname(plan[0][1]), exist_ok=True)
+    interrupt = Interrupt()
+    interrupt.install(final_render)
     per_frame = []
-    for f in frames:
+    for f, path, png in plan:
         scene.frame_set(f)
-        base, ext = os.path.splitext(os.path.abspath(args.out))
-        path = args.out if len(frames) == 1 else f"{base}_{f:04d}{ext or '.exr'}"
-        scene.render.filepath = os.path.abspath(path)
+        scene.render.filepath = path
         del final_render.LAST_STATS[:]
         stats_lines.clear()
         w0, c0 = time.perf_counter(), time.process_time()
@@ -204,14 +253,14 @@ def main(argv):
             print(json.dumps({"error": str(e).strip(), "frame": f}))
             return 1
         wall, cpu = time.perf_counter() - w0, time.process_time() - c0
-        png = None
-        if not args.no_png:
-            png = os.path.splitext(os.path.abspath(path))[0] + ".png"
+        if png is not None:
             save_png(scene, png)
         r = scene.render
         res = [r.resolution_x * r.resolution_percentage // 100, r.resolution_y * r.resolution_percentage // 100]
+        cancelled = interrupt.cancelled
         if args.engine == 'VXPG':
             st = final_render.LAST_STATS
+            cancelled = cancelled or any(s["cancelled"] for s in st)
             spp = min(s["spp"] for s in st) if st else 0
             warnings = sorted({w for s in st for w in s["warnings"]})
             extra = {"first_sample_seconds": st[0]["first_sample_seconds"] if st else None,
@@ -230,16 +279,18 @@ def main(argv):
                 if m:
                     spp = int(m.group(1))
             warnings, extra = [], {}
-        per_frame.append({"frame": f, "exr": os.path.abspath(path), "png": png, "spp": spp,
-                          "wall_seconds": wall, "cpu_seconds": cpu, "resolution": res, "warnings": warnings,
-                          **extra})
-    summary = dict(per_frame[0]) if len(per_frame) == 1 else {
+        per_frame.append({"frame": f, "exr": path, "png": png, "spp": spp, "wall_seconds": wall, "cpu_seconds": cpu,
+                          "resolution": res, "warnings": warnings, "cancelled": cancelled, **extra})
+        if cancelled:
+            break  # the partial frame is written; the rest of the range is not rendered
+    summary = dict(per_frame[0]) if len(plan) == 1 else {
         "spp": min(p["spp"] for p in per_frame), "wall_seconds": sum(p["wall_seconds"] for p in per_frame),
         "cpu_seconds": sum(p["cpu_seconds"] for p in per_frame), "resolution": per_frame[0]["resolution"],
         "frames": per_frame, "warnings": sorted({w for p in per_frame for w in p["warnings"]})}
     summary["engine"] = args.engine
+    summary["cancelled"] = per_frame[-1]["cancelled"]
     print(json.dumps(summary))
-    return 0
+    return 130 if summary["cancelled"] else 0
 
 
 if __name__ == "__main__":
