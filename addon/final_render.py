@@ -22,8 +22,9 @@ LAST_STATS = []
 FILTERS = {'BOX': 0, 'BLACKMAN_HARRIS': 1}
 # native film (24 floats incl. guiding debug sums) + averaged pass copies (~24 floats) + the guide's
 # per-pixel record (primary hit + fuzzy superpixels, ~88 bytes), injection records (~40 bytes) and
-# the adaptive guiding trial's per-pixel sums (4 floats, freed when it decides)
-_FILM_BYTES_PER_PIXEL = 4 * 24 + 4 * 24 + 88 + 40 + 16
+# the adaptive guiding trial's per-pixel sums (4 floats, freed when it decides), adaptive
+# sampling's odd-sample sums and flags (3 floats + 2 bytes), and the denoiser's copies (12 floats)
+_FILM_BYTES_PER_PIXEL = 4 * 24 + 4 * 24 + 88 + 40 + 16 + 14 + 48
 
 
 def resolution(scene):
@@ -164,34 +165,17 @@ class FinalRender:
         store = engine.persistent
         return store.export(self.depsgraph, width, height, engine), store.guide_cache
 
-    def run(self):
+    def _render_passes(self, renderer, result, t0, pixels):
+        """Sample passes until the sample count, the time limit (counted from t0), convergence
+        or Esc; uploads the image about once a second. Returns (first-sample seconds, cancelled)."""
         engine, props = self.engine, self.props
-        _cancel.clear()
-        t0 = time.perf_counter()
-        cpu0 = time.process_time()
-        width, height = resolution(self.scene)
-        window = border_window(self.scene, width, height)
-        out_w, out_h = (window[2], window[3]) if window else (width, height)
-        check_resolution(out_w, out_h, props)
-        engine.update_stats("", "Exporting scene")
-        exported, cache = self._export(width, height)
-        for w in exported.report.warnings:
-            engine.report({'WARNING'}, w)
-            print(w)
-        engine.update_stats("", "Preparing guide" if props.use_guiding else "Preparing")
-        renderer = core().Renderer(exported.scene, settings_dict(self.scene, props), props.threads, window, cache)
-        # Blender's result covers the render region only (it pastes it into the full frame itself
-        # unless Crop to Render Region is on), so the engine writes from (0, 0) of the region.
-        result = engine.begin_result(0, 0, out_w, out_h, layer=self.view_layer.name)
-        layer = result.layers[0]
         samples, time_limit = props.samples, props.time_limit
         first_sample = None
-        cancelled = False
         last_upload = time.perf_counter()
 
         def progress(done, total, frac):
             elapsed = time.perf_counter() - t0
-            rate = done * out_w * out_h / max(elapsed, 1e-9) / 1e6
+            rate = done * pixels / max(elapsed, 1e-9) / 1e6
             engine.update_stats("", f"Sample {done}/{total} | {elapsed:.1f} s | {rate:.2f} Msamples/s")
             engine.update_progress(min(1.0, (done + frac) / max(total, 1)))
             return not (engine.test_break() or _cancel.is_set())
@@ -212,17 +196,39 @@ class FinalRender:
             if first_sample is None and renderer.samples_done > 0:
                 first_sample = time.perf_counter() - t0
             if st["cancelled"]:
-                cancelled = True
-                break
+                return first_sample, True
             if renderer.samples_done < target:
                 break  # the time limit (or adaptive convergence) stopped the native loop in this chunk
             # Grow chunks until one takes about a second, so uploads stay cheap and regular.
             if time.perf_counter() - c0 < self.UPDATE_INTERVAL / 2:
                 chunk *= 2
             if time.perf_counter() - last_upload > self.UPDATE_INTERVAL and renderer.samples_done < samples:
-                passes.write_passes(layer, renderer.passes())
+                passes.write_passes(result.layers[0], renderer.passes())
                 engine.update_result(result)
                 last_upload = time.perf_counter()
+        return first_sample, False
+
+    def run(self):
+        engine, props = self.engine, self.props
+        _cancel.clear()
+        t0 = time.perf_counter()
+        cpu0 = time.process_time()
+        width, height = resolution(self.scene)
+        window = border_window(self.scene, width, height)
+        out_w, out_h = (window[2], window[3]) if window else (width, height)
+        check_resolution(out_w, out_h, props)
+        engine.update_stats("", "Exporting scene")
+        exported, cache = self._export(width, height)
+        for w in exported.report.warnings:
+            engine.report({'WARNING'}, w)
+            print(w)
+        engine.update_stats("", "Preparing guide" if props.use_guiding else "Preparing")
+        renderer = core().Renderer(exported.scene, settings_dict(self.scene, props), props.threads, window, cache)
+        # Blender's result covers the render region only (it pastes it into the full frame itself
+        # unless Crop to Render Region is on), so the engine writes from (0, 0) of the region.
+        result = engine.begin_result(0, 0, out_w, out_h, layer=self.view_layer.name)
+        layer = result.layers[0]
+        first_sample, cancelled = self._render_passes(renderer, result, t0, out_w * out_h)
         native_passes = renderer.passes()
         denoise_seconds = self._denoise(native_passes) if props.use_denoising and renderer.samples_done else None
         passes.write_passes(layer, native_passes)
