@@ -86,16 +86,22 @@ def walk_instances(depsgraph, report, mesh_id_for, mats, on_light=None, geometry
                 report.warn(("type", obj.type), f"VXPG: {obj.type.lower()} objects are not supported yet "
                             f"(skipped '{obj.name}')")
             continue
+        m = np.array(inst.matrix_world, dtype=np.float32)
+        if not np.isfinite(m).all():  # a broken file or driver: skip this object, render the rest
+            report.warn(("xf", obj.name), f"VXPG: object '{obj.name}' has a non-finite transform (skipped)")
+            continue
         slots = tuple(mats.index(s.material) for s in obj.material_slots) or (0,)
         mid = mesh_id_for(obj, slots)
         if mid < 0:
             continue
         group = inst_groups.setdefault((mid, slots), ([], [], []))
-        m = np.array(inst.matrix_world, dtype=np.float32)
         group[0].append(m)
         group[1].append(obj.original.pass_index if obj.original else obj.pass_index)
         if motion is not None:
-            group[2].append(motion.get(instance_key(inst), np.broadcast_to(m, (MOTION_STEPS, 4, 4))))
+            steps = motion.get(instance_key(inst))
+            if steps is None or not np.isfinite(steps).all():
+                steps = np.broadcast_to(m, (MOTION_STEPS, 4, 4))  # no (usable) motion: static
+            group[2].append(steps)
     return inst_groups
 
 

@@ -31,6 +31,9 @@ def _has_custom_nodes(light):
 def export_light(scn, obj, matrix_world, report):
     light = obj.data
     m = matrix_world
+    if not all(math.isfinite(v) for row in m for v in row):
+        report.warn(("xf", obj.name), f"VXPG: light '{obj.name}' has a non-finite transform (skipped)")
+        return False
     pos = m.translation
     x_axis = m.col[0].xyz
     y_axis = m.col[1].xyz

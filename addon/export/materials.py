@@ -273,13 +273,24 @@ class MaterialTable:
             self._report.warn(("mat", self.key(mat), warning), warning)
         return d, needs
 
+    def _checked(self, mat, send):
+        """send(d) with the material's dict; if the core refuses it (e.g. a graph over its node
+        limit), that material alone falls back to the default grey, with its name in a warning,
+        instead of the whole render failing."""
+        d, needs = self._translate(mat)
+        try:
+            return send(d), needs
+        except ValueError as e:
+            self._report.warn(("mat", self.key(mat), "refused"),
+                              f"VXPG: material '{mat.name}' cannot be rendered ({e}); rendering it grey")
+            return send(translate(None)[0]), (frozenset(), frozenset())
+
     def update(self, mat):
         """Re-translate an edited material in place (viewport sync); False if it is not in use."""
         mid = self._ids.get(self.key(mat))
         if mid is None:
             return False
-        d, needs = self._translate(mat)
-        self._scn.set_material(mid, d)
+        _, needs = self._checked(mat, lambda d: self._scn.set_material(mid, d))
         self._needs[mid] = needs
         return True
 
@@ -289,8 +300,7 @@ class MaterialTable:
         key = self.key(mat)
         mid = self._ids.get(key)
         if mid is None:
-            d, needs = self._translate(mat)
-            mid = self._scn.add_material(d)
+            mid, needs = self._checked(mat, self._scn.add_material)
             self._ids[key] = mid
             self._needs[mid] = needs
         return mid
