@@ -255,6 +255,65 @@ def test_unsupported_shader_node_warns_once_per_material(empty_scene):
     assert not any("'White'" in w for w in warnings)
 
 
+def test_material_over_the_node_limit_falls_back_alone(empty_scene):
+    """Found broken: a 300-node Math chain on one box failed the whole render (ValueError: shader
+    graph has too many nodes) without naming the material."""
+    scene = lit_box_scene(empty_scene, size=24)
+    big = msb.material("Huge", "principled", color=(0.5, 0.5, 0.5))
+    nt = big.node_tree
+    prev = nt.nodes.new("ShaderNodeValue")
+    prev.outputs[0].default_value = 0.5
+    for _ in range(300):
+        m = nt.nodes.new("ShaderNodeMath")
+        m.operation = 'MULTIPLY'
+        m.inputs[1].default_value = 1.0
+        nt.links.new(prev.outputs[0], m.inputs[0])
+        prev = m
+    nt.links.new(prev.outputs[0], nt.nodes["Principled BSDF"].inputs["Roughness"])
+    msb.box("HugeBox", (2, -1, 0), (3, 0, 1), big)
+    del final_render.LAST_STATS[:]
+    ch = render_to_exr(scene)
+    st = final_render.LAST_STATS[-1]
+    assert st["spp"] == 2 and np.isfinite(layer_pass(ch, "Combined")).all()
+    assert any("'Huge'" in w and "too many nodes" in w for w in st["warnings"]), st["warnings"]
+    assert layer_pass(ch, "Combined").mean() > 1e-3  # the rest of the scene rendered
+
+
+@pytest.mark.parametrize("bad", [float("inf"), float("nan")])
+def test_non_finite_transforms_skip_the_object_or_light(empty_scene, bad):
+    scene = lit_box_scene(empty_scene, size=24)
+    white = bpy.data.materials["White"]
+    broken = msb.box("Broken", (2, -1, 0), (3, 0, 1), white)
+    broken.scale = (bad, 1.0, 1.0)
+    lamp = msb.light("BadLamp", 'POINT', (0, -2, 3), energy=100.0)
+    lamp.location = (bad, 0.0, 3.0)
+    del final_render.LAST_STATS[:]
+    ch = render_to_exr(scene)
+    st = final_render.LAST_STATS[-1]
+    img = layer_pass(ch, "Combined")
+    assert np.isfinite(img).all() and img.mean() > 1e-3
+    w = st["warnings"]
+    assert any("'Broken'" in x and "non-finite transform" in x for x in w), w
+    assert any("'BadLamp'" in x and "non-finite transform" in x for x in w), w
+    # The viewport too, then a view change (orbit): no crash, an image.
+    from addon.viewport import ViewportSession
+    s = ViewportSession(2)
+    try:
+        dg = bpy.context.evaluated_depsgraph_get()
+        s.update(dg)
+        s.set_view_from_scene_camera(dg, 24, 24)
+        f = s.wait(samples=1, timeout=30)
+        assert f is not None and np.isfinite(f.pixels).all() and not s.status()["error"]
+        view = dict(s.view)
+        view["cam_to_world"] = [row[:] for row in view["cam_to_world"]]
+        view["cam_to_world"][0][3] += 0.3
+        s.set_view(view)
+        f = s.wait(samples=1, timeout=30)
+        assert f is not None and np.isfinite(f.pixels).all() and not s.status()["error"]
+    finally:
+        s.free()
+
+
 def test_no_camera_refused(empty_scene):
     scene = small(empty_scene)
     msb.box("Box", (-1, -1, 0), (1, 1, 2), msb.material("White"))
