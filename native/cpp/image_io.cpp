@@ -1,5 +1,7 @@
 #include "image_io.h"
 
+#include "parallel.h"
+
 #include <atomic>
 #include <fstream>
 #include <iterator>
@@ -41,7 +43,9 @@ DecodedImage decode_one(const ImageSource& src) {
     return out;
   }
   int w = 0, h = 0, comp = 0;
-  stbi_uc* px = stbi_load_from_memory(p, n, &w, &h, &comp, 4);
+  // Freed on every path, also when an allocation below throws.
+  std::unique_ptr<stbi_uc, void (*)(void*)> decoded(stbi_load_from_memory(p, n, &w, &h, &comp, 4), stbi_image_free);
+  stbi_uc* px = decoded.get();
   if (!px) {
     out.error = stbi_failure_reason() ? stbi_failure_reason() : "decode failed";
     return out;
@@ -53,7 +57,7 @@ DecodedImage decode_one(const ImageSource& src) {
   // Files store the top row first; Blender's pixels (and our lookups) start at the bottom.
   const size_t row = size_t(w) * 4;
   for (int y = 0; y < h; ++y) std::copy(px + size_t(h - 1 - y) * row, px + size_t(h - y) * row, img->u8.data() + size_t(y) * row);
-  stbi_image_free(px);
+  decoded.reset();
   if (src.opaque)
     for (size_t i = 3; i < img->u8.size(); i += 4) img->u8[i] = 255;
   std::copy(src.lut, src.lut + 256, img->lut);
@@ -68,13 +72,17 @@ std::vector<DecodedImage> decode_images(const std::vector<ImageSource>& sources,
   std::vector<DecodedImage> out(sources.size());
   int t = threads > 0 ? threads : int(std::max(1u, std::thread::hardware_concurrency()));
   t = std::max(1, std::min<int>(t, int(sources.size())));
-  std::atomic<size_t> next{0};
-  std::vector<std::thread> pool;
-  for (int k = 0; k < t; ++k)
-    pool.emplace_back([&] {
-      for (size_t i; (i = next.fetch_add(1)) < sources.size();) out[i] = decode_one(sources[i]);
-    });
-  for (auto& th : pool) th.join();
+  // One image that cannot be decoded (even for lack of memory) is that image's error: the
+  // add-on falls back to Blender's loader for it; the other images are unaffected.
+  parallel_for(t, sources.size(), [&](size_t i) {
+    try {
+      out[i] = decode_one(sources[i]);
+    } catch (const std::bad_alloc&) {
+      out[i] = DecodedImage{nullptr, "out of memory while decoding"};
+    } catch (const std::exception& e) {
+      out[i] = DecodedImage{nullptr, e.what()};
+    }
+  });
   return out;
 }
 

@@ -108,6 +108,9 @@ void InteractiveRenderer::run(InteractiveJob job, uint64_t id) {
   } catch (const std::exception& e) {  // reported through status(); the thread never throws
     std::lock_guard<std::mutex> lk(m_);
     status_.error = e.what();
+  } catch (...) {
+    std::lock_guard<std::mutex> lk(m_);
+    status_.error = "unknown error in the viewport render thread";
   }
   std::lock_guard<std::mutex> lk(m_);
   status_.running = false;

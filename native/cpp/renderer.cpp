@@ -1,5 +1,7 @@
 #include "renderer.h"
 
+#include "parallel.h"
+
 #include <chrono>
 #include <ctime>
 #include <stdexcept>
@@ -232,16 +234,19 @@ RenderStats Renderer::render(int samples, double time_limit, int threads, const 
     std::atomic<int> next{0}, done_tiles{0}, finished{0};
     std::unique_ptr<std::atomic<bool>[]> tile_done(new std::atomic<bool>[ntiles]);
     for (int i = 0; i < ntiles; ++i) tile_done[i] = false;
+    ThreadErrors errors;  // an exception in a tile ends the pass and is rethrown below
     std::vector<std::thread> pool;
     pool.reserve(nthreads);
     for (int t = 0; t < nthreads; ++t) {
       pool.emplace_back([&, t] {
         flush_denormals();
-        for (int tile; !stopped() && (tile = next.fetch_add(1)) < ntiles;) {
-          render_tile(pass, tile, guided, &tally[t]);
-          tile_done[tile].store(true, std::memory_order_release);
-          done_tiles.fetch_add(1);
-        }
+        errors.run([&] {
+          for (int tile; !stopped() && !errors.failed() && (tile = next.fetch_add(1)) < ntiles;) {
+            render_tile(pass, tile, guided, &tally[t]);
+            tile_done[tile].store(true, std::memory_order_release);
+            done_tiles.fetch_add(1);
+          }
+        });
         finished.fetch_add(1);
       });
     }
@@ -259,6 +264,7 @@ RenderStats Renderer::render(int samples, double time_limit, int threads, const 
       }
     }
     for (auto& th : pool) th.join();
+    errors.rethrow();
     if (done_tiles.load() < ntiles) break;  // cancelled mid-pass: the partial pass stays in the film
     if (guided) guide_->end_pass();          // this pass's injections feed later passes only
     PassWork work;

@@ -4,29 +4,11 @@
 #include <chrono>
 #include <thread>
 
+#include "../parallel.h"
 #include "../shading.h"
 
 namespace vxpg {
 namespace {
-
-// Run fn(i) for i in [0, n) on `threads` threads (static interleaved chunks: deterministic results
-// as long as fn(i) writes only its own outputs).
-template <typename F>
-void parallel_for(int threads, size_t n, F fn) {
-  if (n == 0) return;
-  int t = std::max(1, std::min<int>(threads, int(n)));
-  if (t == 1) {
-    for (size_t i = 0; i < n; ++i) fn(i);
-    return;
-  }
-  std::atomic<size_t> next{0};
-  std::vector<std::thread> pool;
-  for (int k = 0; k < t; ++k)
-    pool.emplace_back([&] {
-      for (size_t i; (i = next.fetch_add(1)) < n;) fn(i);
-    });
-  for (auto& th : pool) th.join();
-}
 
 int clip_polygon(const Vec3* in, int n, Vec3* out, int axis, float val, bool keep_greater) {
   int m = 0;
@@ -149,9 +131,11 @@ void Guide::build_geometry_boxes(GuideCache* cache) {
           }
     }
   };
+  ThreadErrors errors;
   std::vector<std::thread> pool;
-  for (int t = 0; t < T; ++t) pool.emplace_back(work, t);
+  for (int t = 0; t < T; ++t) pool.emplace_back([&, t] { errors.run([&] { work(t); }); });
   for (auto& th : pool) th.join();
+  errors.rethrow();
   auto boxes = std::make_shared<BoxMap>(std::move(local[0]));
   for (int t = 1; t < T; ++t)
     for (auto& kv : local[t]) {
