@@ -355,3 +355,14 @@ def test_addon_defaults_are_the_core_defaults():
         assert not differ, f"add-on default vs core default: {differ}"
     finally:
         bpy.data.scenes.remove(scene)
+
+
+def test_worker_thread_exceptions_reach_the_caller():
+    """A C++ exception in a worker std::thread used to call std::terminate (Blender dies); now
+    the first one is rethrown on the calling thread as a Python exception."""
+    import vxpg_core
+    assert vxpg_core._core._parallel_for_raises(2, -1) == 1000
+    with pytest.raises(RuntimeError, match="worker failed at item 500"):
+        vxpg_core._core._parallel_for_raises(2, 500)
+    with pytest.raises(RuntimeError, match="worker failed at item 3"):
+        vxpg_core._core._parallel_for_raises(1, 3)

@@ -16,6 +16,7 @@
 #include "guiding/box_sampler.h"
 #include "image_io.h"
 #include "interactive.h"
+#include "parallel.h"
 #include "renderer.h"
 #include "selfcheck.h"
 
@@ -1090,6 +1091,17 @@ NB_MODULE(_core, m) {
         d["guide_cache_hits"] = st.guide_cache_hits; d["guide_cache_builds"] = st.guide_cache_builds;
         return d;
       });
+
+  // Test hook: a worker of parallel_for throws at item `fail_at`; the caller must get the error.
+  m.def("_parallel_for_raises", [](int threads, int fail_at) {
+    nb::gil_scoped_release nogil;
+    std::atomic<int> ran{0};
+    parallel_for(threads, 1000, [&](size_t i) {
+      if (int(i) == fail_at) throw std::runtime_error("worker failed at item " + std::to_string(i));
+      ++ran;
+    });
+    return ran.load();
+  });
 
   m.def("box_solid_angle", [](std::vector<float> lo, std::vector<float> hi, std::vector<float> x) {
     Box b{Vec3(lo[0], lo[1], lo[2]), Vec3(hi[0], hi[1], hi[2])};
