@@ -182,7 +182,7 @@ int LightTree::build_node(const std::vector<LightBounds>& lb, std::vector<int>& 
   for (int i = begin; i < end; ++i) {
     all.lo = vmin(all.lo, lb[ids[i]].lo);
     all.hi = vmax(all.hi, lb[ids[i]].hi);
-    Vec3 c = (lb[ids[i]].lo + lb[ids[i]].hi) * 0.5f;
+    Vec3 c = lb[ids[i]].lo * 0.5f + lb[ids[i]].hi * 0.5f;  // no overflow for lights near FLT_MAX
     clo = vmin(clo, c);
     chi = vmax(chi, c);
   }
@@ -190,8 +190,10 @@ int LightTree::build_node(const std::vector<LightBounds>& lb, std::vector<int>& 
   const Vec3 ext = all.hi - all.lo;
   const float max_ext = std::max(ext.x, std::max(ext.y, ext.z));
   auto bucket_of = [&](int li, int dim) {
-    float c = 0.5f * (lb[li].lo[dim] + lb[li].hi[dim]);
-    return std::min(kBuckets - 1, int(kBuckets * (c - clo[dim]) / (chi[dim] - clo[dim])));
+    float c = 0.5f * lb[li].lo[dim] + 0.5f * lb[li].hi[dim];
+    float t = kBuckets * (c - clo[dim]) / (chi[dim] - clo[dim]);
+    // Clamped, NaN included (extents that overflow to inf): a bucket index is never out of range.
+    return t >= 0 ? std::min(kBuckets - 1, int(std::min(t, float(kBuckets)))) : 0;
   };
   float best = kInf;
   int best_dim = -1, best_split = 0;
