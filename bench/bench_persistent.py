@@ -8,36 +8,22 @@ that export and BVH work dominate. Results: bench/results/persistent.md.
 import argparse
 import os
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from common import ROOT, machine, md_table, run_cli, write_report  # noqa: E402
+from common import MILLION_TRIANGLES, make_blend, machine, md_table, run_cli, write_report  # noqa: E402
 
 
 def make_animated_blend(path, frames):
-    code = f"""
-import bpy, sys
-sys.path.insert(0, {os.path.join(ROOT, 'tools')!r}); sys.path.insert(0, {ROOT!r})
-import addon; addon.register()
-import make_sample_blends as m
-scene = m.reset()
-bpy.ops.mesh.primitive_monkey_add(size=2.0, location=(0, 0, 0))
-ob = bpy.context.active_object
-mod = ob.modifiers.new('Subsurf', 'SUBSURF'); mod.levels = mod.render_levels = 5
+    make_blend(path, MILLION_TRIANGLES + f"""
 white = m.material('White', color=(0.8, 0.8, 0.8))
 mover = m.box('Mover', (-0.2, -1.6, -0.2), (0.2, -1.2, 0.2), white)
 mover.location.x = -1.5; mover.keyframe_insert('location', frame=1)
 mover.location.x = 1.5; mover.keyframe_insert('location', frame={frames})
-m.light('Light', 'AREA', (0, -2, 3), energy=200.0, size=2.0)
-m.camera((0, -5, 0), (0, 0, 0), lens=50)
 scene.frame_start, scene.frame_end = 1, {frames}
-scene.render.engine = 'VXPG'
-bpy.ops.wm.save_as_mainfile(filepath={path!r})
-"""
-    subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
+""")
 
 
 def main():

@@ -11,7 +11,7 @@ import tempfile
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from common import RESULTS, ROOT, bounce_sets, machine, md_table, run_cli  # noqa: E402
+from common import MILLION_TRIANGLES, RESULTS, ROOT, bounce_sets, machine, make_blend, md_table, run_cli  # noqa: E402
 
 BOUNCES = 8
 # spp per engine/resolution chosen so each render takes a few CPU-seconds (overheads amortised)
@@ -23,22 +23,7 @@ CASES = [("cornell_box", (256, 256), {"VXPG": 256, "CYCLES": 32}),
 
 def make_million_triangle_blend(path):
     """Suzanne + Subdivision level 5 (~1M triangles) in front of the camera, one area light."""
-    code = f"""
-import bpy, sys, math
-sys.path.insert(0, {os.path.join(ROOT, 'tools')!r}); sys.path.insert(0, {ROOT!r})
-import addon; addon.register()
-import make_sample_blends as m
-scene = m.reset()
-bpy.ops.mesh.primitive_monkey_add(size=2.0, location=(0, 0, 0))
-ob = bpy.context.active_object
-mod = ob.modifiers.new('Subsurf', 'SUBSURF'); mod.levels = mod.render_levels = 5
-m.light('Light', 'AREA', (0, -2, 3), energy=200.0, size=2.0)
-m.camera((0, -5, 0), (0, 0, 0), lens=50)
-scene.render.engine = 'VXPG'
-bpy.ops.wm.save_as_mainfile(filepath={path!r})
-"""
-    import subprocess
-    subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
+    make_blend(path, MILLION_TRIANGLES)
 
 
 def main():

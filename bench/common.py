@@ -93,3 +93,23 @@ def flip_ldr(img, ref):
         x = np.clip(x * s, 0, 1)
         return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1 / 2.4) - 0.055).astype(np.float32)
     return float(flip_evaluator.evaluate(tm(ref), tm(img), "LDR")[1])
+
+
+# A ~1M-triangle object: Suzanne with Subdivision level 5 in front of the camera, one area light.
+MILLION_TRIANGLES = """
+bpy.ops.mesh.primitive_monkey_add(size=2.0, location=(0, 0, 0))
+ob = bpy.context.active_object
+mod = ob.modifiers.new('Subsurf', 'SUBSURF'); mod.levels = mod.render_levels = 5
+m.light('Light', 'AREA', (0, -2, 3), energy=200.0, size=2.0)
+m.camera((0, -5, 0), (0, 0, 0), lens=50)
+"""
+
+
+def make_blend(path, body):
+    """Save a .blend built by `body` (Python run in a fresh bpy process with `bpy`, the add-on
+    registered, `m` = tools/make_sample_blends.py and `scene` = its reset() scene)."""
+    import subprocess
+    code = (f"import bpy, sys\nsys.path.insert(0, {os.path.join(ROOT, 'tools')!r}); sys.path.insert(0, {ROOT!r})\n"
+            "import addon; addon.register()\nimport make_sample_blends as m\nscene = m.reset()\n" + body +
+            f"\nscene.render.engine = 'VXPG'\nbpy.ops.wm.save_as_mainfile(filepath={path!r})\n")
+    subprocess.run([PY, "-c", code], check=True, capture_output=True)
