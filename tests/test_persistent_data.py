@@ -123,5 +123,6 @@ def test_cli_frames_with_persistent_data(tmp_path):
     frames = json.loads(res.stdout.strip().splitlines()[-1])["frames"]
     assert frames[0]["persistent"]["full"] and not frames[1]["persistent"]["full"]
     assert frames[1]["persistent"]["exported"].get("meshes", 0) == 0
-    bad = subprocess.run(cmd[:-1] + ["render.no_such_setting=1"], capture_output=True, text=True, timeout=300)
+    bad = subprocess.run(cmd[:-1] + ["render.no_such_setting=1", "--force"], capture_output=True, text=True,
+                         timeout=300)
     assert bad.returncode != 0 and "unknown setting 'no_such_setting'" in bad.stderr + bad.stdout
