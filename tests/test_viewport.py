@@ -405,11 +405,8 @@ def test_viewport_denoising_shows_denoised_frames_of_the_current_job(handler_ses
     assert f2.denoised and f2.job == s._job
     versions = list(s._denoiser.denoised_versions)
     assert versions == sorted(set(versions)), f"a frame was denoised twice: {versions}"
-    end = time.perf_counter() + 30  # the final image (sample limit) is denoised too
-    while (s.status()["running"] or s._denoiser.busy()) and time.perf_counter() < end:
-        s.frame()
-        time.sleep(0.01)
-    assert s.frame().denoised and s.frame().samples == 64
+    f3 = s.wait_denoised(samples=64, timeout=60)  # the final image (sample limit) is denoised too
+    assert f3.denoised and f3.samples == 64 and not s.status()["running"]
 
 
 def test_viewport_denoising_without_the_library_keeps_raw_frames(handler_session, monkeypatch):
