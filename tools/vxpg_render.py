@@ -80,14 +80,22 @@ class Interrupt:
     def __init__(self):
         self.cancelled = False
 
-    def install(self, final_render):
+    def install(self):
         import signal
+        import threading
+
+        def keep_cancelling():  # a render starting after the signal (export, next frame) stops too
+            while True:
+                fr = sys.modules.get("addon.final_render")  # None while Blender is still loading
+                if fr is not None:
+                    fr.request_cancel()
+                time.sleep(0.05)
 
         def handler(signum, frame):
             if self.cancelled:
                 os._exit(130)
             self.cancelled = True
-            final_render.request_cancel()
+            threading.Thread(target=keep_cancelling, daemon=True).start()
             print("vxpg_render: cancelling (Ctrl-C again to quit at once)", file=sys.stderr)
         signal.signal(signal.SIGINT, handler)
 
@@ -214,6 +222,8 @@ def main(argv):
     if not os.path.isfile(args.blend):
         raise SystemExit(f"error: no such file: {args.blend}")
     output_paths(args, frame_list(args, None))  # refuse bad outputs before loading Blender
+    interrupt = Interrupt()
+    interrupt.install()
     os.environ.setdefault("BLENDER_USER_RESOURCES", os.path.join(ROOT, "build", "blender_user"))
     import bpy
     sys.path.insert(0, ROOT)
@@ -238,8 +248,6 @@ def main(argv):
     stats_lines = []
     bpy.app.handlers.render_stats.append(lambda info, *a: stats_lines.append(info))
     os.makedirs(os.path.dirname(plan[0][1]), exist_ok=True)
-    interrupt = Interrupt()
-    interrupt.install(final_render)
     per_frame = []
     for f, path, png in plan:
         scene.frame_set(f)
