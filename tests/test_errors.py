@@ -255,27 +255,58 @@ def test_unsupported_shader_node_warns_once_per_material(empty_scene):
     assert not any("'White'" in w for w in warnings)
 
 
-def test_material_over_the_node_limit_falls_back_alone(empty_scene):
-    """Found broken: a 300-node Math chain on one box failed the whole render (ValueError: shader
-    graph has too many nodes) without naming the material."""
-    scene = lit_box_scene(empty_scene, size=24)
-    big = msb.material("Huge", "principled", color=(0.5, 0.5, 0.5))
-    nt = big.node_tree
+def _math_chain(nt, n):
     prev = nt.nodes.new("ShaderNodeValue")
     prev.outputs[0].default_value = 0.5
-    for _ in range(300):
+    for _ in range(n):
         m = nt.nodes.new("ShaderNodeMath")
         m.operation = 'MULTIPLY'
         m.inputs[1].default_value = 1.0
         nt.links.new(prev.outputs[0], m.inputs[0])
         prev = m
-    nt.links.new(prev.outputs[0], nt.nodes["Principled BSDF"].inputs["Roughness"])
-    msb.box("HugeBox", (2, -1, 0), (3, 0, 1), big)
+    return prev
+
+
+def _math_tree(nt, leaves):
+    """A balanced tree of Math Add nodes over `leaves` Value nodes: many nodes, little depth."""
+    level = []
+    for i in range(leaves):
+        v = nt.nodes.new("ShaderNodeValue")
+        v.outputs[0].default_value = 0.5 / leaves * (1 + i % 3)
+        level.append(v)
+    while len(level) > 1:
+        nxt = []
+        for a, b in zip(level[::2], level[1::2]):
+            m = nt.nodes.new("ShaderNodeMath")
+            m.operation = 'ADD'
+            nt.links.new(a.outputs[0], m.inputs[0])
+            nt.links.new(b.outputs[0], m.inputs[1])
+            nxt.append(m)
+        level = nxt + ([level[-1]] if len(level) % 2 else [])
+    return level[0]
+
+
+def test_materials_the_core_cannot_take_fall_back_alone(empty_scene):
+    """Found broken: a 300-node Math chain on one box failed the whole render (ValueError: shader
+    graph has too many nodes; RecursionError under Blender 4.5's Python) without naming the
+    material. Now that material alone falls back, named in a warning: the deep chain to its
+    viewport colour, a wide graph over the core's node limit to grey."""
+    scene = lit_box_scene(empty_scene, size=24)
+    deep = msb.material("Deep", "principled", color=(0.5, 0.5, 0.5))
+    nt = deep.node_tree
+    nt.links.new(_math_chain(nt, 300).outputs[0], nt.nodes["Principled BSDF"].inputs["Roughness"])
+    wide = msb.material("Wide", "principled", color=(0.5, 0.5, 0.5))
+    nt = wide.node_tree
+    nt.links.new(_math_tree(nt, 300).outputs[0], nt.nodes["Principled BSDF"].inputs["Roughness"])
+    msb.box("DeepBox", (2, -1, 0), (3, 0, 1), deep)
+    msb.box("WideBox", (-3, -1, 0), (-2, 0, 1), wide)
     del final_render.LAST_STATS[:]
     ch = render_to_exr(scene)
     st = final_render.LAST_STATS[-1]
     assert st["spp"] == 2 and np.isfinite(layer_pass(ch, "Combined")).all()
-    assert any("'Huge'" in w and "too many nodes" in w for w in st["warnings"]), st["warnings"]
+    w = st["warnings"]
+    assert any("'Deep'" in x and "nested more than" in x for x in w), w
+    assert any("'Wide'" in x and "too many nodes" in x for x in w), w
     assert layer_pass(ch, "Combined").mean() > 1e-3  # the rest of the scene rendered
 
 

@@ -87,6 +87,7 @@ class GraphBuilder:
         self.nodes = []
         self.luts = []
         self._cache = {}
+        self._depth = 0  # nesting of output() calls (MAX_DEPTH)
         self.uv_names = set()       # UV layers read ("" = active render layer)
         self.tangent_names = set()  # UV layers whose tangents normal maps read
         self.notes = []             # approximations, reported once per material
@@ -227,12 +228,23 @@ class GraphBuilder:
         return self.node("GENERATED", kind='vector')
 
     # -- node outputs --------------------------------------------------------------------------
+    # Links followed from a closure input before giving up: the walk is recursive (about five
+    # Python frames per node) and must stay well inside Python's recursion limit (1000) on every
+    # Blender's Python; a cycle or a chain this long is not a material we can render.
+    MAX_DEPTH = 128
+
     def output(self, node, out):
         key = ("out", node.name, out.identifier)
         if key in self._cache:
             r = self._cache[key]
             return r
-        v = self._output(node, out)
+        self._depth += 1
+        try:
+            if self._depth > self.MAX_DEPTH:
+                raise Unsupported(f"its node graph is nested more than {self.MAX_DEPTH} nodes deep")
+            v = self._output(node, out)
+        finally:
+            self._depth -= 1
         self._cache[key] = v
         return v
 
