@@ -112,6 +112,10 @@ class ViewportSession:
         den.submit(self._frame, self._denoise)
         return den.result() or self._frame
 
+    def _active_denoiser(self):
+        """The denoiser while viewport denoising is on and one was started, else None."""
+        return self._denoiser if self._denoise is not None else None
+
     def _denoiser_for_job(self):
         if self._denoiser is None:
             self._denoiser = ViewportDenoiser()
@@ -132,11 +136,12 @@ class ViewportSession:
         if st["error"]:
             return f"VXPG: {st['error']}"
         den_note = ""
-        if self._denoise is not None and self._denoiser is not None:
-            if self._denoiser.error:
-                den_note = f" | {self._denoiser.error}"
+        den = self._active_denoiser()
+        if den is not None:
+            if den.error:
+                den_note = f" | {den.error}"
             else:
-                shown = self._denoiser.result()
+                shown = den.result()
                 if shown is not None and shown.job == self._job:
                     den_note = f" | Denoised at {shown.samples}"
         if f is None or f.job != self._job:
@@ -152,8 +157,9 @@ class ViewportSession:
         """True when a newer image than the last one drawn is waiting (the redraw poll)."""
         if self.renderer.status()["version"] > self._drawn_version:
             return True
-        den = self._denoiser.result() if self._denoise is not None and self._denoiser is not None else None
-        return den is not None and den.version > self._drawn_denoised
+        den = self._active_denoiser()
+        shown = den.result() if den is not None else None
+        return shown is not None and shown.version > self._drawn_denoised
 
     def mark_drawn(self, frame):
         if frame is not None:
@@ -164,7 +170,8 @@ class ViewportSession:
     def is_rendering(self):
         """True while the image can still change (view_draw keeps requesting redraws)."""
         st = self.renderer.status()
-        denoising = self._denoise is not None and self._denoiser is not None and self._denoiser.busy()
+        den = self._active_denoiser()
+        denoising = den is not None and den.busy()
         return st["running"] or denoising or (self._frame is None or self._frame.version < st["version"])
 
     def wait_denoised(self, samples=1, timeout=60.0):

@@ -111,9 +111,9 @@ class ViewportDenoiser:
                 self._busy = True
             t0 = time.perf_counter()
             try:
-                px = denoise.denoise(frame.pixels, frame.albedo if opt.aux else None,
-                                     frame.normal if opt.input_passes == 'RGB_ALBEDO_NORMAL' else None,
-                                     opt.prefilter, opt.quality, opt.threads)
+                px = denoise.denoise_passes({"Combined": frame.pixels, "Denoising Albedo": frame.albedo,
+                                             "Denoising Normal": frame.normal}, opt.input_passes, opt.prefilter,
+                                            opt.quality, opt.threads)
                 out, err = DenoisedFrame(frame, px), None
             except denoise.DenoiseError as e:
                 out, err = None, str(e)

@@ -6,7 +6,7 @@ import time
 import numpy as np
 
 from ..native import core
-from . import camera, lights, materials, mesh, world
+from . import camera, lights, materials, mesh, transforms, world
 
 
 class ExportReport:
@@ -87,8 +87,7 @@ def walk_instances(depsgraph, report, mesh_id_for, mats, on_light=None, geometry
                             f"(skipped '{obj.name}')")
             continue
         m = np.array(inst.matrix_world, dtype=np.float32)
-        if not (np.isfinite(m).all() and np.abs(m).max() < lights.MAX_COORD):  # a broken file or driver:
-            # skip this object, render the rest (Blender stores an infinite location as FLT_MAX)
+        if not transforms.usable(m):  # a broken file or driver: skip this object, render the rest
             report.warn(("xf", obj.name), f"VXPG: object '{obj.name}' has a non-finite transform (skipped)")
             continue
         slots = tuple(mats.index(s.material) for s in obj.material_slots) or (0,)
@@ -100,7 +99,7 @@ def walk_instances(depsgraph, report, mesh_id_for, mats, on_light=None, geometry
         group[1].append(obj.original.pass_index if obj.original else obj.pass_index)
         if motion is not None:
             steps = motion.get(instance_key(inst))
-            if steps is None or not (np.isfinite(steps).all() and np.abs(steps).max() < lights.MAX_COORD):
+            if steps is None or not transforms.usable(steps):
                 steps = np.broadcast_to(m, (MOTION_STEPS, 4, 4))  # no (usable) motion: static
             group[2].append(steps)
     return inst_groups

@@ -3,6 +3,8 @@ import math
 
 from mathutils import Vector
 
+from . import transforms
+
 
 def _strength(light):
     s = light.energy * 2.0 ** getattr(light, "exposure", 0.0)
@@ -28,14 +30,10 @@ def _has_custom_nodes(light):
     return False
 
 
-# Blender stores an infinite location as FLT_MAX: transforms beyond this are broken, not big.
-MAX_COORD = 1e30
-
-
 def export_light(scn, obj, matrix_world, report):
     light = obj.data
     m = matrix_world
-    if not all(math.isfinite(v) and abs(v) < MAX_COORD for row in m for v in row):
+    if not transforms.usable(m):
         report.warn(("xf", obj.name), f"VXPG: light '{obj.name}' has a non-finite transform (skipped)")
         return False
     pos = m.translation
