@@ -136,6 +136,10 @@ class VXPGRenderSettings(bpy.types.PropertyGroup):
     viewport_pause: BoolProperty(name="Pause", description="Pause viewport rendering", default=False)
     max_film_memory: FloatProperty(name="Max Film Memory", description="Refuse renders whose film would need "
                                    "more than this many GiB", default=16.0, min=0.1)
+    max_texture_memory: FloatProperty(name="Max Texture Memory", default=0.0, min=0.0,
+                                      description="Images whose texels would take the scene's textures past "
+                                      "this many GiB render magenta with a warning, as do images over 65536 "
+                                      "pixels a side (0 = half of this computer's memory)")
 
 
 class VXPGViewLayerSettings(bpy.types.PropertyGroup):

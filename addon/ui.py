@@ -162,6 +162,7 @@ class RENDER_PT_vxpg_performance(VXPGPanel, bpy.types.Panel):
         layout.use_property_split = True
         layout.prop(p, "threads")
         layout.prop(p, "max_film_memory")
+        layout.prop(p, "max_texture_memory")
         layout.prop(context.scene.render, "use_persistent_data", text="Persistent Data")
 
 

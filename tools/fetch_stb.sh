@@ -1,18 +1,19 @@
 #!/usr/bin/env bash
 # Fetch stb_image.h (PNG/BMP/TGA decoding for parallel texture loading) into build/deps/stb from
-# Debian bookworm's libstb-dev (.deb, sha256-checked), never committed: no third-party code in the repo.
+# Debian trixie's libstb-dev (stb_image 2.30, .deb, sha256-checked), never committed: no third-party
+# code in the repo. 2.30 carries the 2023 fixes for malformed files that bookworm's 2.27 lacks.
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
 DEPS=${DEPS:-$ROOT/build/deps}
-VER=0.0~git20220908.8b5f1f3+ds-1
-DEB=libstb-dev_0.0~git20220908.8b5f1f3+ds-1_amd64.deb
-DEB_SHA=4f85f82942c61845ac96d64d722ef1b2f4897d6662cb98bc5ff78596b8fbb144
+VER=0.0~git20241109.5c20573+ds-1
+DEB=libstb-dev_0.0~git20241109.5c20573+ds-1_amd64.deb
+DEB_SHA=36fbe0c268c76daa655180ea3c9933afc41c6449ec5e53ef3d4907b516147650
 mkdir -p "$DEPS"
 cd "$DEPS"
-if [ ! -f stb/include/stb_image.h ]; then
+if ! grep -qs "stb_image - v2.30" stb/include/stb_image.h; then
   if [ ! -f "$DEB" ]; then
     mkdir -p apt-stb/lists/partial apt-stb/cache/archives/partial apt-stb/parts
-    printf 'Types: deb\nURIs: http://deb.debian.org/debian\nSuites: bookworm\nComponents: main\nSigned-By: /usr/share/keyrings/debian-archive-keyring.gpg\n' > apt-stb/parts/bookworm.sources
+    printf 'Types: deb\nURIs: http://deb.debian.org/debian\nSuites: trixie\nComponents: main\nSigned-By: /usr/share/keyrings/debian-archive-keyring.gpg\n' > apt-stb/parts/trixie.sources
     A="-o Dir::Etc::SourceList=/dev/null -o Dir::Etc::SourceParts=$PWD/apt-stb/parts -o Dir::State::Lists=$PWD/apt-stb/lists -o Dir::Cache=$PWD/apt-stb/cache -o APT::Sandbox::User=root"
     apt-get $A update -qq
     apt-get $A download "libstb-dev=$VER"

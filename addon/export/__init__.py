@@ -6,7 +6,7 @@ import time
 import numpy as np
 
 from ..native import core
-from . import camera, lights, materials, mesh, transforms, world
+from . import camera, lights, materials, mesh, textures, transforms, world
 
 
 class ExportReport:
@@ -127,7 +127,7 @@ def export_depsgraph(depsgraph, width, height, engine=None):
     motion = motion_matrices(engine, depsgraph, report)
     scn = core().Scene()
     scn.use_light_tree = bool(depsgraph.scene.vxpg.use_light_tree)
-    mats = materials.MaterialTable(scn, report)
+    mats = materials.MaterialTable(scn, report, textures.texture_limit(depsgraph.scene))
     meshes = {}  # evaluated data pointer -> native mesh id (one prototype per mesh)
     n_lights = 0
 

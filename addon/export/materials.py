@@ -233,13 +233,13 @@ class MaterialTable:
     """bpy Material -> native material id; id 0 is the default grey for empty slots. Also owns
     the scene's image table and UV-layer ids (materials name UV layers; meshes export them)."""
 
-    def __init__(self, scn, report):
+    def __init__(self, scn, report, texture_limit=None):
         self._scn = scn
         self._report = report
         self._ids = {}
         self._needs = {0: (frozenset(), frozenset())}
         self._uv_ids = {"": 0}
-        self.images = TextureTable(scn, report)
+        self.images = TextureTable(scn, report, limit_bytes=texture_limit)
         self.any_emission = False  # textured emitters are not light-sampled: no "no lights" warning
         default, _, _ = translate(None)
         self._scn.add_material(default)

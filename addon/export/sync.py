@@ -17,7 +17,8 @@ from collections import Counter
 import bpy
 
 from ..native import core
-from . import ExportReport, add_instance_groups, lights, materials, mesh, scene_warnings, walk_instances, world
+from . import (ExportReport, add_instance_groups, lights, materials, mesh, scene_warnings, textures, walk_instances,
+               world)
 from .images import ImageCache
 
 # Data-blocks whose geometry is what an object renders (an update on them is a geometry edit).
@@ -67,7 +68,7 @@ class SceneSync:
         self.report = ExportReport()
         self.scn = core().Scene()
         self.scn.set_dynamic(True)
-        self.mats = materials.MaterialTable(self.scn, self.report)
+        self.mats = materials.MaterialTable(self.scn, self.report, textures.texture_limit(depsgraph.scene))
         self.world_images = ImageCache(self.report)  # an HDRI is converted once, not per world edit
         self._meshes, self._free = {}, []
         self._sync_instances(depsgraph, dirty=set())

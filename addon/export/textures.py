@@ -43,15 +43,30 @@ def decode_table(colorspace):
 PREMUL_BYTES_AS_FILE = bpy.app.version < (5, 1, 0)
 
 
+def default_texture_limit():
+    """Half of this computer's memory: the limit when the scene sets none."""
+    try:
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE") // 2
+    except (ValueError, OSError):
+        return 8 << 30
+
+
+def texture_limit(scene):
+    """The scene's texture memory limit in bytes (Max Texture Memory, 0 = automatic)."""
+    gib = float(getattr(scene.vxpg, "max_texture_memory", 0.0))
+    return int(gib * 2 ** 30) if gib > 0 else default_texture_limit()
+
+
 class TextureTable:
     """bpy Image -> native image id (one export per image and alpha mode)."""
 
 
     NATIVE_FORMATS = ('.png', '.bmp', '.tga')
 
-    def __init__(self, scn, report, threads=0):
+    def __init__(self, scn, report, threads=0, limit_bytes=None):
         self._scn = scn
         self._report = report
+        self._limit = limit_bytes if limit_bytes is not None else default_texture_limit()
         self._ids = {}
         self._pending = []  # (id, image, owner, source) decoded natively by finish()
         self._threads = threads
@@ -110,12 +125,20 @@ class TextureTable:
             luts.append(lut.tolist())
             opaque.append(image.alpha_mode == 'NONE')
         errors = self._scn.load_images([p[0] for p in pending], [p[3] for p in pending], luts, opaque,
-                                       encoded, self._threads)
+                                       encoded, self._threads, max_texel_bytes=self._remaining())
         for (tid, image, owner, source), err in zip(pending, errors):
-            if err:  # e.g. a 16-bit PNG: Blender decodes it (as float)
-                self._export(image, owner, into=tid)
-            else:
+            if err is None:
                 self.native_decoded += 1
+            elif err[1]:  # over a limit: Blender's loader would allocate it all the same
+                self._missing(image, owner, f"is refused: {err[0]}", into=tid)
+            else:  # e.g. a 16-bit PNG (Blender decodes it as float) or a file stb cannot read
+                if err[0] != "16-bit image":
+                    self._report.warn(("image-native", image.name), f"VXPG: image '{image.name}': {err[0]}; "
+                                      "loading it through Blender instead")
+                self._export(image, owner, into=tid)
+
+    def _remaining(self):
+        return max(0, self._limit - self._scn.image_bytes)
 
     @property
     def bytes(self):
@@ -150,6 +173,10 @@ class TextureTable:
     def _copy(self, image, owner, w, h, into):
         if w == 0 or h == 0 or not image.has_data:
             return self._missing(image, owner, "has no pixels (missing file?)", into)
+        texel = 4 if not image.is_float else 16  # stored as 8-bit or float32 RGBA
+        if w * h * texel > self._remaining():
+            return self._missing(image, owner, f"is refused: its {w * h * texel / 2 ** 20:.0f} MiB of texels would "
+                                 f"exceed the texture memory limit ({self._limit / 2 ** 20:.0f} MiB)", into)
         n = w * h * image.channels
         buf = np.empty(n, dtype=np.float32)
         image.pixels.foreach_get(buf)

@@ -572,12 +572,17 @@ NB_MODULE(_core, m) {
            "id"_a, "pixels"_a, "lut"_a = std::vector<float>(), "quantize"_a = false, "srgb_encoded"_a = false)
       .def("load_images",
            [](Scene& s, std::vector<int> ids, nb::list sources, std::vector<std::vector<float>> luts,
-              std::vector<bool> opaque, std::vector<bool> srgb_encoded, int threads) {
-             // Decode files (str) or file bytes (bytes) in parallel into the given image slots;
-             // returns one error string per entry ("" = loaded).
+              std::vector<bool> opaque, std::vector<bool> srgb_encoded, int threads, double max_texel_bytes,
+              double max_in_flight_bytes) {
              size_t n = ids.size();
              if (nb::len(sources) != n || luts.size() != n || opaque.size() != n || srgb_encoded.size() != n)
                throw std::invalid_argument("load_images: one source, table and flags per id");
+             for (int id : ids)
+               if (id < 0 || size_t(id) >= s.images().size())
+                 throw std::invalid_argument("load_images: image id " + std::to_string(id) + " out of range");
+             DecodeLimits limits;
+             if (max_texel_bytes >= 0) limits.texel_bytes = size_t(std::min(max_texel_bytes, 1e18));
+             if (max_in_flight_bytes > 0) limits.in_flight_bytes = size_t(std::min(max_in_flight_bytes, 1e18));
              std::vector<ImageSource> src(n);
              for (size_t i = 0; i < n; ++i) {
                nb::handle h = sources[i];
@@ -596,16 +601,25 @@ NB_MODULE(_core, m) {
              std::vector<DecodedImage> dec;
              {
                nb::gil_scoped_release nogil;
-               dec = decode_images(src, threads);
+               dec = decode_images(src, threads, limits);
              }
-             std::vector<std::string> errors(n);
+             nb::list result;
              for (size_t i = 0; i < n; ++i) {
-               if (dec[i].image) s.replace_image(ids[i], std::move(dec[i].image));
-               else errors[i] = dec[i].error.empty() ? "decode failed" : dec[i].error;
+               if (dec[i].image) {
+                 s.replace_image(ids[i], std::move(dec[i].image));
+                 result.append(nb::none());
+               } else {
+                 result.append(nb::make_tuple(dec[i].error.empty() ? "decode failed" : dec[i].error, dec[i].refused));
+               }
              }
-             return errors;
+             return result;
            },
-           "ids"_a, "sources"_a, "luts"_a, "opaque"_a, "srgb_encoded"_a, "threads"_a = 0)
+           "ids"_a, "sources"_a, "luts"_a, "opaque"_a, "srgb_encoded"_a, "threads"_a = 0, "max_texel_bytes"_a = -1.0,
+           "max_in_flight_bytes"_a = 0.0,
+           "Decode image files (str) or file bytes (bytes) in parallel into the given image slots. Returns,\n"
+           "per entry, None (loaded) or (error, refused): refused = over max_texel_bytes (all images of this\n"
+           "call together, < 0 = no limit) or the largest size, so not to be retried through Blender.\n"
+           "max_in_flight_bytes (0 = a quarter of the machine's memory) bounds the decodes run at once.")
       .def_prop_ro("num_images", [](const Scene& s) { return s.images().size(); })
       .def("image_texels", [](const Scene& s, int id) {  // test hook: an 8-bit image's texels (h, w, 4)
         if (id < 0 || size_t(id) >= s.images().size() || s.images()[id]->is_float)
@@ -1093,6 +1107,8 @@ NB_MODULE(_core, m) {
       });
 
   // Test hook: a worker of parallel_for throws at item `fail_at`; the caller must get the error.
+  m.def("_last_decode_peak_bytes", &last_decode_peak_bytes,
+        "Test hook: the most bytes stb_image held at once during the last load_images call.");
   m.def("_parallel_for_raises", [](int threads, int fail_at) {
     nb::gil_scoped_release nogil;
     std::atomic<int> ran{0};
