@@ -310,6 +310,51 @@ def test_materials_the_core_cannot_take_fall_back_alone(empty_scene):
     assert layer_pass(ch, "Combined").mean() > 1e-3  # the rest of the scene rendered
 
 
+def _stacked_bumps(nt, k):
+    """k Bump nodes, each bumping the previous one's normal with a height that also reads that
+    normal (Separate XYZ): every Bump sits inside the next one's height graph."""
+    noise = nt.nodes.new("ShaderNodeTexNoise")
+    noise.inputs["Scale"].default_value = 7.0
+    prev = None
+    for _ in range(k):
+        bump = nt.nodes.new("ShaderNodeBump")
+        bump.inputs["Strength"].default_value = 0.3
+        if prev is None:
+            nt.links.new(noise.outputs["Fac"], bump.inputs["Height"])
+        else:
+            sep = nt.nodes.new("ShaderNodeSeparateXYZ")
+            add = nt.nodes.new("ShaderNodeMath")
+            nt.links.new(prev.outputs["Normal"], sep.inputs[0])
+            nt.links.new(noise.outputs["Fac"], add.inputs[0])
+            nt.links.new(sep.outputs["Z"], add.inputs[1])
+            nt.links.new(add.outputs[0], bump.inputs["Height"])
+            nt.links.new(prev.outputs["Normal"], bump.inputs["Normal"])
+        prev = bump
+    return prev
+
+
+def test_stacked_bumps_cost_linear_time():
+    """Found broken: each Bump re-evaluated every node before its height input, Bumps included,
+    so 12 stacked Bumps cost ~3^12 graph evaluations per shading point (a hang). Now 12 cost about
+    12 times one."""
+    times = {}
+    for k in (1, 12, 1):  # one Bump twice: the first render of the process pays for set-up
+        bpy.ops.wm.read_homefile(use_empty=True)
+        scene = bpy.context.scene
+        scene.render.engine = 'VXPG'
+        lit_box_scene(scene, size=32, samples=8)
+        mat = msb.material("Bumps", "principled", color=(0.5, 0.5, 0.5))
+        nt = mat.node_tree
+        nt.links.new(_stacked_bumps(nt, k).outputs["Normal"], nt.nodes["Principled BSDF"].inputs["Normal"])
+        msb.box("Bumpy", (-3, -3, 0), (3, 3, 0.5), mat)
+        del final_render.LAST_STATS[:]
+        ch = render_to_exr(scene)
+        st = final_render.LAST_STATS[-1]
+        assert np.isfinite(layer_pass(ch, "Combined")).all() and not st["warnings"], st["warnings"]
+        times[k] = min(times.get(k, 1e9), st["wall_seconds"] - st["scene_seconds"])
+    assert times[12] < 30 * times[1] + 0.5, times
+
+
 @pytest.mark.parametrize("bad", [float("inf"), float("nan")])
 def test_non_finite_transforms_skip_the_object_or_light(empty_scene, bad):
     scene = lit_box_scene(empty_scene, size=24)

@@ -339,284 +339,302 @@ void ShaderGraph::validate(size_t num_images) const {
   }
 }
 
+// The height node `hi` at a shifted point: only the nodes it depends on are evaluated again, and
+// a Bump among them keeps its unshifted normal, so that k stacked Bumps cost O(k * nodes) (the
+// recursive re-evaluation they replace cost 3^k). Ignoring how a nested bumped normal changes over
+// the finite-difference step (1e-4) is a second-order effect on the height.
+float ShaderGraph::eval_shifted(size_t hi, const ShadeContext& ctx,
+                                const std::vector<std::unique_ptr<ImageTexture>>& images, const Rgba* centre) const {
+  auto* need = static_cast<bool*>(alloca(hi + 1));
+  std::fill(need, need + hi + 1, false);
+  need[hi] = true;
+  for (size_t j = hi + 1; j-- > 0;)
+    if (need[j] && nodes[j].op != GOp::Bump)
+      for (int k : nodes[j].in)
+        if (k >= 0) need[k] = true;
+  Rgba* tmp = static_cast<Rgba*>(alloca((hi + 1) * sizeof(Rgba)));  // only needed entries are read
+  for (size_t j = 0; j <= hi; ++j)
+    if (need[j]) tmp[j] = nodes[j].op == GOp::Bump ? centre[j] : eval_node(j, ctx, images, tmp);
+  return tmp[hi].rgb.x;
+}
+
 void ShaderGraph::eval_upto(const ShadeContext& ctx, const std::vector<std::unique_ptr<ImageTexture>>& images,
                             Rgba* out, size_t end) const {
-  const Rgba zero{Vec3(0), 1};
-  for (size_t i = 0; i < end; ++i) {
-    const GraphNode& n = nodes[i];
-    auto in = [&](int k) -> const Rgba& { return n.in[k] >= 0 ? out[n.in[k]] : zero; };
-    auto f = [&](int k) { return in(k).rgb.x; };
-    auto v = [&](int k) { return in(k).rgb; };
-    Rgba r{Vec3(0), 1};
-    switch (n.op) {
-      case GOp::Const: r = {Vec3(n.p[0], n.p[1], n.p[2]), n.p[3]}; break;
-      case GOp::UV: r.rgb = ctx.uv(n.mode); break;
-      case GOp::Generated: r.rgb = ctx.gen; break;
-      case GOp::Object: r.rgb = ctx.Pobj; break;
-      case GOp::Position: r.rgb = ctx.P; break;
-      case GOp::Normal: r.rgb = ctx.N; break;
-      case GOp::TrueNormal: r.rgb = ctx.Ng; break;
-      case GOp::Incoming: r.rgb = ctx.I; break;
-      case GOp::ObjNormal: r.rgb = ctx.Nobj; break;
-      case GOp::Backfacing: r.rgb = Vec3(ctx.backfacing ? 1.0f : 0.0f); break;
-      case GOp::Gray: r.rgb = Vec3(luminance(v(0))); break;
-      case GOp::Average: r.rgb = Vec3((v(0).x + v(0).y + v(0).z) * (1.0f / 3)); break;
-      case GOp::Alpha: r.rgb = Vec3(in(0).a); break;
-      case GOp::Channel: r.rgb = Vec3(v(0)[std::min(2, std::max(0, n.mode))]); break;
-      case GOp::Combine: r.rgb = Vec3(f(0), f(1), f(2)); break;
-      case GOp::Image: {
-        Vec3 uv = v(0);
-        // Cycles' order for 8-bit images: associated colour (p[1]: straight texels associated per
-        // texel), divided by alpha only when the Alpha output is used (p[0]), then decoded to
-        // linear. Float images: premultiplied data (p[2]) is divided.
-        const ImageTexture& im = *images[n.tex];
-        bool associate = !im.is_float && n.p[1] != 0;
-        bool unassociate = im.is_float ? n.p[2] != 0 : n.p[0] != 0;
-        r = im.lookup_raw(uv.x, uv.y, TexInterp(n.mode & 15), TexExtend(n.mode >> 4), associate);
-        if (unassociate && r.a > 0 && r.a != 1) r.rgb = r.rgb / r.a;
-        r.rgb = im.decode(r.rgb);
-        break;
+  for (size_t i = 0; i < end; ++i) out[i] = eval_node(i, ctx, images, out);
+}
+
+Rgba ShaderGraph::eval_node(size_t i, const ShadeContext& ctx, const std::vector<std::unique_ptr<ImageTexture>>& images,
+                            const Rgba* out) const {
+  static const Rgba zero{Vec3(0), 1};
+  const GraphNode& n = nodes[i];
+  auto in = [&](int k) -> const Rgba& { return n.in[k] >= 0 ? out[n.in[k]] : zero; };
+  auto f = [&](int k) { return in(k).rgb.x; };
+  auto v = [&](int k) { return in(k).rgb; };
+  Rgba r{Vec3(0), 1};
+  switch (n.op) {
+    case GOp::Const: r = {Vec3(n.p[0], n.p[1], n.p[2]), n.p[3]}; break;
+    case GOp::UV: r.rgb = ctx.uv(n.mode); break;
+    case GOp::Generated: r.rgb = ctx.gen; break;
+    case GOp::Object: r.rgb = ctx.Pobj; break;
+    case GOp::Position: r.rgb = ctx.P; break;
+    case GOp::Normal: r.rgb = ctx.N; break;
+    case GOp::TrueNormal: r.rgb = ctx.Ng; break;
+    case GOp::Incoming: r.rgb = ctx.I; break;
+    case GOp::ObjNormal: r.rgb = ctx.Nobj; break;
+    case GOp::Backfacing: r.rgb = Vec3(ctx.backfacing ? 1.0f : 0.0f); break;
+    case GOp::Gray: r.rgb = Vec3(luminance(v(0))); break;
+    case GOp::Average: r.rgb = Vec3((v(0).x + v(0).y + v(0).z) * (1.0f / 3)); break;
+    case GOp::Alpha: r.rgb = Vec3(in(0).a); break;
+    case GOp::Channel: r.rgb = Vec3(v(0)[std::min(2, std::max(0, n.mode))]); break;
+    case GOp::Combine: r.rgb = Vec3(f(0), f(1), f(2)); break;
+    case GOp::Image: {
+      Vec3 uv = v(0);
+      // Cycles' order for 8-bit images: associated colour (p[1]: straight texels associated per
+      // texel), divided by alpha only when the Alpha output is used (p[0]), then decoded to
+      // linear. Float images: premultiplied data (p[2]) is divided.
+      const ImageTexture& im = *images[n.tex];
+      bool associate = !im.is_float && n.p[1] != 0;
+      bool unassociate = im.is_float ? n.p[2] != 0 : n.p[0] != 0;
+      r = im.lookup_raw(uv.x, uv.y, TexInterp(n.mode & 15), TexExtend(n.mode >> 4), associate);
+      if (unassociate && r.a > 0 && r.a != 1) r.rgb = r.rgb / r.a;
+      r.rgb = im.decode(r.rgb);
+      break;
+    }
+    case GOp::Mapping: r.rgb = mapping(n.mode, v(0), n.p); break;
+    case GOp::Math: {
+      float m = math_op(n.mode, f(0), f(1), f(2));
+      if (n.p[0] != 0) m = clampf(m, 0, 1);
+      r.rgb = Vec3(m);
+      break;
+    }
+    case GOp::VecMath: r = vec_math(n.mode, v(0), v(1), v(2), f(3)); break;
+    case GOp::Mix: {
+      Vec3 t = v(0);
+      if (n.p[1] != 0) t = vmin(vmax(t, Vec3(0)), Vec3(1));
+      Vec3 c;
+      if (n.mode == B_MIX) c = v(1) * (Vec3(1) - t) + v(2) * t;  // per component: non-uniform vector mix
+      else c = blend(n.mode, t.x, v(1), v(2));
+      if (n.p[0] != 0) c = vmin(vmax(c, Vec3(0)), Vec3(1));
+      r.rgb = c;
+      break;
+    }
+    case GOp::Invert: r.rgb = v(1) * (1 - f(0)) + (Vec3(1) - v(1)) * f(0); break;
+    case GOp::HSV: {
+      Vec3 c = v(4), h = rgb_to_hsv(c);
+      h.x = fractf(h.x + f(0) + 0.5f);
+      h.y = clampf(h.y * f(1), 0, 1);
+      h.z *= f(2);
+      Vec3 o = hsv_to_rgb(h);
+      r.rgb = vmax(o * f(3) + c * (1 - f(3)), Vec3(0));
+      break;
+    }
+    case GOp::Gamma: {
+      Vec3 c = v(0);
+      for (int k = 0; k < 3; ++k)
+        if (c[k] > 0) c[k] = std::pow(c[k], f(1));
+      r.rgb = c;
+      break;
+    }
+    case GOp::BrightContrast: {
+      float a = 1 + f(2), b = f(1) - f(2) * 0.5f;
+      r.rgb = vmax(v(0) * a + Vec3(b), Vec3(0));
+      break;
+    }
+    case GOp::Lut: {
+      const std::vector<float>& lut = luts[n.tex];
+      if (n.mode == 0) {  // ColorRamp: float in [0, 1] -> RGBA
+        float x = f(0);
+        r.rgb = Vec3(lut_fetch(lut, 4, 0, x, 0, 1), lut_fetch(lut, 4, 1, x, 0, 1), lut_fetch(lut, 4, 2, x, 0, 1));
+        r.a = lut_fetch(lut, 4, 3, x, 0, 1);
+      } else {  // RGB / vector curves: per channel over [p0, p1], mixed by Fac
+        Vec3 c = v(1), o;
+        for (int k = 0; k < 3; ++k) o[k] = lut_fetch(lut, 3, k, c[k], n.p[0], n.p[1]);
+        r.rgb = c * (1 - f(0)) + o * f(0);
       }
-      case GOp::Mapping: r.rgb = mapping(n.mode, v(0), n.p); break;
-      case GOp::Math: {
-        float m = math_op(n.mode, f(0), f(1), f(2));
-        if (n.p[0] != 0) m = clampf(m, 0, 1);
-        r.rgb = Vec3(m);
-        break;
-      }
-      case GOp::VecMath: r = vec_math(n.mode, v(0), v(1), v(2), f(3)); break;
-      case GOp::Mix: {
-        Vec3 t = v(0);
-        if (n.p[1] != 0) t = vmin(vmax(t, Vec3(0)), Vec3(1));
-        Vec3 c;
-        if (n.mode == B_MIX) c = v(1) * (Vec3(1) - t) + v(2) * t;  // per component: non-uniform vector mix
-        else c = blend(n.mode, t.x, v(1), v(2));
-        if (n.p[0] != 0) c = vmin(vmax(c, Vec3(0)), Vec3(1));
-        r.rgb = c;
-        break;
-      }
-      case GOp::Invert: r.rgb = v(1) * (1 - f(0)) + (Vec3(1) - v(1)) * f(0); break;
-      case GOp::HSV: {
-        Vec3 c = v(4), h = rgb_to_hsv(c);
-        h.x = fractf(h.x + f(0) + 0.5f);
-        h.y = clampf(h.y * f(1), 0, 1);
-        h.z *= f(2);
-        Vec3 o = hsv_to_rgb(h);
-        r.rgb = vmax(o * f(3) + c * (1 - f(3)), Vec3(0));
-        break;
-      }
-      case GOp::Gamma: {
-        Vec3 c = v(0);
-        for (int k = 0; k < 3; ++k)
-          if (c[k] > 0) c[k] = std::pow(c[k], f(1));
-        r.rgb = c;
-        break;
-      }
-      case GOp::BrightContrast: {
-        float a = 1 + f(2), b = f(1) - f(2) * 0.5f;
-        r.rgb = vmax(v(0) * a + Vec3(b), Vec3(0));
-        break;
-      }
-      case GOp::Lut: {
-        const std::vector<float>& lut = luts[n.tex];
-        if (n.mode == 0) {  // ColorRamp: float in [0, 1] -> RGBA
-          float x = f(0);
-          r.rgb = Vec3(lut_fetch(lut, 4, 0, x, 0, 1), lut_fetch(lut, 4, 1, x, 0, 1), lut_fetch(lut, 4, 2, x, 0, 1));
-          r.a = lut_fetch(lut, 4, 3, x, 0, 1);
-        } else {  // RGB / vector curves: per channel over [p0, p1], mixed by Fac
-          Vec3 c = v(1), o;
-          for (int k = 0; k < 3; ++k) o[k] = lut_fetch(lut, 3, k, c[k], n.p[0], n.p[1]);
-          r.rgb = c * (1 - f(0)) + o * f(0);
+      break;
+    }
+    case GOp::ColorConvert: {
+      Vec3 c = v(0);
+      r.rgb = n.mode == 0 ? rgb_to_hsv(c) : n.mode == 1 ? hsv_to_rgb(c) : n.mode == 2 ? rgb_to_hsl(c) : hsl_to_rgb(c);
+      break;
+    }
+    case GOp::Fresnel: {
+      Vec3 N = n.in[1] >= 0 ? normalize(v(1)) : ctx.N;
+      float eta = std::max(f(0), 1e-5f);
+      eta = ctx.backfacing ? 1 / eta : eta;
+      r.rgb = Vec3(fresnel_dielectric_cos(dot(ctx.I, N), eta));
+      break;
+    }
+    case GOp::LayerWeight: {
+      Vec3 N = n.in[1] >= 0 ? normalize(v(1)) : ctx.N;
+      float b = f(0), res;
+      if (n.mode == 0) {
+        float eta = std::max(1 - b, 1e-5f);
+        eta = ctx.backfacing ? eta : 1 / eta;
+        res = fresnel_dielectric_cos(dot(ctx.I, N), eta);
+      } else {
+        res = std::fabs(dot(ctx.I, N));
+        if (b != 0.5f) {
+          b = clampf(b, 0, 1 - 1e-5f);
+          b = b < 0.5f ? 2 * b : 0.5f / (1 - b);
+          res = std::pow(res, b);
         }
-        break;
+        res = 1 - res;
       }
-      case GOp::ColorConvert: {
-        Vec3 c = v(0);
-        r.rgb = n.mode == 0 ? rgb_to_hsv(c) : n.mode == 1 ? hsv_to_rgb(c) : n.mode == 2 ? rgb_to_hsl(c) : hsl_to_rgb(c);
-        break;
-      }
-      case GOp::Fresnel: {
-        Vec3 N = n.in[1] >= 0 ? normalize(v(1)) : ctx.N;
-        float eta = std::max(f(0), 1e-5f);
-        eta = ctx.backfacing ? 1 / eta : eta;
-        r.rgb = Vec3(fresnel_dielectric_cos(dot(ctx.I, N), eta));
-        break;
-      }
-      case GOp::LayerWeight: {
-        Vec3 N = n.in[1] >= 0 ? normalize(v(1)) : ctx.N;
-        float b = f(0), res;
-        if (n.mode == 0) {
-          float eta = std::max(1 - b, 1e-5f);
-          eta = ctx.backfacing ? eta : 1 / eta;
-          res = fresnel_dielectric_cos(dot(ctx.I, N), eta);
-        } else {
-          res = std::fabs(dot(ctx.I, N));
-          if (b != 0.5f) {
-            b = clampf(b, 0, 1 - 1e-5f);
-            b = b < 0.5f ? 2 * b : 0.5f / (1 - b);
-            res = std::pow(res, b);
-          }
-          res = 1 - res;
-        }
-        r.rgb = Vec3(res);
-        break;
-      }
-      case GOp::Checker: {
-        Vec3 p = v(0) * f(3);
-        int xi = std::abs(int(std::floor((p.x + 0.000001f) * 0.999999f)));
-        int yi = std::abs(int(std::floor((p.y + 0.000001f) * 0.999999f)));
-        int zi = std::abs(int(std::floor((p.z + 0.000001f) * 0.999999f)));
-        bool first = ((xi % 2 == yi % 2) == bool(zi % 2));
-        r.rgb = first ? v(1) : v(2);
-        r.a = first ? 1.0f : 0.0f;  // the Fac output
-        break;
-      }
-      case GOp::Gradient: r.rgb = Vec3(clampf(gradient(n.mode, v(0)), 0, 1)); break;
-      case GOp::NormalMap: {
-        Vec3 c = v(1) * 2 - Vec3(1), N;
-        if (n.mode == 0) {  // tangent space (MikkTSpace tangent of UV layer p[0])
-          Vec3 T;
-          float sign;
-          if (!ctx.tangent(int(n.p[0]), &T, &sign)) { r.rgb = ctx.N; break; }
-          Vec3 nrm = ctx.N;
-          Vec3 B = cross(nrm, T) * sign;
-          N = c.x * T + c.y * B + c.z * nrm;
-        } else if (n.mode == 1) {  // object space
-          N = ctx.object_normal_to_world(c);
-        } else {
-          N = c;
-        }
-        N = dot(N, N) > 0 ? normalize(N) : ctx.N;
-        float s = f(0);
-        if (s != 1) {
-          s = std::max(s, 0.0f);
-          Vec3 m = ctx.N + (N - ctx.N) * s;
-          N = dot(m, m) > 0 ? normalize(m) : ctx.N;
-        }
-        r.rgb = N;
-        break;
-      }
-      case GOp::Clamp: {
-        float x = f(0), a = f(1), b = f(2);
-        r.rgb = Vec3(n.mode == 1 && a > b ? clampf(x, b, a) : clampf(x, a, b));
-        break;
-      }
-      case GOp::MapRange: {
-        float x = f(0), fmin = f(1), fmax = f(2), tmin = f(3), tmax = f(4), t = 0;
-        if (fmax != fmin) {
-          t = (x - fmin) / (fmax - fmin);
-          if (n.mode == 1) t = n.p[1] > 0 ? std::floor(t * (n.p[1] + 1)) / n.p[1] : 0;  // STEPPED
-          else if (n.mode == 2) { t = clampf(t, 0, 1); t = (3 - 2 * t) * t * t; }
-          else if (n.mode == 3) { t = clampf(t, 0, 1); t = t * t * t * (t * (t * 6 - 15) + 10); }
-        }
-        float res = tmin + t * (tmax - tmin);
-        if (n.p[0] != 0 && n.mode < 2) res = tmax > tmin ? clampf(res, tmin, tmax) : clampf(res, tmax, tmin);
-        r.rgb = Vec3(res);
-        break;
-      }
-      case GOp::Bump: {
-        // Cycles' bump: perturb N by the surface gradient of the height, here from finite
-        // differences along the tangent plane (no ray differentials: smooth heights match).
-        Vec3 N = n.in[3] >= 0 && dot(v(3), v(3)) > 0 ? normalize(v(3)) : ctx.N;
-        int hi = n.in[0];
-        if (hi < 0) { r.rgb = N; break; }
-        float hc = out[hi].rgb.x, eps = ctx.bump_eps;
-        Frame fr(N);
-        Vec3 dPdx = fr.s * eps, dPdy = fr.t * eps;
-        ShadeContext cx, cy;
-        ctx.shifted(dPdx, &cx);
-        ctx.shifted(dPdy, &cy);
-        Rgba* tmp = static_cast<Rgba*>(alloca((size_t(hi) + 1) * sizeof(Rgba)));  // no clearing: see shading.h
-        eval_upto(cx, images, tmp, size_t(hi) + 1);
-        float hx = tmp[hi].rgb.x;
-        eval_upto(cy, images, tmp, size_t(hi) + 1);
-        float hy = tmp[hi].rgb.x;
-        Vec3 Rx = cross(dPdy, N), Ry = cross(N, dPdx);
-        float det = dot(dPdx, Rx);
-        Vec3 surfgrad = Rx * (hx - hc) + Ry * (hy - hc);
-        float dist = f(2) * (n.mode & 1 ? -1.0f : 1.0f), strength = std::max(f(1), 0.0f);
-        Vec3 No = std::fabs(det) * N - surfgrad * (dist * (det < 0 ? -1.0f : 1.0f));
-        No = dot(No, No) > 0 ? normalize(No) : N;
-        No = No * strength + N * (1 - strength);
-        r.rgb = dot(No, No) > 0 ? normalize(No) : N;
-        break;
-      }
-      case GOp::NoiseTex: {
-        // in: vector, (W, Scale, Detail), (Roughness, Lacunarity, Distortion), (Offset, Gain, -)
-        proc::NoiseParams np;
-        np.dims = n.mode & 7;
-        np.type = (n.mode >> 4) & 7;
-        np.normalize = (n.mode >> 8) & 1;
-        bool want_color = (n.mode >> 9) & 1;
-        Vec3 a = v(1), b = v(2), c = v(3);
-        np.scale = a.y, np.detail = a.z, np.roughness = b.x, np.lacunarity = b.y, np.distortion = b.z;
-        np.offset = c.x, np.gain = c.y;
-        Vec3 col;
-        float fac = proc::noise_texture(np, v(0), a.x, want_color ? &col : nullptr);
-        r.rgb = want_color ? col : Vec3(fac);
-        r.a = fac;  // the Fac output
-        break;
-      }
-      case GOp::WhiteNoise: {
-        bool want_color = (n.mode >> 3) & 1;
-        Vec3 col;
-        float val = proc::white_noise(n.mode & 7, v(0), f(1), want_color ? &col : nullptr);
-        r.rgb = want_color ? col : Vec3(val);
-        r.a = val;  // the Value output
-        break;
-      }
-      case GOp::Voronoi: {
-        // in: vector, (W, Scale, Detail), (Roughness, Lacunarity, Smoothness), (Exponent, Randomness, -)
-        proc::VoronoiParams vp;
-        vp.dims = n.mode & 7;
-        vp.feature = (n.mode >> 3) & 7;
-        vp.metric = (n.mode >> 6) & 3;
-        vp.normalize = (n.mode >> 8) & 1;
-        vp.int_hash = !((n.mode >> 10) & 1);
-        Vec3 a = v(1), b = v(2), c = v(3);
-        vp.scale = a.y, vp.detail = a.z, vp.roughness = b.x, vp.lacunarity = b.y, vp.smoothness = b.z;
-        vp.exponent = c.x, vp.randomness = c.y;
-        proc::VoronoiResult res = proc::voronoi_texture(vp, v(0), a.x);
-        if ((n.mode >> 9) & 1) {  // Position (rgb) and W (alpha)
-          r.rgb = res.position;
-          r.a = res.w;
-        } else {  // Color (rgb) and Distance or Radius (alpha)
-          r.rgb = res.color;
-          r.a = vp.feature == proc::VF_N_SPHERE_RADIUS ? res.radius : res.distance;
-        }
-        break;
-      }
-      case GOp::Wave: {
-        // in: vector, (Scale, Distortion, Detail), (Detail Scale, Detail Roughness, Phase Offset)
-        proc::WaveParams wp;
-        wp.type = n.mode & 3;
-        wp.bands_dir = (n.mode >> 2) & 3;
-        wp.rings_dir = (n.mode >> 4) & 3;
-        wp.profile = (n.mode >> 6) & 3;
-        Vec3 a = v(1), b = v(2);
-        wp.scale = a.x, wp.distortion = a.y, wp.detail = a.z;
-        wp.detail_scale = b.x, wp.detail_roughness = b.y, wp.phase = b.z;
-        float w = proc::wave_texture(wp, v(0));
-        r.rgb = Vec3(w);
-        r.a = w;
-        break;
-      }
-      case GOp::Tangent: {  // Tangent node: radial (axis p0) or a UV map's tangent (layer p0)
+      r.rgb = Vec3(res);
+      break;
+    }
+    case GOp::Checker: {
+      Vec3 p = v(0) * f(3);
+      int xi = std::abs(int(std::floor((p.x + 0.000001f) * 0.999999f)));
+      int yi = std::abs(int(std::floor((p.y + 0.000001f) * 0.999999f)));
+      int zi = std::abs(int(std::floor((p.z + 0.000001f) * 0.999999f)));
+      bool first = ((xi % 2 == yi % 2) == bool(zi % 2));
+      r.rgb = first ? v(1) : v(2);
+      r.a = first ? 1.0f : 0.0f;  // the Fac output
+      break;
+    }
+    case GOp::Gradient: r.rgb = Vec3(clampf(gradient(n.mode, v(0)), 0, 1)); break;
+    case GOp::NormalMap: {
+      Vec3 c = v(1) * 2 - Vec3(1), N;
+      if (n.mode == 0) {  // tangent space (MikkTSpace tangent of UV layer p[0])
         Vec3 T;
         float sign;
-        if (n.mode == 1) {
-          if (!ctx.tangent(int(n.p[0]), &T, &sign)) T = Vec3(0);
-        } else {
-          T = ctx.radial_tangent(int(n.p[0]));
-          T = cross(ctx.N, cross(T, ctx.N));  // onto the tangent plane, like Blender
-        }
-        r.rgb = dot(T, T) > 0 ? normalize(T) : Vec3(0);
-        break;
+        if (!ctx.tangent(int(n.p[0]), &T, &sign)) { r.rgb = ctx.N; break; }
+        Vec3 nrm = ctx.N;
+        Vec3 B = cross(nrm, T) * sign;
+        N = c.x * T + c.y * B + c.z * nrm;
+      } else if (n.mode == 1) {  // object space
+        N = ctx.object_normal_to_world(c);
+      } else {
+        N = c;
       }
-      case GOp::Count: break;
+      N = dot(N, N) > 0 ? normalize(N) : ctx.N;
+      float s = f(0);
+      if (s != 1) {
+        s = std::max(s, 0.0f);
+        Vec3 m = ctx.N + (N - ctx.N) * s;
+        N = dot(m, m) > 0 ? normalize(m) : ctx.N;
+      }
+      r.rgb = N;
+      break;
     }
-    out[i] = r;
+    case GOp::Clamp: {
+      float x = f(0), a = f(1), b = f(2);
+      r.rgb = Vec3(n.mode == 1 && a > b ? clampf(x, b, a) : clampf(x, a, b));
+      break;
+    }
+    case GOp::MapRange: {
+      float x = f(0), fmin = f(1), fmax = f(2), tmin = f(3), tmax = f(4), t = 0;
+      if (fmax != fmin) {
+        t = (x - fmin) / (fmax - fmin);
+        if (n.mode == 1) t = n.p[1] > 0 ? std::floor(t * (n.p[1] + 1)) / n.p[1] : 0;  // STEPPED
+        else if (n.mode == 2) { t = clampf(t, 0, 1); t = (3 - 2 * t) * t * t; }
+        else if (n.mode == 3) { t = clampf(t, 0, 1); t = t * t * t * (t * (t * 6 - 15) + 10); }
+      }
+      float res = tmin + t * (tmax - tmin);
+      if (n.p[0] != 0 && n.mode < 2) res = tmax > tmin ? clampf(res, tmin, tmax) : clampf(res, tmax, tmin);
+      r.rgb = Vec3(res);
+      break;
+    }
+    case GOp::Bump: {
+      // Cycles' bump: perturb N by the surface gradient of the height, here from finite
+      // differences along the tangent plane (no ray differentials: smooth heights match).
+      Vec3 N = n.in[3] >= 0 && dot(v(3), v(3)) > 0 ? normalize(v(3)) : ctx.N;
+      int hi = n.in[0];
+      if (hi < 0) { r.rgb = N; break; }
+      float hc = out[hi].rgb.x, eps = ctx.bump_eps;
+      Frame fr(N);
+      Vec3 dPdx = fr.s * eps, dPdy = fr.t * eps;
+      ShadeContext cx, cy;
+      ctx.shifted(dPdx, &cx);
+      ctx.shifted(dPdy, &cy);
+      float hx = eval_shifted(size_t(hi), cx, images, out), hy = eval_shifted(size_t(hi), cy, images, out);
+      Vec3 Rx = cross(dPdy, N), Ry = cross(N, dPdx);
+      float det = dot(dPdx, Rx);
+      Vec3 surfgrad = Rx * (hx - hc) + Ry * (hy - hc);
+      float dist = f(2) * (n.mode & 1 ? -1.0f : 1.0f), strength = std::max(f(1), 0.0f);
+      Vec3 No = std::fabs(det) * N - surfgrad * (dist * (det < 0 ? -1.0f : 1.0f));
+      No = dot(No, No) > 0 ? normalize(No) : N;
+      No = No * strength + N * (1 - strength);
+      r.rgb = dot(No, No) > 0 ? normalize(No) : N;
+      break;
+    }
+    case GOp::NoiseTex: {
+      // in: vector, (W, Scale, Detail), (Roughness, Lacunarity, Distortion), (Offset, Gain, -)
+      proc::NoiseParams np;
+      np.dims = n.mode & 7;
+      np.type = (n.mode >> 4) & 7;
+      np.normalize = (n.mode >> 8) & 1;
+      bool want_color = (n.mode >> 9) & 1;
+      Vec3 a = v(1), b = v(2), c = v(3);
+      np.scale = a.y, np.detail = a.z, np.roughness = b.x, np.lacunarity = b.y, np.distortion = b.z;
+      np.offset = c.x, np.gain = c.y;
+      Vec3 col;
+      float fac = proc::noise_texture(np, v(0), a.x, want_color ? &col : nullptr);
+      r.rgb = want_color ? col : Vec3(fac);
+      r.a = fac;  // the Fac output
+      break;
+    }
+    case GOp::WhiteNoise: {
+      bool want_color = (n.mode >> 3) & 1;
+      Vec3 col;
+      float val = proc::white_noise(n.mode & 7, v(0), f(1), want_color ? &col : nullptr);
+      r.rgb = want_color ? col : Vec3(val);
+      r.a = val;  // the Value output
+      break;
+    }
+    case GOp::Voronoi: {
+      // in: vector, (W, Scale, Detail), (Roughness, Lacunarity, Smoothness), (Exponent, Randomness, -)
+      proc::VoronoiParams vp;
+      vp.dims = n.mode & 7;
+      vp.feature = (n.mode >> 3) & 7;
+      vp.metric = (n.mode >> 6) & 3;
+      vp.normalize = (n.mode >> 8) & 1;
+      vp.int_hash = !((n.mode >> 10) & 1);
+      Vec3 a = v(1), b = v(2), c = v(3);
+      vp.scale = a.y, vp.detail = a.z, vp.roughness = b.x, vp.lacunarity = b.y, vp.smoothness = b.z;
+      vp.exponent = c.x, vp.randomness = c.y;
+      proc::VoronoiResult res = proc::voronoi_texture(vp, v(0), a.x);
+      if ((n.mode >> 9) & 1) {  // Position (rgb) and W (alpha)
+        r.rgb = res.position;
+        r.a = res.w;
+      } else {  // Color (rgb) and Distance or Radius (alpha)
+        r.rgb = res.color;
+        r.a = vp.feature == proc::VF_N_SPHERE_RADIUS ? res.radius : res.distance;
+      }
+      break;
+    }
+    case GOp::Wave: {
+      // in: vector, (Scale, Distortion, Detail), (Detail Scale, Detail Roughness, Phase Offset)
+      proc::WaveParams wp;
+      wp.type = n.mode & 3;
+      wp.bands_dir = (n.mode >> 2) & 3;
+      wp.rings_dir = (n.mode >> 4) & 3;
+      wp.profile = (n.mode >> 6) & 3;
+      Vec3 a = v(1), b = v(2);
+      wp.scale = a.x, wp.distortion = a.y, wp.detail = a.z;
+      wp.detail_scale = b.x, wp.detail_roughness = b.y, wp.phase = b.z;
+      float w = proc::wave_texture(wp, v(0));
+      r.rgb = Vec3(w);
+      r.a = w;
+      break;
+    }
+    case GOp::Tangent: {  // Tangent node: radial (axis p0) or a UV map's tangent (layer p0)
+      Vec3 T;
+      float sign;
+      if (n.mode == 1) {
+        if (!ctx.tangent(int(n.p[0]), &T, &sign)) T = Vec3(0);
+      } else {
+        T = ctx.radial_tangent(int(n.p[0]));
+        T = cross(ctx.N, cross(T, ctx.N));  // onto the tangent plane, like Blender
+      }
+      r.rgb = dot(T, T) > 0 ? normalize(T) : Vec3(0);
+      break;
+    }
+    case GOp::Count: break;
   }
+  return r;
 }
 
 }  // namespace vxpg

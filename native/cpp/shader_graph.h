@@ -58,11 +58,18 @@ struct ShaderGraph {
   void eval(const ShadeContext& ctx, const std::vector<std::unique_ptr<ImageTexture>>& images, Rgba* out) const {
     eval_upto(ctx, images, out, nodes.size());
   }
-  // Nodes [0, end) only (a Bump node re-evaluates its height input at shifted points).
+  // Nodes [0, end) only.
   void eval_upto(const ShadeContext& ctx, const std::vector<std::unique_ptr<ImageTexture>>& images, Rgba* out,
                  size_t end) const;
   // Throws std::invalid_argument on an out-of-order input, unknown op or missing image/LUT.
   void validate(size_t num_images) const;
+
+ private:
+  // Node i from the values of the nodes before it.
+  Rgba eval_node(size_t i, const ShadeContext& ctx, const std::vector<std::unique_ptr<ImageTexture>>& images,
+                 const Rgba* out) const;
+  float eval_shifted(size_t hi, const ShadeContext& ctx, const std::vector<std::unique_ptr<ImageTexture>>& images,
+                     const Rgba* centre) const;
 };
 
 }  // namespace vxpg
