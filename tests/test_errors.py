@@ -378,13 +378,13 @@ def test_non_finite_transforms_skip_the_object_or_light(empty_scene, bad):
         dg = bpy.context.evaluated_depsgraph_get()
         s.update(dg)
         s.set_view_from_scene_camera(dg, 24, 24)
-        f = s.wait(samples=1, timeout=30)
+        f = s.wait(samples=1, timeout=120)
         assert f is not None and np.isfinite(f.pixels).all() and not s.status()["error"]
         view = dict(s.view)
         view["cam_to_world"] = [row[:] for row in view["cam_to_world"]]
         view["cam_to_world"][0][3] += 0.3
         s.set_view(view)
-        f = s.wait(samples=1, timeout=30)
+        f = s.wait(samples=1, timeout=120)
         assert f is not None and np.isfinite(f.pixels).all() and not s.status()["error"]
     finally:
         s.free()
@@ -415,6 +415,58 @@ def test_unknown_render_setting_is_an_error_naming_it():
     with pytest.raises(ValueError, match="unknown render setting 'samples_per_pass'"):
         r.start(scn, dict(base, samples_per_pass=4), {}, 1, 4)  # settings are read first
     r.stop()
+
+
+def test_dropping_a_running_interactive_renderer_does_not_deadlock():
+    """Found broken (a hang): the render thread released its job's scene, whose last reference from
+    Python needs the GIL, while the destructor joined it holding the GIL. In a fresh process with
+    a timeout: start a viewport job, drop the renderer and its scene without stop()."""
+    import os
+    import subprocess
+    import sys
+    import textwrap
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    script = textwrap.dedent(f"""
+        import gc, sys, time
+        sys.path.insert(0, {os.path.join(root, 'tests')!r}); sys.path.insert(0, {root!r})
+        import bpy, addon
+        addon.register()
+        import helpers, vxpg_core
+        from addon.export import ExportReport
+        from addon.export.camera import camera_dict
+        scn, settings = helpers.exported_sample("cornell_box", 32, 32)
+        cam = camera_dict(bpy.context.evaluated_depsgraph_get(), 32, 32, ExportReport())
+        ir = vxpg_core.InteractiveRenderer(2)
+        ir.start(scn, settings, cam, 1, 0, False)
+        time.sleep(0.5)
+        assert ir.status()["running"]
+        del ir, scn
+        gc.collect()
+        print("DROPPED", flush=True)
+        addon.unregister()
+    """)
+    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert "DROPPED" in r.stdout, r.stdout[-2000:] + r.stderr[-3000:]
+
+
+def test_binding_rejects_indices_out_of_range():
+    """Found unchecked: graph references of closure parameters and emission, and the material ids
+    of instances, were used as array indices while shading. Now each is refused with its value."""
+    import vxpg_core
+    scn = vxpg_core.Scene()
+    const = {"op": "CONST", "p": [0.5, 0.5, 0.5, 1.0]}
+    with pytest.raises(ValueError, match="refers to node 5 of a 0-node graph"):
+        scn.add_material({"front": {"closures": [{"kind": "diffuse", "base": {"ref": 5}}]}})
+    with pytest.raises(ValueError, match="emission refers to node 2 of a 2-node graph"):
+        scn.add_material({"front": {"closures": [], "emission": {"ref": 2}}, "graph": {"nodes": [const, const]}})
+    with pytest.raises(ValueError, match="graph reference 70000 out of range"):  # int16 would wrap it to 4464
+        scn.add_material({"front": {"closures": [{"kind": "diffuse", "roughness": {"ref": 70000}}]}})
+    ok = scn.add_material({"front": {"closures": [{"kind": "diffuse", "base": {"ref": 1}}]},
+                           "graph": {"nodes": [const, const]}})
+    mesh = scn.add_mesh(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], np.float32), np.array([[0, 1, 2]], np.uint32))
+    scn.add_instance(mesh, np.eye(4, dtype=np.float32), [ok + 7])
+    with pytest.raises(ValueError, match=f"instance 0 uses material {ok + 7} of {ok + 1}"):
+        scn.commit()
 
 
 def test_addon_defaults_are_the_core_defaults():

@@ -56,6 +56,15 @@ ClosureKind closure_kind(const std::string& s) {
   throw std::invalid_argument("unknown closure kind '" + s + "'");
 }
 
+// {"ref": node}: a node of the material's graph (its range is checked again against the graph
+// by Material::validate_refs; here, that it fits the int16 it is stored in).
+int16_t node_ref(nb::handle v) {
+  int r = nb::cast<int>(nb::cast<nb::dict>(v)["ref"]);
+  if (r < 0 || r >= ShaderGraph::kMaxNodes)
+    throw std::invalid_argument("material: graph reference " + std::to_string(r) + " out of range");
+  return int16_t(r);
+}
+
 MaterialSide parse_side(const nb::dict& d) {
   MaterialSide side;
   if (d.contains("closures")) {
@@ -67,7 +76,7 @@ MaterialSide parse_side(const nb::dict& d) {
       auto param = [&](const char* k, int slot, auto set) {
         if (!c.contains(k)) return;
         nb::handle v = c[k];
-        if (nb::isinstance<nb::dict>(v)) cl.ref[slot] = int16_t(nb::cast<int>(nb::cast<nb::dict>(v)["ref"]));
+        if (nb::isinstance<nb::dict>(v)) cl.ref[slot] = node_ref(v);
         else set();
       };
       param("weight", kParamWeight, [&] { cl.weight = get_f(c, "weight", 1); });
@@ -90,7 +99,7 @@ MaterialSide parse_side(const nb::dict& d) {
   }
   auto color_or_ref = [&](const char* k, Color* dst, int16_t* ref) {
     if (!d.contains(k) || d[k].is_none()) return;
-    if (nb::isinstance<nb::dict>(d[k])) *ref = int16_t(nb::cast<int>(nb::cast<nb::dict>(d[k])["ref"]));
+    if (nb::isinstance<nb::dict>(d[k])) *ref = node_ref(d[k]);
     else *dst = get_v(d, k, Vec3(0));
   };
   color_or_ref("emission", &side.emission, &side.emission_ref);

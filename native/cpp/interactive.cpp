@@ -15,15 +15,22 @@ uint64_t InteractiveRenderer::start(InteractiveJob job) {
   status_.version = latest_.version;
   status_.running = true;
   stop_ = false;
-  thread_ = std::thread(&InteractiveRenderer::run, this, std::move(job), id);
+  job_ = std::move(job);
+  thread_ = std::thread(&InteractiveRenderer::run, this, id);
   return id;
 }
 
 void InteractiveRenderer::stop() {
   stop_ = true;
   if (thread_.joinable()) thread_.join();
-  std::lock_guard<std::mutex> lk(m_);
-  status_.running = false;
+  InteractiveJob done;
+  {
+    std::lock_guard<std::mutex> lk(m_);
+    status_.running = false;
+    done = std::move(job_);
+  }
+  // `done` is released here, on the stopping thread and outside m_: the last reference to a scene
+  // made in Python needs the GIL, which a caller joining the worker (a destructor) may hold.
 }
 
 void InteractiveRenderer::set_paused(bool p) { paused_ = p; }
@@ -64,7 +71,8 @@ void InteractiveRenderer::publish(const Film& f, int samples, bool preview, bool
   status_.version = latest_.version;
 }
 
-void InteractiveRenderer::run(InteractiveJob job, uint64_t id) {
+void InteractiveRenderer::run(uint64_t id) {
+  const InteractiveJob& job = job_;  // not changed while this thread runs (start and stop join it first)
   auto t0 = Clock::now();
   auto seconds = [&] { return std::chrono::duration<double>(Clock::now() - t0).count(); };
   try {

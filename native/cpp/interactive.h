@@ -61,7 +61,7 @@ class InteractiveRenderer {
   Status status() const;
 
  private:
-  void run(InteractiveJob job, uint64_t id);
+  void run(uint64_t id);
   void publish(const Film& f, int samples, bool preview, bool aux, uint64_t id);
   int threads_;
   std::thread thread_;
@@ -69,6 +69,7 @@ class InteractiveRenderer {
   mutable std::mutex m_;
   InteractiveFrame latest_;
   Status status_;
+  InteractiveJob job_;  // the running job: set and released only while no thread runs
   GuideCache cache_;  // touched only by the render thread (and while it is stopped)
   uint64_t next_job_ = 0;
 };

@@ -9,6 +9,9 @@
 #include "microfacet_albedo.h"
 #include "shader_graph.h"
 
+#include <stdexcept>
+#include <string>
+
 namespace vxpg {
 
 enum class ClosureKind : uint8_t { Principled, Diffuse, Glossy, Glass };
@@ -55,6 +58,23 @@ struct Material {
            back.transparency_ref >= 0;
   }
   bool needs_graph() const { return graph && !graph->nodes.empty(); }
+  // Throws std::invalid_argument when a parameter refers to a node the graph does not have
+  // (shading reads the graph's values at these indices unchecked).
+  void validate_refs() const {
+    const int n = graph ? int(graph->nodes.size()) : 0;
+    auto check = [n](int r, const char* what) {
+      if (r < -1 || r >= n)
+        throw std::invalid_argument(std::string("material: ") + what + " refers to node " + std::to_string(r) +
+                                    " of a " + std::to_string(n) + "-node graph");
+    };
+    for (const MaterialSide* s : {&front, &back}) {
+      for (const Closure& c : s->closures)
+        for (int16_t r : c.ref) check(r, "a closure parameter");
+      check(s->emission_ref, "emission");
+      check(s->transparency_ref, "transparency");
+      check(s->normal_ref, "normal");
+    }
+  }
 };
 
 // One side of a material evaluated at a shading point: constants only.

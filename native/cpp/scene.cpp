@@ -127,6 +127,7 @@ void Scene::set_material(int id, Material&& m) {
   check_editable();
   if (id < 0 || id >= int(materials_.size())) throw std::runtime_error("set_material: invalid material id");
   if (m.graph) m.graph->validate(images_.size());
+  m.validate_refs();
   materials_[id] = std::move(m);
   lights_dirty_ = true;  // emission may have changed
 }
@@ -201,6 +202,7 @@ int Scene::add_instance(int mesh, const float* m4, std::vector<int32_t> material
 int Scene::add_material(Material&& m) {
   check_editable();
   if (m.graph) m.graph->validate(images_.size());
+  m.validate_refs();
   materials_.push_back(std::move(m));
   lights_dirty_ = true;
   return int(materials_.size()) - 1;
@@ -276,6 +278,12 @@ void Scene::commit() {
     def.back = def.front;
     materials_.push_back(def);
   }
+  // Shading indexes materials_ with these ids unchecked.
+  for (size_t i = 0; i < instances_.size(); ++i)
+    for (int32_t mid : instances_[i].materials)
+      if (mid < 0 || mid >= int32_t(materials_.size()))
+        throw std::invalid_argument("instance " + std::to_string(i) + " uses material " + std::to_string(mid) + " of " +
+                                    std::to_string(materials_.size()));
   if (!dynamic_) build_static();
   else if (top_dirty_) build_dynamic();
   if (top_dirty_) {
