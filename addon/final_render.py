@@ -16,6 +16,34 @@ def request_cancel():
     _cancel.set()
 
 
+class CancelWatch:
+    """A native CancelFlag set within ~50 ms of Esc (or request_cancel) while native phases run
+    that cannot ask Blender themselves: the BVH build, the guide's set-up, the world bake. A
+    thread polls engine.test_break(), which only reads Blender's break flag."""
+
+    POLL = 0.05
+
+    def __init__(self, engine):
+        self.engine = engine
+        self.flag = core().CancelFlag()
+        self._done = threading.Event()
+        self._thread = threading.Thread(target=self._watch, name="vxpg-cancel-watch", daemon=True)
+
+    def _watch(self):
+        while not self._done.wait(self.POLL):
+            if _cancel.is_set() or self.engine.test_break():
+                self.flag.set()
+                return
+
+    def __enter__(self):
+        self._thread.start()
+        return self.flag
+
+    def __exit__(self, *exc):
+        self._done.set()
+        self._thread.join()
+
+
 # Last render's numbers, read by the CLI and the tests (one entry per view layer rendered).
 LAST_STATS = []
 
@@ -153,17 +181,39 @@ class FinalRender:
             return None
         return time.perf_counter() - t
 
-    def _export(self, width, height):
+    def _export(self, width, height, cancel):
         """(ExportResult, GuideCache or None): with Persistent Data the engine's kept scene,
         updated with what changed since its last frame; otherwise a fresh export."""
         engine = self.engine
         if not self.scene.render.use_persistent_data:
             engine.persistent = None  # free what an earlier persistent render kept
-            return export_depsgraph(self.depsgraph, width, height, engine), None
+            return export_depsgraph(self.depsgraph, width, height, engine, cancel=cancel), None
         if getattr(engine, "persistent", None) is None:
             engine.persistent = PersistentScene()
         store = engine.persistent
-        return store.export(self.depsgraph, width, height, engine), store.guide_cache
+        return store.export(self.depsgraph, width, height, engine, cancel=cancel), store.guide_cache
+
+    def _prepare(self, width, height, window):
+        """(ExportResult, Renderer, GuideCache or None), or None when Esc stopped the export, BVH build, world bake or
+        the guide's set-up (the stats then say cancelled; there is no image)."""
+        engine, props = self.engine, self.props
+        engine.update_stats("", "Exporting scene")
+        try:
+            with CancelWatch(engine) as flag:
+                exported, cache = self._export(width, height, flag)
+                for w in exported.report.warnings:
+                    engine.report({'WARNING'}, w)
+                    print(w)
+                engine.update_stats("", "Preparing guide" if props.use_guiding else "Preparing")
+                renderer = core().Renderer(exported.scene, settings_dict(self.scene, props), props.threads, window,
+                                           cache, flag)
+            return exported, renderer, cache
+        except core().Cancelled as e:
+            engine.persistent = None  # a half-built scene is not kept for the next frame
+            engine.update_stats("", f"Cancelled ({e})")
+            LAST_STATS.append({"view_layer": self.view_layer.name, "spp": 0, "cancelled": True,
+                               "cancelled_in": str(e), "warnings": []})
+            return None
 
     def _render_passes(self, renderer, result, t0, pixels):
         """Sample passes until the sample count, the time limit (counted from t0), convergence
@@ -217,13 +267,10 @@ class FinalRender:
         window = border_window(self.scene, width, height)
         out_w, out_h = (window[2], window[3]) if window else (width, height)
         check_resolution(out_w, out_h, props)
-        engine.update_stats("", "Exporting scene")
-        exported, cache = self._export(width, height)
-        for w in exported.report.warnings:
-            engine.report({'WARNING'}, w)
-            print(w)
-        engine.update_stats("", "Preparing guide" if props.use_guiding else "Preparing")
-        renderer = core().Renderer(exported.scene, settings_dict(self.scene, props), props.threads, window, cache)
+        prepared = self._prepare(width, height, window)
+        if prepared is None:
+            return
+        exported, renderer, cache = prepared
         # Blender's result covers the render region only (it pastes it into the full frame itself
         # unless Crop to Render Region is on), so the engine writes from (0, 0) of the region.
         result = engine.begin_result(0, 0, out_w, out_h, layer=self.view_layer.name)

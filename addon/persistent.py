@@ -22,9 +22,11 @@ class PersistentScene:
         self._key = None
         self.frames = 0
 
-    def export(self, depsgraph, width, height, engine):
-        """ExportResult for this frame, exporting only what changed since the last one."""
+    def export(self, depsgraph, width, height, engine, cancel=None):
+        """ExportResult for this frame, exporting only what changed since the last one. cancel:
+        a CancelFlag for the world bake and the BVH update (they raise Cancelled)."""
         t0 = time.perf_counter()
+        self.sync.cancel = cancel
         key = (depsgraph.as_pointer(), depsgraph.view_layer_eval.name)
         before = dict(self.sync.counts)
         updates = list(depsgraph.updates)  # read before motion blur's frame_set re-evaluates

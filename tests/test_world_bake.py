@@ -5,39 +5,7 @@ import bpy
 import numpy as np
 
 from addon import final_render
-from helpers import msb, render_combined, two_sample_block_test
-
-
-def sky_scene(scene, kind):
-    scene.render.resolution_x, scene.render.resolution_y = 64, 32
-    scene.render.resolution_percentage = 100
-    scene.view_settings.view_transform = 'Standard'
-    p = scene.vxpg
-    p.max_bounces = p.diffuse_bounces = 2
-    w = bpy.data.worlds.new("Sky")
-    scene.world = w
-    w.use_nodes = True
-    nt = w.node_tree
-    bg = nt.nodes["Background"]
-    if kind == "sky":
-        sky = nt.nodes.new("ShaderNodeTexSky")
-        sky.sun_elevation = 0.5
-        sky.sun_rotation = 1.0
-        nt.links.new(sky.outputs["Color"], bg.inputs["Color"])
-        bg.inputs["Strength"].default_value = 0.2
-    else:  # a direction-dependent procedural world: colour ramp of the direction's z
-        tc = nt.nodes.new("ShaderNodeTexCoord")
-        sep = nt.nodes.new("ShaderNodeSeparateXYZ")
-        ramp = nt.nodes.new("ShaderNodeValToRGB")
-        ramp.color_ramp.elements[0].color = (0.05, 0.04, 0.03, 1)
-        ramp.color_ramp.elements[1].color = (0.3, 0.5, 1.2, 1)
-        ramp.color_ramp.elements[0].position = 0.4
-        nt.links.new(tc.outputs["Generated"], sep.inputs[0])
-        nt.links.new(sep.outputs["Z"], ramp.inputs["Fac"])
-        nt.links.new(ramp.outputs["Color"], bg.inputs["Color"])
-    msb.quad("Ground", (-20, -20, 0), (20, -20, 0), (20, 20, 0), (-20, 20, 0), msb.material("G", color=(0.5, 0.5, 0.5)))
-    msb.box("Box", (-0.5, -0.5, 0), (0.5, 0.5, 1), msb.material("B", color=(0.7, 0.3, 0.2)))
-    msb.camera((0, -6, 1.5), (0, 0, 1.2), lens=20)
+from helpers import msb, render_combined, sky_scene, two_sample_block_test
 
 
 def compare(kind, seeds=3, spp=16):

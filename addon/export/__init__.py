@@ -121,7 +121,9 @@ def scene_warnings(scn, report, mats=None):
                     "the image is black")
 
 
-def export_depsgraph(depsgraph, width, height, engine=None):
+def export_depsgraph(depsgraph, width, height, engine=None, cancel=None):
+    """The native scene of a final render. cancel: a CancelFlag that stops the world bake and
+    the BVH build (they raise Cancelled)."""
     t0 = time.perf_counter()
     report = ExportReport()
     motion = motion_matrices(engine, depsgraph, report)
@@ -146,10 +148,10 @@ def export_depsgraph(depsgraph, width, height, engine=None):
     inst_groups = walk_instances(depsgraph, report, mesh_id_for, mats, on_light, motion=motion)
     mats.images.finish()  # decode the scene's image files in parallel
     n_inst = add_instance_groups(scn, inst_groups)
-    world.export_world(scn, depsgraph.scene, report, bake=True)
+    world.export_world(scn, depsgraph.scene, report, bake=True, cancel=cancel)
     cam = camera.export_camera(scn, depsgraph, width, height, report)
     t_export = time.perf_counter() - t0
-    scn.commit()
+    scn.commit(cancel=cancel)
     scene_warnings(scn, report, mats)
     stats = {"export_seconds": t_export, "bvh_seconds": scn.build_seconds,
              "scene_seconds": time.perf_counter() - t0, "triangles": scn.num_triangles,

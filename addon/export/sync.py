@@ -60,6 +60,7 @@ class SceneSync:
         self._free = []          # native mesh slots whose data was freed (reused before growing)
         self.last_seconds = 0.0
         self._world_ptr = None
+        self.cancel = None  # a CancelFlag for the world bake and BVH builds (final renders)
 
     # -- full export ---------------------------------------------------------------------------
     def full(self, depsgraph, motion=None):
@@ -75,7 +76,7 @@ class SceneSync:
         self._sync_lights(depsgraph)
         self._sync_world(depsgraph)
         self.mats.images.finish()
-        self.scn.commit()
+        self.scn.commit(cancel=self.cancel)
         scene_warnings(self.scn, self.report, self.mats)
         self.counts["full_syncs"] += 1
         self.last_seconds = time.perf_counter() - t0
@@ -155,7 +156,7 @@ class SceneSync:
             ch.shading = True
         self.mats.images.finish()
         if ch.any:
-            self.scn.commit()
+            self.scn.commit(cancel=self.cancel)
             scene_warnings(self.scn, self.report, self.mats)
         self.last_seconds = time.perf_counter() - t0
         return ch
@@ -216,5 +217,6 @@ class SceneSync:
 
     def _sync_world(self, depsgraph):
         self._world_ptr = _world_ptr(depsgraph.scene)
-        world.export_world(self.scn, depsgraph.scene, self.report, self.world_images, bake=self.final)
+        world.export_world(self.scn, depsgraph.scene, self.report, self.world_images, bake=self.final,
+                           cancel=self.cancel)
         self.counts["worlds"] += 1

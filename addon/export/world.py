@@ -129,11 +129,11 @@ def _export_environment(scn, env, strength, report, images, wname):
     scn.set_world_texture(np.ascontiguousarray(px, dtype=np.float32), R.tolist(), float(strength), interp)
 
 
-def _bake(scn, w, report, what):
+def _bake(scn, w, report, what, cancel=None):
     """Bake the whole world through Cycles (world_bake.py); False if that failed."""
     from .world_bake import BAKE_SIZE, bake_world
     try:
-        px = bake_world(w)
+        px = bake_world(w, cancel=cancel)
     except (RuntimeError, OSError, subprocess.SubprocessError) as e:
         report.warn("world-bake", f"VXPG: world '{w.name}': baking {what} failed ({e}); approximating it")
         return False
@@ -143,10 +143,11 @@ def _bake(scn, w, report, what):
     return True
 
 
-def export_world(scn, scene, report, images=None, bake=False):
+def export_world(scn, scene, report, images=None, bake=False, cancel=None):
     """images: the export's ImageCache (a private one when not given). bake: world shaders that
     are not translated (Sky Texture, other nodes) are baked through Cycles (final renders; the
-    viewport approximates them instead, a bake takes seconds)."""
+    viewport approximates them instead, a bake takes seconds). cancel: a CancelFlag that stops
+    the bake (raising Cancelled)."""
     if images is None:
         images = ImageCache(report)
     w = scene.world
@@ -175,7 +176,7 @@ def export_world(scn, scene, report, images=None, bake=False):
                         return
                     if cnode.bl_idname == 'ShaderNodeRGB':
                         base = tuple(csock.default_value)[:3]
-                    elif bake and _bake(scn, w, report, f"'{cnode.name}' ({cnode.bl_idname})"):
+                    elif bake and _bake(scn, w, report, f"'{cnode.name}' ({cnode.bl_idname})", cancel):
                         return
                     elif cnode.bl_idname == 'ShaderNodeTexSky':
                         report.warn("world", f"VXPG: world '{w.name}': Sky Texture is approximated by the world's "
@@ -186,7 +187,7 @@ def export_world(scn, scene, report, images=None, bake=False):
                         report.warn("world", f"VXPG: world '{w.name}': '{cnode.name}' on the Background colour is "
                                     "not supported; using its unconnected colour")
                 color = tuple(x * strength for x in base)
-            elif bake and _bake(scn, w, report, f"the '{node.name}' shader"):
+            elif bake and _bake(scn, w, report, f"the '{node.name}' shader", cancel):
                 return
             else:
                 report.warn("world", f"VXPG: world '{w.name}': node '{node.name}' is not supported; "

@@ -4,7 +4,9 @@ separate Blender process renders the world with Cycles through an equirectangula
 camera. The image then lights the scene like any HDRI (importance-sampled, feeding the guide).
 
 A separate process because a render cannot start another render; inside Blender it is Blender's
-own binary (`bpy.app.binary_path`), with the PyPI bpy module it is this Python.
+own binary (`bpy.app.binary_path`), with the PyPI bpy module it is this Python. The child writes
+the pixels as a .npy file, so the render thread never loads an image into bpy.data (Blender's
+data may only change on its main thread); Esc (a CancelFlag) kills the child within 0.1 s.
 """
 import hashlib
 import os
@@ -12,11 +14,13 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import time
 
 import numpy as np
 
 BAKE_SIZE = (1024, 512)
 BAKE_SAMPLES = 16
+BAKE_TIMEOUT = 300  # seconds; a bake taking longer is abandoned (warning, approximated world)
 
 # The camera orientation that makes the panorama's pixels match the native equirectangular
 # lookup (v = 1 at +Z, u = 0.5 towards +X; checked by tests/test_world_bake.py).
@@ -53,8 +57,13 @@ if hasattr(st, "media_type"):
     st.media_type = 'IMAGE'
 st.file_format = 'OPEN_EXR'
 st.color_depth = '32'
-scene.render.filepath = out
+scene.render.filepath = out + ".exr"
 bpy.ops.render.render(write_still=True)
+import numpy as np
+img = bpy.data.images.load(out + ".exr")
+px = np.empty(int(w) * int(h) * 4, dtype=np.float32)
+img.pixels.foreach_get(px)
+np.save(out, px.reshape(int(h), int(w), 4))
 '''
 
 
@@ -70,32 +79,54 @@ _CACHE = {}  # sha1 of the written world (+ bake settings) -> pixels; frames of 
 _CACHE_SIZE = 4
 
 
-def bake_world(world, size=BAKE_SIZE, samples=BAKE_SAMPLES, timeout=300):
-    """Scene-linear float32 (h, w, 4), rows bottom-up; raises RuntimeError on failure."""
+def _run(cmd, timeout, cancel):
+    """Run the bake process; RuntimeError if it fails or times out, Cancelled on Esc."""
+    with tempfile.TemporaryFile("w+") as log:
+        p = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+        t0 = time.monotonic()
+        try:
+            while p.poll() is None:
+                if cancel is not None and cancel.is_set():
+                    from ..native import core
+                    raise core().Cancelled("cancelled while baking the world")
+                if time.monotonic() - t0 > timeout:
+                    raise RuntimeError(f"the bake process took over {timeout:g} s")
+                time.sleep(0.05)
+        finally:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+        if p.returncode != 0:
+            log.seek(0)
+            tail = log.read().strip().splitlines()[-3:]
+            raise RuntimeError(f"the bake process failed ({p.returncode}): {' | '.join(tail)}")
+
+
+def bake_world(world, size=BAKE_SIZE, samples=BAKE_SAMPLES, timeout=None, cancel=None):
+    """Scene-linear float32 (h, w, 4), rows bottom-up; raises RuntimeError on failure, Cancelled
+    when `cancel` (a CancelFlag) is set. Changes nothing in bpy.data."""
     import bpy
     tmp = tempfile.mkdtemp(prefix="vxpg_world_bake_")
     try:
         blend = os.path.join(tmp, "world.blend")
-        out = os.path.join(tmp, "world.exr")
+        out = os.path.join(tmp, "world.npy")
         bpy.data.libraries.write(blend, {world.original if world.original else world}, fake_user=True,
                                  path_remap='ABSOLUTE')
         with open(blend, "rb") as f:  # the file is byte-identical for an unchanged world
             key = hashlib.sha1(f.read() + repr((size, samples)).encode()).hexdigest()
         if key in _CACHE:
             return _CACHE[key]
-        cmd = _interpreter() + [blend, out, str(size[0]), str(size[1]), str(samples)]
-        p = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
-        if p.returncode != 0 or not os.path.exists(out):
-            tail = (p.stderr or p.stdout or "").strip().splitlines()[-3:]
-            raise RuntimeError(f"the bake process failed ({p.returncode}): {' | '.join(tail)}")
-        img = bpy.data.images.load(out, check_existing=False)
+        # The child's np.save adds ".npy" to the path it is given.
+        _run(_interpreter() + [blend, out[:-4], str(size[0]), str(size[1]), str(samples)],
+             BAKE_TIMEOUT if timeout is None else timeout, cancel)
         try:
-            w, h = img.size
-            px = np.empty(w * h * 4, dtype=np.float32)
-            img.pixels.foreach_get(px)
-        finally:
-            bpy.data.images.remove(img)
-        px = px.reshape(h, w, 4)
+            px = np.load(out, allow_pickle=False)
+        except (OSError, ValueError) as e:
+            raise RuntimeError(f"the bake process wrote no image ({e})") from None
+        if px.shape != (size[1], size[0], 4) or px.dtype != np.float32:
+            raise RuntimeError(f"the bake process wrote a {px.shape} {px.dtype} image")
+        if not np.isfinite(px).all():
+            np.nan_to_num(px, copy=False, nan=0.0, posinf=0.0, neginf=0.0)
         if len(_CACHE) >= _CACHE_SIZE:
             _CACHE.pop(next(iter(_CACHE)))
         _CACHE[key] = px

@@ -15,6 +15,7 @@
 
 #include "guiding/box_sampler.h"
 #include "image_io.h"
+#include "cancel.h"
 #include "interactive.h"
 #include "parallel.h"
 #include "renderer.h"
@@ -60,7 +61,7 @@ ClosureKind closure_kind(const std::string& s) {
 // by Material::validate_refs; here, that it fits the int16 it is stored in).
 int16_t node_ref(nb::handle v) {
   int r = nb::cast<int>(nb::cast<nb::dict>(v)["ref"]);
-  if (r < 0 || r >= ShaderGraph::kMaxNodes)
+  if (r < 0 || r > INT16_MAX)
     throw std::invalid_argument("material: graph reference " + std::to_string(r) + " out of range");
   return int16_t(r);
 }
@@ -518,10 +519,25 @@ std::unique_ptr<ImageTexture> image_from_array(const nb::ndarray<nb::c_contig, n
   return img;
 }
 
+struct CancelFlag {
+  std::atomic<bool> flag{false};
+};
+
 }  // namespace
 
 NB_MODULE(_core, m) {
   m.doc() = "VXPG native core: Embree path tracer";
+
+  // Esc during the BVH build or the guide's set-up (an Exception, not a RuntimeError: code that
+  // falls back on errors must not swallow a cancel).
+  nb::exception<Cancelled>(m, "Cancelled");
+  nb::class_<CancelFlag>(m, "CancelFlag",
+                         "Set from any thread (e.g. a watcher polling Blender's Esc) to stop Scene.commit and "
+                         "Renderer(...) set-up early; they then raise Cancelled.")
+      .def(nb::init<>())
+      .def("set", [](CancelFlag& c) { c.flag = true; })
+      .def("clear", [](CancelFlag& c) { c.flag = false; })
+      .def("is_set", [](const CancelFlag& c) { return c.flag.load(); });
 
   m.def("abi_selfcheck", [] {
     SelfCheck r = abi_selfcheck();
@@ -716,7 +732,15 @@ NB_MODULE(_core, m) {
            "pixels"_a, "rotation"_a, "strength"_a, "interpolation"_a = "Linear", "srgb_encoded"_a = false)
       .def_prop_ro("has_world_texture", [](const Scene& s) { return s.world_texture() != nullptr; })
       .def("set_camera", [](Scene& s, nb::dict d) { s.set_camera(parse_camera(d)); })
-      .def("commit", [](Scene& s) { nb::gil_scoped_release nogil; s.commit(); })
+      .def("commit",
+           [](Scene& s, CancelFlag* cancel) {
+             nb::gil_scoped_release nogil;
+             s.commit(cancel ? &cancel->flag : nullptr);
+           },
+           "cancel"_a = nb::none(),
+           "Build what changed (BVHs, lights). cancel: a CancelFlag; once set, the build stops and "
+           "Cancelled is raised (the scene is then uncommitted).")
+      .def_prop_ro("embree_bytes", &Scene::embree_bytes, "Bytes Embree holds for the BVHs.")
       .def_prop_ro("num_triangles", &Scene::num_triangles)
       .def_prop_ro("num_lights", [](const Scene& s) { return s.lights().size(); })
       .def_prop_ro("bad_vertices", &Scene::bad_vertices)
@@ -811,7 +835,7 @@ NB_MODULE(_core, m) {
 
   nb::class_<Renderer>(m, "Renderer")
       .def("__init__", [](Renderer* r, std::shared_ptr<Scene> s, nb::dict settings, int threads, nb::object window,
-                          GuideCache* cache) {
+                          GuideCache* cache, CancelFlag* cancel) {
         RenderSettings rs = parse_settings(settings);  // needs the GIL
         if (!s || !s->committed()) throw std::runtime_error("Renderer: scene is not committed");
         Camera cam = s->camera();
@@ -822,12 +846,13 @@ NB_MODULE(_core, m) {
           cam.set_window(w[0], w[1], w[2], w[3]);
         }
         nb::gil_scoped_release nogil;                 // the guide's set-up traces rays
-        new (r) Renderer(std::move(s), rs, threads, &cam, nullptr, cache);
+        new (r) Renderer(std::move(s), rs, threads, &cam, cancel ? &cancel->flag : nullptr, cache);
       }, "scene"_a, "settings"_a, "threads"_a = 0, "window"_a = nb::none(), "cache"_a = nb::none(),
-      nb::keep_alive<1, 6>(),
+      "cancel"_a = nb::none(), nb::keep_alive<1, 6>(), nb::keep_alive<1, 7>(),
       "A final-render session of the scene's camera; window (x, y, width, height), pixels from the "
       "bottom left: render only that region of the frame (border render); cache: a GuideCache kept "
-      "between renders of the same dynamic scene (persistent data) to reuse the guide's geometry")
+      "between renders of the same dynamic scene (persistent data) to reuse the guide's geometry; "
+      "cancel: a CancelFlag that stops the guide's set-up (raising Cancelled) and later passes")
       .def("render",
            [](Renderer& r, int samples, double time_limit, int threads, nb::object progress) {
              std::string cb_error;

@@ -1,5 +1,7 @@
 #include "renderer.h"
 
+#include "cancel.h"
+
 #include "parallel.h"
 
 #include <chrono>
@@ -68,6 +70,7 @@ Renderer::Renderer(std::shared_ptr<Scene> scene, const RenderSettings& settings,
   if (settings_.guide.enabled) {
     int nt = threads > 0 ? threads : int(std::max(1u, std::thread::hardware_concurrency()));
     guide_ = std::make_unique<Guide>(scene_, c, settings_.guide, c.width, c.height, settings_.seed, nt, stop_, cache);
+    if (stop_ && stop_->load()) throw Cancelled("cancelled while preparing the guide");
     if (settings_.guide.adaptive) {
       const GuideSettings& g = settings_.guide;
       const bool path = guide_->path_mode();

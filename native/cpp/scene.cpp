@@ -1,5 +1,7 @@
 #include "scene.h"
 
+#include "cancel.h"
+
 #include <chrono>
 #include <stdexcept>
 
@@ -22,6 +24,38 @@ Scene::Scene() {
   // No "threads=" config: it would install a process-wide TBB limit inside Blender.
   device_ = rtcNewDevice(nullptr);
   if (!device_) throw std::runtime_error("Embree: could not create a device (" + embree_error_string(rtcGetDeviceError(nullptr)) + ")");
+  // Embree's own words for an error (the code alone says little), kept for commit's message.
+  rtcSetDeviceErrorFunction(device_, [](void* self, RTCError, const char* str) {
+    auto* s = static_cast<Scene*>(self);
+    std::lock_guard<std::mutex> lock(s->embree_message_mutex_);
+    if (s->embree_message_.empty() && str) s->embree_message_ = str;
+  }, this);
+  // Counts BVH memory, and fails Embree's allocations once a build is cancelled (it then
+  // unwinds at once instead of finishing the level it is on).
+  rtcSetDeviceMemoryMonitorFunction(device_, [](void* self, ssize_t bytes, bool) {
+    auto* s = static_cast<Scene*>(self);
+    if (bytes > 0 && s->cancelled()) return false;
+    s->embree_bytes_ += bytes;
+    return true;
+  }, this);
+}
+
+RTCScene Scene::new_scene() {
+  RTCScene sc = rtcNewScene(device_);
+  rtcSetSceneProgressMonitorFunction(sc, [](void* self, double) { return !static_cast<Scene*>(self)->cancelled(); },
+                                     this);
+  return sc;
+}
+
+void Scene::abandon_build() {
+  if (top_) rtcReleaseScene(top_);
+  top_ = nullptr;
+  for (auto& m : meshes_)
+    if (m->proto) rtcReleaseScene(m->proto), m->proto = nullptr;
+  rtcGetDeviceError(device_);  // the cancelled build's error is not the next commit's
+  top_dirty_ = lights_dirty_ = true;
+  committed_ = false;
+  cancel_ = nullptr;
 }
 
 Scene::~Scene() {
@@ -268,9 +302,14 @@ static RTCBuildQuality quality_for(size_t tris) {
   return tris < 200000 ? RTC_BUILD_QUALITY_HIGH : tris < 500000 ? RTC_BUILD_QUALITY_MEDIUM : RTC_BUILD_QUALITY_LOW;
 }
 
-void Scene::commit() {
+void Scene::commit(const std::atomic<bool>* cancel) {
   if (committed_ && !dynamic_) return;
   check_editable();
+  cancel_ = cancel;
+  {
+    std::lock_guard<std::mutex> lock(embree_message_mutex_);
+    embree_message_.clear();
+  }
   auto t0 = std::chrono::steady_clock::now();
   if (materials_.empty()) {
     Material def;
@@ -286,9 +325,18 @@ void Scene::commit() {
                                     std::to_string(materials_.size()));
   if (!dynamic_) build_static();
   else if (top_dirty_) build_dynamic();
+  if (cancelled()) {
+    abandon_build();
+    throw Cancelled("cancelled while building the BVH");
+  }
+  cancel_ = nullptr;
   if (top_dirty_) {
     RTCError err = rtcGetDeviceError(device_);
-    if (err != RTC_ERROR_NONE) throw std::runtime_error("Embree BVH build failed: " + embree_error_string(err));
+    if (err != RTC_ERROR_NONE) {
+      std::lock_guard<std::mutex> lock(embree_message_mutex_);
+      throw std::runtime_error("Embree BVH build failed: " + embree_error_string(err) +
+                               (embree_message_.empty() ? "" : " (" + embree_message_ + ")"));
+    }
     if (!(bmin_.x <= bmax_.x)) { bmin_ = Vec3(-1); bmax_ = Vec3(1); }
     ++geometry_version_;
   }
@@ -303,13 +351,14 @@ void Scene::commit() {
 // (or its motion steps); grows the scene bounds by the prototype's bounds at every step.
 unsigned Scene::attach_instance(const Instance& in, Mesh& m) {
   if (!m.proto) {
-    m.proto = rtcNewScene(device_);
+    m.proto = new_scene();
     rtcSetSceneBuildQuality(m.proto, quality_for(m.num_tris));
     RTCGeometry g = make_triangles(device_, m.P.data(), m.num_verts, m.tri.data(), m.num_tris);
     rtcAttachGeometry(m.proto, g);
     rtcReleaseGeometry(g);
     rtcCommitScene(m.proto);
   }
+  if (cancelled()) return 0;  // commit() abandons the build (its bounds query would fail)
   RTCGeometry g = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_INSTANCE);
   rtcSetGeometryInstancedScene(g, m.proto);
   if (in.motion.empty()) {
@@ -338,12 +387,12 @@ void Scene::build_dynamic() {
   // Every mesh is a prototype; the top level holds one instance per object. Rebuilding the top
   // level is cheap (one leaf per instance), so any instance change rebuilds it whole.
   if (top_) rtcReleaseScene(top_);
-  top_ = rtcNewScene(device_);
+  top_ = new_scene();
   rtcSetSceneBuildQuality(top_, RTC_BUILD_QUALITY_LOW);
   geom_to_inst_.clear();
   bmin_ = Vec3(kInf);
   bmax_ = Vec3(-kInf);
-  for (size_t ii = 0; ii < instances_.size(); ++ii) {
+  for (size_t ii = 0; ii < instances_.size() && !cancelled(); ++ii) {
     Instance& in = instances_[ii];
     Mesh& m = *meshes_[in.mesh];
     in.flattened = false;
@@ -357,9 +406,9 @@ void Scene::build_dynamic() {
 }
 
 void Scene::build_static() {
-  top_ = rtcNewScene(device_);
+  top_ = new_scene();
   rtcSetSceneBuildQuality(top_, quality_for(num_triangles()));
-  for (size_t ii = 0; ii < instances_.size(); ++ii) {
+  for (size_t ii = 0; ii < instances_.size() && !cancelled(); ++ii) {
     Instance& in = instances_[ii];
     Mesh& m = *meshes_[in.mesh];
     if (m.num_tris == 0) continue;

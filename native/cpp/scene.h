@@ -8,6 +8,7 @@
 #include <embree4/rtcore.h>
 #include <atomic>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 #include "camera.h"
@@ -110,7 +111,12 @@ class Scene {
   void set_world_texture(std::shared_ptr<const EnvMap> env, const Color& strength);
   const EnvMap* world_texture() const { return world_env_.get(); }
   void set_camera(const Camera& c) { check_editable(); camera_ = c; }
-  void commit();  // builds BVHs, emissive-triangle lights and the light sampler (dynamic: what changed)
+  // Builds BVHs, emissive-triangle lights and the light sampler (dynamic: what changed). When
+  // *cancel becomes true the BVH build stops within Embree's next progress report and commit
+  // throws Cancelled; the scene is then uncommitted and its next commit builds everything again.
+  void commit(const std::atomic<bool>* cancel = nullptr);
+  // Bytes Embree holds for this scene's BVHs (its memory monitor's running sum).
+  int64_t embree_bytes() const { return embree_bytes_.load(); }
 
   bool intersect(const Vec3& o, const Vec3& d, float tmin, float tmax, Hit* h) const;
   bool occluded(const Vec3& o, const Vec3& d, float tmin, float tmax) const;
@@ -144,6 +150,13 @@ class Scene {
   unsigned attach_instance(const Instance& in, Mesh& m);
   void build_lights();
   RTCDevice device_ = nullptr;
+  const std::atomic<bool>* cancel_ = nullptr;  // during commit() only
+  std::atomic<int64_t> embree_bytes_{0};
+  std::string embree_message_;  // Embree's first error text since the last commit
+  std::mutex embree_message_mutex_;
+  RTCScene new_scene();         // with the progress monitor that honours cancel_
+  bool cancelled() const { return cancel_ && cancel_->load(); }
+  void abandon_build();         // after a cancelled build: release every BVH, mark all dirty
   RTCScene top_ = nullptr;
   std::vector<std::unique_ptr<Mesh>> meshes_;
   std::vector<Instance> instances_;

@@ -59,6 +59,7 @@ Guide::Guide(std::shared_ptr<const Scene> scene, const Camera& camera, const Gui
   set_.supervoxels = std::max(1, std::min(256, set_.supervoxels));
   grid_.fit(scene_->bounds_min(), scene_->bounds_max(), set_.resolution);
   init_pixels();  // primary hits are also what fit_to_primary needs
+  if (stop_ && stop_->load()) return;  // abandoned: the renderer throws Cancelled
   if (set_.fit_to_primary) {
     Box b;
     for (const GuidePixel& p : pixels_) if (p.valid) b.expand(p.p);
@@ -68,6 +69,7 @@ Guide::Guide(std::shared_ptr<const Scene> scene, const Camera& camera, const Gui
     }
   }
   build_geometry_boxes(cache);
+  if (stop_ && stop_->load()) return;
   if (path_mode()) regions_.init(grid_, boxes_, set_.region_size, set_.bsdf_fraction, set_.learn_bsdf_fraction);
 }
 
@@ -158,6 +160,7 @@ void Guide::init_pixels() {
   const Camera& cam = cam_;
   pixels_.assign(size_t(width_) * height_, GuidePixel());
   parallel_for(threads_, size_t(height_), [&](size_t y) {
+    if (stop_ && stop_->load()) return;  // Esc: the rows left stay invalid; the guide is discarded
     for (int x = 0; x < width_; ++x) {
       GuidePixel& gp = pixels_[y * width_ + x];
       Vec3 o, d;
