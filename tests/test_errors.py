@@ -390,6 +390,34 @@ def test_non_finite_transforms_skip_the_object_or_light(empty_scene, bad):
         s.free()
 
 
+@pytest.mark.parametrize("far", ["vertex_1e20", "instance_scaled_1e10"])
+def test_huge_coordinates_keep_the_image_and_the_lights(empty_scene, far):
+    """A stray vertex at 1e20 or an object scaled by 1e10 far away stretches the scene's bounds
+    (light tree, ray offsets, the guide's grid, Bump's step): the lit box must still render as it
+    does without it (image mean within 5 %, 16 spp, same seed), finite everywhere."""
+    def render():
+        del final_render.LAST_STATS[:]
+        img = layer_pass(render_to_exr(scene), "Combined")
+        assert np.isfinite(img).all()
+        return img.mean()
+
+    scene = lit_box_scene(empty_scene, size=32, samples=16)
+    scene.vxpg.use_guiding = True
+    base = render()
+    white = bpy.data.materials["White"]
+    if far == "vertex_1e20":
+        me = bpy.data.meshes.new("Far")
+        me.from_pydata([(1e20, 0, 0), (1e20, 1, 0), (1e20, 0, 1)], [], [(0, 1, 2)])
+        me.materials.append(white)
+        scene.collection.objects.link(bpy.data.objects.new("Far", me))
+    else:
+        big = msb.box("Big", (-0.5, -0.5, -0.5), (0.5, 0.5, 0.5), white)
+        big.location = (1e12, 0, 0)
+        big.scale = (1e10, 1e10, 1e10)
+    got = render()
+    assert abs(got - base) < 0.05 * base, (got, base)
+
+
 def test_no_camera_refused(empty_scene):
     scene = small(empty_scene)
     msb.box("Box", (-1, -1, 0), (1, 1, 2), msb.material("White"))

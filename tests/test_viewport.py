@@ -126,6 +126,34 @@ def test_material_edit_exports_no_mesh_and_changes_the_image(handler_session):
     assert ratio_after > ratio_before * 1.1
 
 
+def test_an_update_failing_half_way_loses_no_object(handler_session, monkeypatch):
+    """Found broken: when an update failed after the instances were cleared (their signature
+    already stored), the next edit that moved nothing kept the empty scene: objects silently
+    missing. Now a failed update drops the sync state and the next one exports everything."""
+    from addon.export import sync
+    scene = open_sample("cornell_box")
+    s = handler_session(scene, 32, 32)
+    n_inst = s.sync.scn.num_instances
+    assert n_inst > 1
+    real = sync.add_instance_groups
+
+    def fails_half_way(scn, groups):
+        real(scn, dict(list(groups.items())[:1]))
+        raise RuntimeError("injected failure")
+
+    monkeypatch.setattr(sync, "add_instance_groups", fails_half_way)
+    first_mesh(scene).location.x += 0.01
+    edit()  # the handler's exception is Blender's to print; the update did not finish
+    assert len(s.calls) == 0
+    monkeypatch.undo()
+    mat = first_mesh(scene).material_slots[0].material
+    next(n for n in mat.node_tree.nodes if n.bl_idname.startswith('ShaderNodeBsdf')).inputs[0].default_value[0] = 0.3
+    edit()  # a material edit: no instance changed
+    assert len(s.calls) == 1 and s.sync.scn.num_instances == n_inst
+    f = s.wait(samples=1)
+    assert f is not None and f.pixels.mean() > 1e-3
+
+
 def test_light_and_world_edits_export_no_mesh(handler_session):
     scene = open_sample("cornell_box")
     s = handler_session(scene, 32, 32)

@@ -89,6 +89,17 @@ class SceneSync:
         """Apply depsgraph.updates; returns SyncChanges (nothing changed -> .any is False)."""
         if self.scn is None:
             return self.full(depsgraph, motion)
+        try:
+            return self._update(depsgraph, updates, motion)
+        except BaseException:
+            # Half-applied (e.g. the instances cleared, their signature already updated): the
+            # native scene and these tables no longer agree. Forget both; the next update
+            # exports everything again instead of silently rendering with objects missing.
+            self.scn = None
+            self._signature = None
+            raise
+
+    def _update(self, depsgraph, updates, motion):
         t0 = time.perf_counter()
         ch = SyncChanges()
         dirty_meshes, dirty_mats = set(), []  # original data / object pointers with new geometry
