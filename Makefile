@@ -136,3 +136,51 @@ sample-blends: build/.installed42
 
 clean:
 	rm -rf build/dist* build/native wheels dist build/.installed*
+
+# --- Fuzzing and sanitizers (native core, without the binding) -------------------------------------
+# clang 16 from Debian (apt-get install clang-16 libclang-rt-16-dev); ASan + UBSan, any UB fatal.
+# fuzz-smoke: each libFuzzer target for FUZZ_SECONDS from seeds written by tools/fuzz_seeds.py.
+# sanitize: the same targets replay their seeds and corpora, then native/fuzz/selftest renders
+# scenes that exercise the core (textures, stacked bumps, guiding, many lights, cancel).
+CLANG ?= clang++-16
+FUZZ_SECONDS ?= 45
+FUZZ := build/fuzz
+CORE_SRC := $(filter-out native/cpp/bindings.cpp,$(wildcard native/cpp/*.cpp native/cpp/guiding/*.cpp))
+CORE_OBJ := $(patsubst native/cpp/%.cpp,$(FUZZ)/obj/%.o,$(CORE_SRC))
+SAN := -std=c++17 -O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=undefined \
+       -Inative/cpp -isystem build/deps/embree4/include -isystem build/deps/stb/include
+SAN_LIBS := build/deps/embree4/lib/libembree4.so.4 -Wl,--disable-new-dtags,-rpath,$(ROOT)/build/deps/embree4/lib -lpthread -ldl
+export UBSAN_OPTIONS := print_stacktrace=1:halt_on_error=1
+export ASAN_OPTIONS := detect_leaks=1:abort_on_error=1
+
+.PHONY: fuzz-smoke sanitize fuzz-toolchain
+fuzz-toolchain:
+	@command -v $(CLANG) >/dev/null || { apt-get update -qq && apt-get install -y -qq clang-16 libclang-rt-16-dev >/dev/null; }
+
+$(FUZZ)/obj/%.o: native/cpp/%.cpp $(wildcard native/cpp/*.h native/cpp/guiding/*.h) $(EMBREE) $(STB) | fuzz-toolchain
+	@mkdir -p $(dir $@)
+	$(CLANG) $(SAN) -fsanitize=fuzzer-no-link -c $< -o $@
+
+$(FUZZ)/%: native/fuzz/%.cpp native/fuzz/fuzz_input.h $(CORE_OBJ)
+	$(CLANG) $(SAN) -fsanitize=fuzzer $< $(CORE_OBJ) $(SAN_LIBS) -o $@
+
+$(FUZZ)/selftest: native/fuzz/selftest.cpp $(CORE_OBJ)
+	$(CLANG) $(SAN) $< $(CORE_OBJ) $(SAN_LIBS) -o $@
+
+$(FUZZ)/seeds/.ok: tools/fuzz_seeds.py | $(V313)/.ok
+	$(V313)/bin/python tools/fuzz_seeds.py $(FUZZ)/seeds
+	touch $@
+
+fuzz-smoke: $(FUZZ)/fuzz_image $(FUZZ)/fuzz_scene $(FUZZ)/seeds/.ok
+	@for t in image scene; do mkdir -p $(FUZZ)/corpus/$$t; \
+	  if ! $(FUZZ)/fuzz_$$t -max_total_time=$(FUZZ_SECONDS) -rss_limit_mb=2048 -timeout=10 -print_final_stats=1 \
+	       -artifact_prefix=$(FUZZ)/crash_$$t- $(FUZZ)/corpus/$$t $(FUZZ)/seeds/$$t > $(FUZZ)/fuzz_$$t.log 2>&1; then \
+	    tail -60 $(FUZZ)/fuzz_$$t.log; echo "fuzz_$$t FAILED: input in $(FUZZ)/crash_$$t-*"; exit 1; fi; \
+	  echo "fuzz_$$t: $$(grep -o 'Done [0-9]* runs in [0-9]* second(s)' $(FUZZ)/fuzz_$$t.log), no failure"; done
+
+sanitize: $(FUZZ)/fuzz_image $(FUZZ)/fuzz_scene $(FUZZ)/selftest $(FUZZ)/seeds/.ok
+	@for t in image scene; do mkdir -p $(FUZZ)/corpus/$$t; \
+	  if ! $(FUZZ)/fuzz_$$t -runs=0 $(FUZZ)/seeds/$$t $(FUZZ)/corpus/$$t > $(FUZZ)/replay_$$t.log 2>&1; then \
+	    tail -60 $(FUZZ)/replay_$$t.log; exit 1; fi; \
+	  echo "fuzz_$$t: seeds and corpus replayed under ASan/UBSan, no failure"; done
+	$(FUZZ)/selftest

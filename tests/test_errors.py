@@ -495,6 +495,12 @@ def test_binding_rejects_indices_out_of_range():
     scn.add_instance(mesh, np.eye(4, dtype=np.float32), [ok + 7])
     with pytest.raises(ValueError, match=f"instance 0 uses material {ok + 7} of {ok + 1}"):
         scn.commit()
+    # Test hooks index rows of arrays and 3-vectors: wrong shapes are refused, not read past.
+    with pytest.raises(TypeError):
+        vxpg_core._core.box_sample([0, 0, 0], [1, 1, 1], [2, 2], np.zeros((4, 3), np.float32))
+    with pytest.raises(TypeError):
+        vxpg_core._core.box_sample([0, 0, 0], [1, 1, 1], [2, 2, 2], np.zeros((4, 2), np.float32))
+    assert vxpg_core._core.box_sample([0, 0, 0], [1, 1, 1], [2, 2, 2], np.zeros((4, 3), np.float32)) is not None
 
 
 def test_addon_defaults_are_the_core_defaults():

@@ -10,7 +10,7 @@ DEB=libstb-dev_0.0~git20241109.5c20573+ds-1_amd64.deb
 DEB_SHA=36fbe0c268c76daa655180ea3c9933afc41c6449ec5e53ef3d4907b516147650
 mkdir -p "$DEPS"
 cd "$DEPS"
-if ! grep -qs "stb_image - v2.30" stb/include/stb_image.h; then
+if ! grep -qs "vxpg: NULL when n == 0" stb/include/stb_image.h; then
   if [ ! -f "$DEB" ]; then
     mkdir -p apt-stb/lists/partial apt-stb/cache/archives/partial apt-stb/parts
     printf 'Types: deb\nURIs: http://deb.debian.org/debian\nSuites: trixie\nComponents: main\nSigned-By: /usr/share/keyrings/debian-archive-keyring.gpg\n' > apt-stb/parts/trixie.sources
@@ -22,5 +22,10 @@ if ! grep -qs "stb_image - v2.30" stb/include/stb_image.h; then
   rm -rf stbx && dpkg-deb -x "$DEB" stbx
   mkdir -p stb/include && cp stbx/usr/include/stb/stb_image.h stb/include/
   rm -rf stbx
+  # Fixes found by `make fuzz-smoke` (UBSan), applied to the fetched copy and checked below:
+  # stbi__getn copies 0 bytes to a NULL buffer (a zero-length PNG chunk): memcpy(NULL, p, 0) is UB.
+  sed -i 's|^      memcpy(buffer, s->img_buffer, n);$|      if (n > 0) memcpy(buffer, s->img_buffer, n);  /* vxpg: NULL when n == 0 */|' \
+    stb/include/stb_image.h
 fi
+grep -q "vxpg: NULL when n == 0" stb/include/stb_image.h || { echo "stb_image.h: patch not applied"; exit 1; }
 echo "stb_image: $DEPS/stb/include/stb_image.h"

@@ -2,6 +2,7 @@
 // materials, lights and the camera so the Python exporter stays free of native types.
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
+#include <nanobind/stl/array.h>
 #include <nanobind/stl/pair.h>
 #include <nanobind/stl/shared_ptr.h>
 #include <nanobind/stl/string.h>
@@ -29,6 +30,9 @@ namespace {
 
 template <typename T>
 using Arr = nb::ndarray<const T, nb::c_contig, nb::device::cpu>;
+// (n, C) float32 rows: nanobind checks the shape, so the hooks below may index C per row.
+template <int C>
+using Rows = nb::ndarray<const float, nb::shape<-1, C>, nb::c_contig, nb::device::cpu>;
 
 float get_f(const nb::dict& d, const char* k, float def) {
   return d.contains(k) ? nb::cast<float>(d[k]) : def;
@@ -239,6 +243,14 @@ Camera parse_camera(const nb::dict& d) {
 }
 
 // Receiver normal of the light-sampling test hooks: empty means none (no receiver cosine).
+// The guide of a test hook, with superpixel s (-1 = the global tables) checked.
+const Guide* hook_guide(const Renderer& r, int s) {
+  const Guide* g = r.guide();
+  if (!g) throw std::runtime_error("guiding is off");
+  if (s < -1 || s >= g->num_superpixels()) throw std::invalid_argument("superpixel " + std::to_string(s) + " out of range");
+  return g;
+}
+
 Vec3 hook_normal(const std::vector<float>& n) {
   if (n.empty()) return Vec3(0);
   if (n.size() != 3) throw std::invalid_argument("n must be empty or 3 numbers");
@@ -407,7 +419,7 @@ struct PathHookVertex {
   int sp = -1;  // superpixel (primary vertex with SUPERPIXEL tables) instead of the region table
 };
 
-PathHookVertex path_hook_vertex(const Renderer& r, const std::vector<float>& xv, const std::vector<float>& nv,
+PathHookVertex path_hook_vertex(const Renderer& r, const std::array<float, 3>& xv, const std::array<float, 3>& nv,
                                 bool mixture, int superpixel) {
   const Guide* g = r.guide();
   if (!g || !g->path_mode()) throw std::runtime_error("the PATH estimator is off");
@@ -751,7 +763,7 @@ NB_MODULE(_core, m) {
         return std::vector<float>{a.x, a.y, a.z, b.x, b.y, b.z};
       })
       // Test hooks: light sampling as the integrator does it (selection pmf included).
-      .def("sample_lights", [](const Scene& s, std::vector<float> p, Arr<float> u, std::vector<float> nrm) {
+      .def("sample_lights", [](const Scene& s, std::array<float, 3> p, Rows<3> u, std::vector<float> nrm) {
         size_t n = u.shape(0);
         std::vector<float> wi(3 * n), pdf(n), Le(3 * n), dist(n);
         std::vector<int32_t> delta(n), light(n);
@@ -776,7 +788,7 @@ NB_MODULE(_core, m) {
         return d;
       }, "p"_a, "u"_a, "n"_a = std::vector<float>())
       // Selection probability of every light from (p, n) (n empty: no receiver cosine).
-      .def("light_selection_pmf", [](const Scene& s, std::vector<float> p, std::vector<float> nrm) {
+      .def("light_selection_pmf", [](const Scene& s, std::array<float, 3> p, std::vector<float> nrm) {
         const Vec3 P(p[0], p[1], p[2]);
         const Vec3 N = hook_normal(nrm);
         std::vector<float> out(s.lights().size());
@@ -784,7 +796,7 @@ NB_MODULE(_core, m) {
         return make_array<float>({out.size()}, out);
       }, "p"_a, "n"_a = std::vector<float>())
       // pdf with which NEE from p would have produced direction wi: the value MIS uses.
-      .def("light_pdf", [](const Scene& s, std::vector<float> p, Arr<float> wi, std::vector<float> nrm) {
+      .def("light_pdf", [](const Scene& s, std::array<float, 3> p, Rows<3> wi, std::vector<float> nrm) {
         size_t n = wi.shape(0);
         std::vector<float> out(n, 0.0f);
         Vec3 P(p[0], p[1], p[2]);
@@ -811,7 +823,7 @@ NB_MODULE(_core, m) {
         return make_array<float>({n}, out);
       }, "p"_a, "wi"_a, "n"_a = std::vector<float>())
       // Radiance an escaped ray in direction wi (unit) sees: every infinite light, the world texture.
-      .def("world_emitted", [](const Scene& s, Arr<float> wi) {
+      .def("world_emitted", [](const Scene& s, Rows<3> wi) {
         size_t n = wi.shape(0);
         std::vector<float> out(3 * n, 0.0f);
         for (size_t i = 0; i < n; ++i) {
@@ -973,9 +985,8 @@ NB_MODULE(_core, m) {
         return d;
       })
       // Test hooks for the guided sampler at a fixed shading point x (superpixel s).
-      .def("guide_sample", [](const Renderer& r, int s, std::vector<float> xv, Arr<float> u) {
-        const Guide* g = r.guide();
-        if (!g) throw std::runtime_error("guiding is off");
+      .def("guide_sample", [](const Renderer& r, int s, std::array<float, 3> xv, Rows<5> u) {
+        const Guide* g = hook_guide(r, s);
         Vec3 x(xv[0], xv[1], xv[2]);
         int64_t own = g->voxel(x);
         size_t n = u.shape(0);
@@ -1001,9 +1012,8 @@ NB_MODULE(_core, m) {
         d["ok"] = make_array<int32_t>({n}, ok); d["accepted"] = make_array<int32_t>({n}, accepted);
         return d;
       })
-      .def("guide_pdf", [](const Renderer& r, int s, std::vector<float> xv, Arr<float> wi) {
-        const Guide* g = r.guide();
-        if (!g) throw std::runtime_error("guiding is off");
+      .def("guide_pdf", [](const Renderer& r, int s, std::array<float, 3> xv, Rows<3> wi) {
+        const Guide* g = hook_guide(r, s);
         Vec3 x(xv[0], xv[1], xv[2]);
         int64_t own = g->voxel(x);
         size_t n = wi.shape(0);
@@ -1021,7 +1031,7 @@ NB_MODULE(_core, m) {
       // PATH estimator test hooks at a fixed vertex x with facing normal n: the region guide alone
       // (path_guide_sample / path_guide_pdf) and its mixture with a white Lambert BSDF
       // (mixture=True: BSDF with the region's probability c, as the integrator uses it).
-      .def("path_guide_sample", [](const Renderer& r, std::vector<float> xv, std::vector<float> nv, Arr<float> u,
+      .def("path_guide_sample", [](const Renderer& r, std::array<float, 3> xv, std::array<float, 3> nv, Rows<6> u,
                                    bool mixture, int superpixel) {
         const PathHookVertex v = path_hook_vertex(r, xv, nv, mixture, superpixel);
         const Guide* g = v.guide;
@@ -1060,7 +1070,7 @@ NB_MODULE(_core, m) {
         d["table"] = v.sp >= 0 ? v.sp : table; d["c"] = c;
         return d;
       }, "x"_a, "n"_a, "u"_a, "mixture"_a = false, "superpixel"_a = -1)
-      .def("path_guide_pdf", [](const Renderer& r, std::vector<float> xv, std::vector<float> nv, Arr<float> wi,
+      .def("path_guide_pdf", [](const Renderer& r, std::array<float, 3> xv, std::array<float, 3> nv, Rows<3> wi,
                                 bool mixture, int superpixel) {
         const PathHookVertex v = path_hook_vertex(r, xv, nv, mixture, superpixel);
         const Guide* g = v.guide;
@@ -1088,6 +1098,8 @@ NB_MODULE(_core, m) {
         return make_array<float>({m}, out);
       }, "x"_a, "n"_a, "wi"_a, "mixture"_a = false, "superpixel"_a = -1)
       .def("guide_superpixel", [](const Renderer& r, size_t pixel, float u) {
+        const Camera& c = r.camera();
+        if (pixel >= size_t(c.width) * size_t(c.height)) throw std::invalid_argument("pixel out of range");
         return r.guide() ? r.guide()->choose_superpixel(pixel, u) : -1;
       });
 
@@ -1153,12 +1165,12 @@ NB_MODULE(_core, m) {
     return ran.load();
   });
 
-  m.def("box_solid_angle", [](std::vector<float> lo, std::vector<float> hi, std::vector<float> x) {
+  m.def("box_solid_angle", [](std::array<float, 3> lo, std::array<float, 3> hi, std::array<float, 3> x) {
     Box b{Vec3(lo[0], lo[1], lo[2]), Vec3(hi[0], hi[1], hi[2])};
     BoxFaces f = box_faces(b, Vec3(x[0], x[1], x[2]));
     return std::make_pair(f.omega, f.count);
   });
-  m.def("box_sample", [](std::vector<float> lo, std::vector<float> hi, std::vector<float> xv, Arr<float> u) {
+  m.def("box_sample", [](std::array<float, 3> lo, std::array<float, 3> hi, std::array<float, 3> xv, Rows<3> u) {
     Box b{Vec3(lo[0], lo[1], lo[2]), Vec3(hi[0], hi[1], hi[2])};
     Vec3 x(xv[0], xv[1], xv[2]);
     BoxFaces f = box_faces(b, x);
@@ -1178,7 +1190,7 @@ NB_MODULE(_core, m) {
     d["omega"] = f.omega;
     return d;
   });
-  m.def("box_pdf", [](std::vector<float> lo, std::vector<float> hi, std::vector<float> xv, Arr<float> wi) {
+  m.def("box_pdf", [](std::array<float, 3> lo, std::array<float, 3> hi, std::array<float, 3> xv, Rows<3> wi) {
     Box b{Vec3(lo[0], lo[1], lo[2]), Vec3(hi[0], hi[1], hi[2])};
     Vec3 x(xv[0], xv[1], xv[2]);
     BoxFaces f = box_faces(b, x);
@@ -1210,7 +1222,7 @@ NB_MODULE(_core, m) {
   }, "seed"_a, "pixel"_a, "n"_a, "dims"_a, "pattern"_a = "SOBOL_BURLEY");
 
   // Sampler test hooks (local frame, z = normal).
-  m.def("bsdf_sample", [](nb::dict side, std::vector<float> wo_v, Arr<float> u) {
+  m.def("bsdf_sample", [](nb::dict side, std::array<float, 3> wo_v, Rows<3> u) {
     Vec3 wo = normalize(Vec3(wo_v[0], wo_v[1], wo_v[2]));
     Bsdf b = test_bsdf(side, wo);
     size_t n = u.shape(0);
@@ -1231,7 +1243,7 @@ NB_MODULE(_core, m) {
     d["ok"] = make_array<int32_t>({n}, ok);
     return d;
   });
-  m.def("bsdf_eval", [](nb::dict side, std::vector<float> wo_v, Arr<float> wi) {
+  m.def("bsdf_eval", [](nb::dict side, std::array<float, 3> wo_v, Rows<3> wi) {
     Vec3 wo = normalize(Vec3(wo_v[0], wo_v[1], wo_v[2]));
     Bsdf b = test_bsdf(side, wo);
     size_t n = wi.shape(0);

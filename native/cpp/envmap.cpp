@@ -129,7 +129,7 @@ Color EnvMap::decode(const Color& c) const { return srgb_encoded_ ? srgb_code_to
 Color EnvMap::eval(const Vec3& d) const {
   Vec2 uv = direction_to_uv(normalize(to_map(d)));
   if (interp_ == Interp::Closest)
-    return decode(texel(int(std::floor(uv.x * w_)), int(std::floor(uv.y * h_))));
+    return decode(texel(floor_int(uv.x * w_), floor_int(uv.y * h_)));
   // Bilinear between texel centres ((i + 0.5) / n), as Cycles' Linear interpolation.
   float fx = uv.x * w_ - 0.5f, fy = uv.y * h_ - 0.5f;
   float x0 = std::floor(fx), y0 = std::floor(fy);
@@ -170,7 +170,7 @@ float EnvMap::pdf(const Vec3& d) const {
   float sin_t = std::sqrt(m.x * m.x + m.y * m.y);
   if (!(sin_t > 0)) return 0;
   Vec2 uv = direction_to_uv(m);
-  int x = wrap(int(std::floor(uv.x * w_)), w_), y = clampi(int(std::floor(uv.y * h_)), 0, h_ - 1);
+  int x = wrap(floor_int(uv.x * w_), w_), y = clampi(floor_int(uv.y * h_), 0, h_ - 1);
   double pdf_uv = double(func_[size_t(y) * w_ + x]) * (double(w_) * h_) / total_;
   return float(pdf_uv / (2 * double(kPi) * kPi * sin_t));
 }

@@ -49,6 +49,13 @@ inline float luminance(const Color& c) { return 0.2126f * c.x + 0.7152f * c.y + 
 inline bool is_black(const Color& c) { return c.x == 0 && c.y == 0 && c.z == 0; }
 inline bool is_finite(const Vec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
 inline float clampf(float v, float lo, float hi) { return std::min(hi, std::max(lo, v)); }
+// floor(v) as an int for indexing: NaN gives 0 and values beyond +-2^30 clamp there (a plain
+// int() of them is undefined behaviour; 2^30 leaves room for the +1 and wrap arithmetic after).
+inline int floor_int(float v) {
+  float f = std::floor(v);
+  if (!(f > -1073741824.0f)) return f != f ? 0 : -1073741824;
+  return f < 1073741824.0f ? int(f) : 1073741824;
+}
 inline float sqr(float v) { return v * v; }
 inline float safe_sqrt(float v) { return std::sqrt(std::max(0.0f, v)); }
 

@@ -486,9 +486,9 @@ Rgba ShaderGraph::eval_node(size_t i, const ShadeContext& ctx, const std::vector
     }
     case GOp::Checker: {
       Vec3 p = v(0) * f(3);
-      int xi = std::abs(int(std::floor((p.x + 0.000001f) * 0.999999f)));
-      int yi = std::abs(int(std::floor((p.y + 0.000001f) * 0.999999f)));
-      int zi = std::abs(int(std::floor((p.z + 0.000001f) * 0.999999f)));
+      int xi = std::abs(floor_int((p.x + 0.000001f) * 0.999999f));
+      int yi = std::abs(floor_int((p.y + 0.000001f) * 0.999999f));
+      int zi = std::abs(floor_int((p.z + 0.000001f) * 0.999999f));
       bool first = ((xi % 2 == yi % 2) == bool(zi % 2));
       r.rgb = first ? v(1) : v(2);
       r.a = first ? 1.0f : 0.0f;  // the Fac output

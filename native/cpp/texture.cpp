@@ -66,7 +66,7 @@ Rgba ImageTexture::lookup_raw(float u, float v, TexInterp interp, TexExtend ext,
   fy = clampf(fy, -lim, lim);
   Rgba out{Vec3(0), 0};
   if (interp == TexInterp::Closest) {
-    int x = wrap(int(std::floor(fx)), width, ext), y = wrap(int(std::floor(fy)), height, ext);
+    int x = wrap(floor_int(fx), width, ext), y = wrap(floor_int(fy), height, ext);
     if (x < 0 || y < 0) return out;
     out = texel(x, y);
     if (associate) out.rgb *= out.a;
@@ -74,7 +74,7 @@ Rgba ImageTexture::lookup_raw(float u, float v, TexInterp interp, TexExtend ext,
     // Texel centres at integer + 0.5; Linear takes the 2x2 texels around, Cubic 4x4 (-1..+2).
     fx -= 0.5f;
     fy -= 0.5f;
-    int x0 = int(std::floor(fx)), y0 = int(std::floor(fy));
+    int x0 = floor_int(fx), y0 = floor_int(fy);
     float tx = fx - x0, ty = fy - y0;
     float wx[4], wy[4];
     int n = 2, first = 0;

@@ -105,8 +105,8 @@ void Guide::build_geometry_boxes(GuideCache* cache) {
       int lo_c[3], hi_c[3];
       bool outside = false;
       for (int a = 0; a < 3; ++a) {
-        lo_c[a] = std::max(0, int(std::floor((tb.lo[a] - eps - grid_.origin[a]) / cell)));
-        hi_c[a] = std::min(grid_.n - 1, int(std::floor((tb.hi[a] + eps - grid_.origin[a]) / cell)));
+        lo_c[a] = std::max(0, floor_int((tb.lo[a] - eps - grid_.origin[a]) / cell));
+        hi_c[a] = std::min(grid_.n - 1, floor_int((tb.hi[a] + eps - grid_.origin[a]) / cell));
         if (lo_c[a] > hi_c[a]) outside = true;
       }
       if (outside) continue;
