@@ -1,6 +1,7 @@
 // Python binding (nanobind). Arrays come in through the buffer protocol; dicts describe
 // materials, lights and the camera so the Python exporter stays free of native types.
 #include <nanobind/nanobind.h>
+#include <type_traits>
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/array.h>
 #include <nanobind/stl/pair.h>
@@ -34,22 +35,32 @@ using Arr = nb::ndarray<const T, nb::c_contig, nb::device::cpu>;
 template <int C>
 using Rows = nb::ndarray<const float, nb::shape<-1, C>, nb::c_contig, nb::device::cpu>;
 
-float get_f(const nb::dict& d, const char* k, float def) {
-  return d.contains(k) ? nb::cast<float>(d[k]) : def;
+// nb::cast with the key in the error: a bare nb::cast_error reads "std::bad_cast" in Python.
+template <typename T>
+T as(nb::handle h, const char* key, const char* expected) {
+  try {
+    return nb::cast<T>(h);
+  } catch (const nb::cast_error&) {
+    throw std::invalid_argument(std::string("'") + key + "' must be " + expected + ", not " +
+                                nb::cast<std::string>(nb::str(h.type().attr("__name__"))));
+  }
 }
-int get_i(const nb::dict& d, const char* k, int def) { return d.contains(k) ? nb::cast<int>(d[k]) : def; }
+
+float get_f(const nb::dict& d, const char* k, float def) { return d.contains(k) ? as<float>(d[k], k, "a number") : def; }
+int get_i(const nb::dict& d, const char* k, int def) { return d.contains(k) ? as<int>(d[k], k, "an integer") : def; }
 Vec3 get_v(const nb::dict& d, const char* k, Vec3 def) {
   if (!d.contains(k)) return def;
-  nb::sequence s = nb::cast<nb::sequence>(d[k]);
+  nb::sequence s = as<nb::sequence>(d[k], k, "3 numbers");
   if (nb::len(s) < 3) throw std::invalid_argument(std::string("expected 3 values for '") + k + "'");
-  return Vec3(nb::cast<float>(s[0]), nb::cast<float>(s[1]), nb::cast<float>(s[2]));
+  return Vec3(as<float>(s[0], k, "3 numbers"), as<float>(s[1], k, "3 numbers"), as<float>(s[2], k, "3 numbers"));
 }
 void get_m4(const nb::dict& d, const char* k, float* out) {
-  nb::sequence rows = nb::cast<nb::sequence>(d[k]);
+  nb::sequence rows = as<nb::sequence>(d[k], k, "a 4x4 matrix");
   if (nb::len(rows) != 4) throw std::invalid_argument(std::string(k) + " must be 4x4");
   for (int r = 0; r < 4; ++r) {
-    nb::sequence row = nb::cast<nb::sequence>(rows[r]);
-    for (int c = 0; c < 4; ++c) out[4 * r + c] = nb::cast<float>(row[c]);
+    nb::sequence row = as<nb::sequence>(rows[r], k, "a 4x4 matrix");
+    if (nb::len(row) != 4) throw std::invalid_argument(std::string(k) + " must be 4x4");
+    for (int c = 0; c < 4; ++c) out[4 * r + c] = as<float>(row[c], k, "a 4x4 matrix");
   }
 }
 
@@ -64,7 +75,7 @@ ClosureKind closure_kind(const std::string& s) {
 // {"ref": node}: a node of the material's graph (its range is checked again against the graph
 // by Material::validate_refs; here, that it fits the int16 it is stored in).
 int16_t node_ref(nb::handle v) {
-  int r = nb::cast<int>(nb::cast<nb::dict>(v)["ref"]);
+  int r = as<int>(as<nb::dict>(v, "ref", "a dict")["ref"], "ref", "an integer");
   if (r < 0 || r > INT16_MAX)
     throw std::invalid_argument("material: graph reference " + std::to_string(r) + " out of range");
   return int16_t(r);
@@ -73,10 +84,10 @@ int16_t node_ref(nb::handle v) {
 MaterialSide parse_side(const nb::dict& d) {
   MaterialSide side;
   if (d.contains("closures")) {
-    for (nb::handle h : nb::cast<nb::list>(d["closures"])) {
-      nb::dict c = nb::cast<nb::dict>(h);
+    for (nb::handle h : as<nb::list>(d["closures"], "closures", "a list")) {
+      nb::dict c = as<nb::dict>(h, "closures", "a list of dicts");
       Closure cl;
-      cl.kind = closure_kind(nb::cast<std::string>(c["kind"]));
+      cl.kind = closure_kind(as<std::string>(c["kind"], "kind", "a string"));
       // A parameter is a constant or {"ref": node} (a node of the material's graph).
       auto param = [&](const char* k, int slot, auto set) {
         if (!c.contains(k)) return;
@@ -90,7 +101,7 @@ MaterialSide parse_side(const nb::dict& d) {
       param("roughness", kParamRoughness, [&] { cl.roughness = get_f(c, "roughness", 0.5f); });
       param("ior", kParamIor, [&] { cl.ior = get_f(c, "ior", 1.5f); });
       param("transmission", kParamTransmission, [&] { cl.transmission = get_f(c, "transmission", 0); });
-      if (c.contains("multiscatter")) cl.multiscatter = nb::cast<bool>(c["multiscatter"]);
+      if (c.contains("multiscatter")) cl.multiscatter = as<bool>(c["multiscatter"], "multiscatter", "a bool");
       param("specular_tint", kParamSpecularTint, [&] { cl.specular_tint = get_v(c, "specular_tint", Vec3(1)); });
       param("coat_weight", kParamCoatWeight, [&] { cl.coat_weight = get_f(c, "coat_weight", 0); });
       param("coat_roughness", kParamCoatRoughness, [&] { cl.coat_roughness = get_f(c, "coat_roughness", 0.03f); });
@@ -132,45 +143,46 @@ GOp graph_op(const std::string& s) {
 
 std::shared_ptr<const ShaderGraph> parse_graph(const nb::dict& d) {
   auto g = std::make_shared<ShaderGraph>();
-  for (nb::handle h : nb::cast<nb::list>(d["nodes"])) {
-    nb::dict nd = nb::cast<nb::dict>(h);
+  for (nb::handle h : as<nb::list>(d["nodes"], "nodes", "a list")) {
+    nb::dict nd = as<nb::dict>(h, "nodes", "a list of dicts");
     GraphNode n;
-    n.op = graph_op(nb::cast<std::string>(nd["op"]));
+    n.op = graph_op(as<std::string>(nd["op"], "op", "a string"));
     n.mode = get_i(nd, "mode", 0);
     n.tex = get_i(nd, "tex", -1);
     if (nd.contains("in")) {
-      std::vector<int> ins = nb::cast<std::vector<int>>(nd["in"]);
+      std::vector<int> ins = as<std::vector<int>>(nd["in"], "in", "a list of integers");
       if (ins.size() > 5) throw std::invalid_argument("shader graph node with more than 5 inputs");
       for (size_t k = 0; k < ins.size(); ++k) n.in[k] = ins[k];
     }
     if (nd.contains("p")) {
-      std::vector<float> ps = nb::cast<std::vector<float>>(nd["p"]);
+      std::vector<float> ps = as<std::vector<float>>(nd["p"], "p", "a list of numbers");
       if (ps.size() > 12) throw std::invalid_argument("shader graph node with more than 12 constants");
       for (size_t k = 0; k < ps.size(); ++k) n.p[k] = ps[k];
     }
     g->nodes.push_back(n);
   }
   if (d.contains("luts"))
-    for (nb::handle h : nb::cast<nb::list>(d["luts"])) g->luts.push_back(nb::cast<std::vector<float>>(h));
+    for (nb::handle h : as<nb::list>(d["luts"], "luts", "a list"))
+      g->luts.push_back(as<std::vector<float>>(h, "luts", "lists of numbers"));
   return g;
 }
 
 Material parse_material(const nb::dict& d) {
   Material m;
-  m.front = parse_side(nb::cast<nb::dict>(d["front"]));
-  m.back = (d.contains("back") && !d["back"].is_none()) ? parse_side(nb::cast<nb::dict>(d["back"])) : m.front;
-  std::string es = d.contains("emission_sampling") ? nb::cast<std::string>(d["emission_sampling"]) : "BOTH";
+  m.front = parse_side(as<nb::dict>(d["front"], "front", "a dict"));
+  m.back = (d.contains("back") && !d["back"].is_none()) ? parse_side(as<nb::dict>(d["back"], "back", "a dict")) : m.front;
+  std::string es = d.contains("emission_sampling") ? as<std::string>(d["emission_sampling"], "emission_sampling", "a string") : "BOTH";
   if (es == "NONE") m.emission_sampling = kEmitNone;
   else if (es == "FRONT") m.emission_sampling = kEmitFront;
   else if (es == "BACK") m.emission_sampling = kEmitBack;
   else m.emission_sampling = kEmitBoth;  // BOTH and AUTO (sides without emission never contribute)
-  if (d.contains("graph") && !d["graph"].is_none()) m.graph = parse_graph(nb::cast<nb::dict>(d["graph"]));
+  if (d.contains("graph") && !d["graph"].is_none()) m.graph = parse_graph(as<nb::dict>(d["graph"], "graph", "a dict"));
   return m;
 }
 
 Light parse_light(const nb::dict& d) {
   Light l;
-  std::string t = nb::cast<std::string>(d["type"]);
+  std::string t = as<std::string>(d["type"], "type", "a string");
   if (t == "POINT") l.type = LightType::Point;
   else if (t == "SPOT") l.type = LightType::Spot;
   else if (t == "SUN") l.type = LightType::Sun;
@@ -186,7 +198,7 @@ Light parse_light(const nb::dict& d) {
   l.cos_spread = get_f(d, "cos_spread", 1);
   l.spot_cos = get_f(d, "spot_cos", -1);
   l.spot_smooth = get_f(d, "spot_smooth", 0);
-  l.visible_camera = !d.contains("visible_camera") || nb::cast<bool>(d["visible_camera"]);
+  l.visible_camera = !d.contains("visible_camera") || as<bool>(d["visible_camera"], "visible_camera", "a bool");
   if (l.type == LightType::Rect) l.area = 4 * length(cross(l.axis_u, l.axis_v));
   if (l.type == LightType::Ellipse) l.area = kPi * length(cross(l.axis_u, l.axis_v));
   if (!is_finite(l.L) || !is_finite(l.pos) || !is_finite(l.n)) throw std::invalid_argument("light with non-finite parameters");
@@ -206,19 +218,19 @@ Camera parse_camera(const nb::dict& d) {
   get_m4(d, "cam_to_world", m);
   for (int i = 0; i < 12; ++i) c.cam_to_world.m[i] = m[i];
   get_m4(d, "inv_proj", c.inv_proj);
-  c.ortho = d.contains("ortho") && nb::cast<bool>(d["ortho"]);
+  c.ortho = d.contains("ortho") && as<bool>(d["ortho"], "ortho", "a bool");
   c.clip_start = get_f(d, "clip_start", 1e-4f);
   c.clip_end = get_f(d, "clip_end", 1e30f);
   c.width = get_i(d, "width", 0);
   c.height = get_i(d, "height", 0);
   if (d.contains("window") && !d["window"].is_none()) {  // [x, y, w, h]: a render region
-    auto w = nb::cast<std::vector<int>>(d["window"]);
+    auto w = as<std::vector<int>>(d["window"], "window", "4 integers");
     if (w.size() != 4) throw std::invalid_argument("camera window must be [x, y, width, height]");
     check_window(w, c.width, c.height);
     c.set_window(w[0], w[1], w[2], w[3]);
   }
   // Panoramic projection and thin lens: optional keys (the viewport's region cameras have neither).
-  std::string pano = d.contains("panorama") ? nb::cast<std::string>(d["panorama"]) : std::string("NONE");
+  std::string pano = d.contains("panorama") ? as<std::string>(d["panorama"], "panorama", "a string") : std::string("NONE");
   if (pano == "EQUIRECTANGULAR") c.panorama = Panorama::Equirectangular;
   else if (pano == "FISHEYE_EQUIDISTANT") c.panorama = Panorama::FisheyeEquidistant;
   else if (pano == "FISHEYE_EQUISOLID") c.panorama = Panorama::FisheyeEquisolid;
@@ -272,7 +284,8 @@ class SettingsReader {
   template <class T>
   T get(const char* k, T def) {
     if (defaults_) (*defaults_)[k] = def;
-    return has(k) ? nb::cast<T>(d_[k]) : def;
+    return has(k) ? as<T>(d_[k], k, std::is_same_v<T, bool> ? "a bool" : std::is_same_v<T, int> ? "an integer" : "a number")
+                  : def;
   }
   int i(const char* k, int def) { return get<int>(k, def); }
   float f(const char* k, float def) { return get<float>(k, def); }
@@ -280,7 +293,7 @@ class SettingsReader {
   // An enum setting: one of `allowed`, `def` when absent.
   std::string e(const char* k, const char* def, std::initializer_list<const char*> allowed) {
     if (defaults_) (*defaults_)[k] = def;
-    std::string v = has(k) ? nb::cast<std::string>(d_[k]) : std::string(def);
+    std::string v = has(k) ? as<std::string>(d_[k], k, "a string") : std::string(def);
     std::string names;
     for (const char* a : allowed) {
       if (v == a) return v;
