@@ -4,6 +4,7 @@ import threading
 import time
 
 from . import denoise, passes
+from .memory import available_memory
 from .export import export_depsgraph
 from .native import core
 from .persistent import PersistentScene
@@ -79,25 +80,12 @@ def border_window(scene, width, height):
     return x0, y0, x1 - x0, y1 - y0
 
 
-def _available_memory():
-    try:
-        with open("/proc/meminfo") as f:
-            for line in f:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except OSError:
-        pass
-    return None
-
-
 def check_resolution(width, height, props):
     if width <= 0 or height <= 0:
         raise RuntimeError(f"Invalid resolution {width}x{height}: both sides must be at least 1 pixel")
     need = width * height * _FILM_BYTES_PER_PIXEL
     limit = props.max_film_memory * 2 ** 30
-    avail = _available_memory()
-    if avail is not None:
-        limit = min(limit, 0.8 * avail)
+    limit = min(limit, 0.8 * available_memory())
     if need > limit:
         raise RuntimeError(f"Resolution {width}x{height} needs about {need / 2**30:.1f} GiB of film memory, more "
                            f"than the {limit / 2**30:.1f} GiB allowed (Max Film Memory / available RAM); "

@@ -139,7 +139,7 @@ class VXPGRenderSettings(bpy.types.PropertyGroup):
     max_texture_memory: FloatProperty(name="Max Texture Memory", default=0.0, min=0.0,
                                       description="Images whose texels would take the scene's textures past "
                                       "this many GiB render magenta with a warning, as do images over 65536 "
-                                      "pixels a side (0 = half of this computer's memory)")
+                                      "pixels a side (0 = half of the memory Blender may still take)")
 
 
 class VXPGViewLayerSettings(bpy.types.PropertyGroup):

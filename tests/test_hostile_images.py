@@ -226,3 +226,58 @@ def test_huge_packed_images_are_refused_before_decoding(tmp_path):
     grew, refused, native = (int(x) for x in line.split()[1:])
     assert refused == 8 and native == 0, line
     assert grew < 300 * MiB, f"peak RSS grew by {grew / MiB:.0f} MiB"
+
+
+def test_render_under_an_address_space_limit(tmp_path):
+    """A farm node's `ulimit -v` (RLIMIT_AS 1.5 GiB above what Blender already maps): the texture
+    limit and the film guard follow what is left, so two packed 16384^2 PNGs (1 GiB of texels
+    each) are refused by name and the render completes; a 8192^2 frame is refused up front with
+    a clear error. No abort, no MemoryError out of a decoder."""
+    blob = tmp_path / "huge.png"
+    blob.write_bytes(flat_png(16384))
+    small = tmp_path / "small.png"
+    small.write_bytes(noisy_file("png"))
+    script = textwrap.dedent(f"""
+        import resource, sys
+        sys.path.insert(0, {os.path.join(ROOT, 'tests')!r}); sys.path.insert(0, {ROOT!r})
+        import bpy, addon
+        addon.register()
+        from helpers import msb
+        from addon import final_render
+        bpy.ops.wm.read_homefile(use_empty=True)
+        scene = bpy.context.scene
+        scene.render.engine = 'VXPG'
+        scene.render.resolution_x = scene.render.resolution_y = 64
+        scene.vxpg.samples = 2
+        for i, path in enumerate([{str(blob)!r}, {str(blob)!r}, {str(small)!r}]):
+            img = bpy.data.images.load(path, check_existing=False)
+            img.name = f"Tex{{i}}"
+            img.pack()
+            mat = msb.material(f"M{{i}}", kind="principled")
+            tex = mat.node_tree.nodes.new("ShaderNodeTexImage")
+            tex.image = img
+            mat.node_tree.links.new(tex.outputs["Color"], mat.node_tree.nodes["Principled BSDF"].inputs["Base Color"])
+            msb.box(f"Box{{i}}", (i - 1.5, -0.5, 0), (i - 0.6, 0.5, 1), mat)
+        msb.camera((0, -6, 2.5), (0, 0, 0.5))
+        msb.light("Lamp", 'AREA', (0, -1, 4), energy=300.0, size=1.0)
+        with open("/proc/self/statm") as f:
+            vm = int(f.read().split()[0]) * resource.getpagesize()
+        resource.setrlimit(resource.RLIMIT_AS, (vm + (3 << 29), resource.RLIM_INFINITY))
+        bpy.ops.render.render()
+        st = final_render.LAST_STATS[-1]
+        refused = sorted(w.split("'")[1] for w in st["warnings"] if "texture memory limit" in w)
+        scene.render.resolution_x = scene.render.resolution_y = 8192
+        try:
+            bpy.ops.render.render()
+            film = "rendered"
+        except RuntimeError as e:
+            film = "refused" if "film memory" in str(e) else f"other: {{e}}"
+        print("RESULT", st["spp"], ",".join(refused), st["images_decoded_natively"], film)
+        addon.unregister()
+    """)
+    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
+    line = next((ln for ln in r.stdout.splitlines() if ln.startswith("RESULT")), None)
+    assert r.returncode == 0 and line, r.stdout[-2000:] + r.stderr[-3000:]
+    spp, refused, native, film = line.split()[1:]
+    assert spp == "2" and refused == "Tex0,Tex1" and native == "1", line
+    assert film == "refused", line

@@ -14,6 +14,8 @@ import os
 import bpy
 import numpy as np
 
+from ..memory import available_memory
+
 from .images import (_LINEAR_EXACT, _SRGB_EXACT, _SRGB_LUT, MISSING_RGBA, _is_linear_name, interpolates_srgb_codes,
                      linear_to_srgb)
 
@@ -44,11 +46,8 @@ PREMUL_BYTES_AS_FILE = bpy.app.version < (5, 1, 0)
 
 
 def default_texture_limit():
-    """Half of this computer's memory: the limit when the scene sets none."""
-    try:
-        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE") // 2
-    except (ValueError, OSError):
-        return 8 << 30
+    """Half of the memory this process may still take: the limit when the scene sets none."""
+    return available_memory() // 2
 
 
 def texture_limit(scene):

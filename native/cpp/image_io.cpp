@@ -2,7 +2,10 @@
 
 #include "parallel.h"
 
+#include <sys/resource.h>
 #include <unistd.h>
+
+#include <cstdio>
 
 #include <algorithm>
 #include <atomic>
@@ -22,6 +25,7 @@ namespace {
 // malformed and fails with stb's "outofmem" instead of taking the machine's memory.
 struct Allowance {
   size_t used = 0, cap = SIZE_MAX;
+  bool out_of_memory = false;  // an allocation within the cap failed: the machine's memory, not the file
 };
 thread_local Allowance* t_allowance = nullptr;
 std::atomic<size_t> g_live{0}, g_peak{0};
@@ -42,7 +46,10 @@ bool allowed(size_t more) {
 void* stb_malloc(size_t n) {
   if (!allowed(n) || n > SIZE_MAX - kHeader) return nullptr;
   auto* p = static_cast<char*>(std::calloc(1, n + kHeader));  // zeroed: truncated data reads as 0
-  if (!p) return nullptr;
+  if (!p) {
+    if (t_allowance) t_allowance->out_of_memory = true;
+    return nullptr;
+  }
   std::memcpy(p, &n, sizeof n);
   if (t_allowance) t_allowance->used += n;
   count(n, 0);
@@ -66,7 +73,10 @@ void* stb_realloc(void* q, size_t n) {
   std::memcpy(&old, p, sizeof old);
   if ((n > old && !allowed(n - old)) || n > SIZE_MAX - kHeader) return nullptr;
   auto* r = static_cast<char*>(std::realloc(p, n + kHeader));
-  if (!r) return nullptr;  // the old block stays valid: stb frees it
+  if (!r) {  // the old block stays valid: stb frees it
+    if (t_allowance) t_allowance->out_of_memory = true;
+    return nullptr;
+  }
   if (n > old) std::memset(r + kHeader + old, 0, n - old);
   std::memcpy(r, &n, sizeof n);
   if (t_allowance) t_allowance->used = t_allowance->used - std::min(old, t_allowance->used) + n;
@@ -93,6 +103,8 @@ namespace {
 
 constexpr size_t kHeaderRead = 1 << 20;  // enough for any PNG IHDR / BMP / TGA header
 constexpr size_t MiB = size_t(1) << 20;
+
+std::string mib(size_t bytes) { return std::to_string((bytes + MiB / 2) / MiB) + " MiB"; }
 
 // What one source's header says (phase 1), and whether it is decoded (phase 2).
 struct Plan {
@@ -221,6 +233,8 @@ void decode(const ImageSource& src, Plan& plan, DecodedImage& out) {
   stbi_uc* px = decoded.get();
   if (!px) {
     const char* why = stbi_failure_reason();
+    if (why && std::strcmp(why, "outofmem") == 0 && allowance.out_of_memory)
+      return fail(out, "out of memory while decoding (" + mib(stb_allowance(plan)) + " needed)");
     if (why && std::strcmp(why, "outofmem") == 0)
       return fail(out, "its data needs more memory than its " + std::to_string(plan.w) + "x" + std::to_string(plan.h) +
                            " size allows (corrupt or hostile file)");
@@ -242,12 +256,23 @@ void decode(const ImageSource& src, Plan& plan, DecodedImage& out) {
   out.image = std::move(img);
 }
 
+// A quarter of the memory this process may still take: the machine's, or what is left under an
+// address-space limit (ulimit -v, a farm's RLIMIT_AS) if that is less.
 size_t quarter_of_memory() {
   long pages = sysconf(_SC_PHYS_PAGES), size = sysconf(_SC_PAGE_SIZE);
-  return pages > 0 && size > 0 ? size_t(pages) * size_t(size) / 4 : size_t(4) << 30;
+  size_t avail = pages > 0 && size > 0 ? size_t(pages) * size_t(size) : size_t(16) << 30;
+  rlimit lim{};
+  if (getrlimit(RLIMIT_AS, &lim) == 0 && lim.rlim_cur != RLIM_INFINITY) {
+    size_t vm_pages = 0;
+    if (FILE* f = std::fopen("/proc/self/statm", "r")) {
+      if (std::fscanf(f, "%zu", &vm_pages) != 1) vm_pages = 0;
+      std::fclose(f);
+    }
+    const size_t used = vm_pages * size_t(size > 0 ? size : 4096);
+    avail = std::min(avail, size_t(lim.rlim_cur) > used ? size_t(lim.rlim_cur) - used : 0);
+  }
+  return avail / 4;
 }
-
-std::string mib(size_t bytes) { return std::to_string((bytes + MiB / 2) / MiB) + " MiB"; }
 
 }  // namespace
 
