@@ -127,3 +127,18 @@ def test_esc_stops_the_world_bake_and_the_render(sky, monkeypatch):
     assert st["cancelled"] and "baking the world" in st["cancelled_in"], st
     assert took < 0.5 + 1.0, took
     assert bake_dirs() == before
+
+
+def test_esc_during_a_guide_rebuild_stops_within_a_second():
+    """The paper estimator rebuilds its superpixel tables before pass 2: 0.7 s at 3840x2160 here
+    (the PATH estimator's region tables take 10 ms). Esc 0.2 s into that pass returns within 1 s;
+    a pass takes several seconds, so a late stop would show."""
+    scn, settings = exported_sample("door_ajar", 3840, 2160, bounces=1, use_guiding=True, guiding_estimator='PAPER')
+    r = vxpg_core.Renderer(scn, settings, 0)
+    one_pass = timed(lambda: r.render(1, 0.0, 0, None))
+    assert one_pass > 1.5, "a pass is too short for the test to see a late stop"
+    t0 = time.perf_counter()
+    st = r.render(2, 0.0, 0, lambda done, total, frac: time.perf_counter() - t0 < 0.2)
+    took = time.perf_counter() - t0
+    assert st["cancelled"] and r.guide_stats()["rebuilds"] == 1, (st, r.guide_stats())
+    assert took < 0.2 + 1.0, took
