@@ -49,13 +49,6 @@ class CancelWatch:
 LAST_STATS = []
 
 FILTERS = {'BOX': 0, 'BLACKMAN_HARRIS': 1}
-# native film (24 floats incl. guiding debug sums) + averaged pass copies (~24 floats) + the guide's
-# per-pixel record (primary hit + fuzzy superpixels, ~88 bytes), injection records (~40 bytes) and
-# the adaptive guiding trial's per-pixel sums (4 floats, freed when it decides), adaptive
-# sampling's odd-sample sums and flags (3 floats + 2 bytes), and the denoiser's copies (12 floats)
-_FILM_BYTES_PER_PIXEL = 4 * 24 + 4 * 24 + 88 + 40 + 16 + 14 + 48
-
-
 def resolution(scene):
     r = scene.render
     return (int(r.resolution_x * r.resolution_percentage / 100),
@@ -83,13 +76,40 @@ def border_window(scene, width, height):
 def check_resolution(width, height, props):
     if width <= 0 or height <= 0:
         raise RuntimeError(f"Invalid resolution {width}x{height}: both sides must be at least 1 pixel")
-    need = width * height * _FILM_BYTES_PER_PIXEL
-    limit = props.max_film_memory * 2 ** 30
-    limit = min(limit, 0.8 * available_memory())
+
+
+# The binding's averaged copies of the film (Renderer.passes: 19 floats, 9 more with guiding).
+_PASS_COPY_FLOATS, _GUIDE_PASS_COPY_FLOATS = 19, 9
+# Denoising: OIDN's scratch (its networks' activations) with our input and output copies, by
+# prefilter, measured at High quality with OIDN 2.5 (bpy 5.3) at 960x540 and 1920x1080, which
+# agree within 2 % per pixel (so it is per-pixel memory; tests/test_memory.py checks one).
+_DENOISE_BYTES_PER_PIXEL = {'ACCURATE': 820, 'FAST': 540, 'NONE': 680}
+
+
+def memory_estimate(width, height, scene, props, view_layer, scn=None):
+    """Bytes a final render of width x height needs: the native film, adaptive sampling and
+    guide (Renderer.bytes_per_pixel, from the core's own structures), the binding's averaged pass
+    copies, Blender's render result (the engine's layer, the result it is merged into, a byte
+    display buffer), the denoiser's buffers, and the exported scene if given (meshes, instances,
+    textures, BVHs: Scene.memory_bytes). tests/test_memory.py holds it to measured peak RSS."""
+    native = core().Renderer.bytes_per_pixel(settings_dict(scene, props))
+    copies = 4 * (_PASS_COPY_FLOATS + (_GUIDE_PASS_COPY_FLOATS if props.use_guiding else 0))
+    result = 2 * 4 * sum(p.channels for p in passes.enabled_passes(view_layer, scene)) + 4
+    denoise = _DENOISE_BYTES_PER_PIXEL.get(props.denoising_prefilter, 820) if props.use_denoising else 0
+    return width * height * (native + copies + result + denoise) + (scn.memory_bytes if scn is not None else 0)
+
+
+def check_memory(width, height, scene, props, view_layer, scn=None):
+    """Refuse (RuntimeError) a render whose memory estimate exceeds Max Film Memory or 80 % of
+    what the process may still take; returns the estimate."""
+    need = memory_estimate(width, height, scene, props, view_layer, scn)
+    limit = min(props.max_film_memory * 2 ** 30, 0.8 * available_memory())
     if need > limit:
-        raise RuntimeError(f"Resolution {width}x{height} needs about {need / 2**30:.1f} GiB of film memory, more "
-                           f"than the {limit / 2**30:.1f} GiB allowed (Max Film Memory / available RAM); "
-                           "lower the resolution or render with a border")
+        what = "film, guide, textures and BVHs" if scn is not None else "film and guide"
+        raise RuntimeError(f"Resolution {width}x{height} needs about {need / 2**30:.1f} GiB of memory ({what}), "
+                           f"more than the {limit / 2**30:.1f} GiB allowed (Max Film Memory / available "
+                           "memory); lower the resolution or render with a border")
+    return need
 
 
 def settings_dict(scene, props):
@@ -149,6 +169,7 @@ class FinalRender:
         self.props = self.scene.vxpg
         self.view_layer = depsgraph.view_layer_eval
         self.warnings = []  # warnings of the render itself (the export's are in its report)
+        self.memory_estimate = None  # bytes (memory_estimate), set once the scene is exported
 
     def _denoise(self, native_passes):
         """Replace Combined by its denoised image, keeping the raw one as Noisy Image; returns the
@@ -192,6 +213,9 @@ class FinalRender:
                 for w in exported.report.warnings:
                     engine.report({'WARNING'}, w)
                     print(w)
+                self.memory_estimate = check_memory(width if window is None else window[2],
+                                                    height if window is None else window[3], self.scene, props,
+                                                    self.view_layer, exported.scene)
                 engine.update_stats("", "Preparing guide" if props.use_guiding else "Preparing")
                 renderer = core().Renderer(exported.scene, settings_dict(self.scene, props), props.threads, window,
                                            cache, flag)
@@ -255,6 +279,7 @@ class FinalRender:
         window = border_window(self.scene, width, height)
         out_w, out_h = (window[2], window[3]) if window else (width, height)
         check_resolution(out_w, out_h, props)
+        check_memory(out_w, out_h, self.scene, props, self.view_layer)  # before exporting anything
         prepared = self._prepare(width, height, window)
         if prepared is None:
             return
@@ -274,7 +299,8 @@ class FinalRender:
                  "cpu_seconds": time.process_time() - cpu0, "resolution": [width, height],
                  "border": list(window) if window else None,
                  "first_sample_seconds": first_sample, "cancelled": cancelled,
-                 "denoise_seconds": denoise_seconds,
+                 "denoise_seconds": denoise_seconds, "memory_estimate": self.memory_estimate,
+                 "memory_native": renderer.memory_bytes, "memory_scene": exported.scene.memory_bytes,
                  "warnings": list(exported.report.warnings) + self.warnings, **{k: v for k, v in exported.stats.items()
                                                                  if k != "camera"}}
         done = f"Done: {spp} samples in {wall:.2f} s" + (" (cancelled)" if cancelled else "")

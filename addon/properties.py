@@ -134,8 +134,9 @@ class VXPGRenderSettings(bpy.types.PropertyGroup):
                                       items=[('1', "1x", "No reduced-resolution preview"), ('2', "2x", ""),
                                              ('4', "4x", ""), ('8', "8x", "")])
     viewport_pause: BoolProperty(name="Pause", description="Pause viewport rendering", default=False)
-    max_film_memory: FloatProperty(name="Max Film Memory", description="Refuse renders whose film would need "
-                                   "more than this many GiB", default=16.0, min=0.1)
+    max_film_memory: FloatProperty(name="Max Film Memory", description="Refuse renders whose film, guide, "
+                                   "textures and BVHs would need more than this many GiB (estimated before "
+                                   "allocating them)", default=16.0, min=0.1)
     max_texture_memory: FloatProperty(name="Max Texture Memory", default=0.0, min=0.0,
                                       description="Images whose texels would take the scene's textures past "
                                       "this many GiB render magenta with a warning, as do images over 65536 "

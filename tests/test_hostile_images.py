@@ -271,7 +271,7 @@ def test_render_under_an_address_space_limit(tmp_path):
             bpy.ops.render.render()
             film = "rendered"
         except RuntimeError as e:
-            film = "refused" if "film memory" in str(e) else f"other: {{e}}"
+            film = "refused" if "GiB of memory" in str(e) else f"other: {{e}}"
         print("RESULT", st["spp"], ",".join(refused), st["images_decoded_natively"], film)
         addon.unregister()
     """)

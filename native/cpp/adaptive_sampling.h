@@ -37,6 +37,12 @@ class PixelConvergence {
   int min_samples() const { return min_samples_; }
   size_t active_pixels() const { return active_pixels_; }
 
+  // Odd-sample RGB sums and the active/converged flags: what enabled adaptive sampling costs.
+  static constexpr size_t kBytesPerPixel = 3 * sizeof(float) + 2;
+  size_t memory_bytes() const {
+    return odd_.capacity() * sizeof(float) + active_.capacity() + converged_.capacity() + tile_active_.capacity();
+  }
+
  private:
   bool enabled_ = false;
   float threshold_ = 0;

@@ -766,6 +766,8 @@ NB_MODULE(_core, m) {
            "Build what changed (BVHs, lights). cancel: a CancelFlag; once set, the build stops and "
            "Cancelled is raised (the scene is then uncommitted).")
       .def_prop_ro("embree_bytes", &Scene::embree_bytes, "Bytes Embree holds for the BVHs.")
+      .def_prop_ro("memory_bytes", &Scene::memory_bytes,
+                   "Bytes of the scene: meshes, instances, textures, lights and Embree's BVHs.")
       .def_prop_ro("num_triangles", &Scene::num_triangles)
       .def_prop_ro("num_lights", [](const Scene& s) { return s.lights().size(); })
       .def_prop_ro("bad_vertices", &Scene::bad_vertices)
@@ -914,6 +916,10 @@ NB_MODULE(_core, m) {
       .def_prop_ro("adaptive_min_samples", [](const Renderer& r) { return r.convergence().min_samples(); },
                    "Adaptive sampling: samples every pixel gets before convergence is checked (0: off)")
       .def("passes", [](const Renderer& r) { return film_passes(r.film(), r.guide()); })
+      .def_prop_ro("memory_bytes", &Renderer::memory_bytes,
+                   "Bytes this render holds now: film, adaptive sampling, the guide and its records.")
+      .def_static("bytes_per_pixel", [](nb::dict settings) { return Renderer::bytes_per_pixel(parse_settings(settings)); },
+                  "Native bytes per pixel a render with these settings allocates (the up-front memory guard).")
       .def_prop_ro("guiding", [](const Renderer& r) { return r.guide() != nullptr; })
       .def("guide_stats", [](const Renderer& r) {
         nb::dict d;

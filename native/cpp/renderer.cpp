@@ -47,6 +47,30 @@ void Film::allocate(int w, int h) {
   accepts.assign(n, 0.0f);
 }
 
+size_t Film::bytes() const {
+  size_t n = 0;
+  for (const auto* v : {&combined, &count, &normal, &albedo, &dnormal, &depth, &position, &object_index, &supervoxel,
+                        &importance, &guide_pdf, &attempts, &accepts})
+    n += v->capacity();
+  return n * sizeof(float);
+}
+
+size_t Renderer::memory_bytes() const {
+  return film_.bytes() + convergence_.memory_bytes() + (guide_ ? guide_->memory_bytes() : 0) +
+         (trial_ ? trial_->memory_bytes() : 0);
+}
+
+size_t Renderer::bytes_per_pixel(const RenderSettings& s) {
+  size_t b = Film::kFloatsPerPixel * sizeof(float);
+  if (s.adaptive.enabled && s.adaptive.threshold > 0) b += PixelConvergence::kBytesPerPixel;
+  if (s.guide.enabled) {
+    b += sizeof(GuidePixel);
+    b += kRecordsPerPixel * (s.guide.estimator == GuideEstimator::Path ? sizeof(PathRecord) : sizeof(Injection));
+    if (s.guide.adaptive) b += GuidingTrial::kBytesPerPixel;
+  }
+  return b;
+}
+
 // Stable pseudo-random colour for an id (debug passes).
 static Color hash_color(int64_t id) {
   if (id < 0) return Color(0);

@@ -20,7 +20,9 @@ struct Film {
   std::vector<float> depth, position, object_index;  // from the pixel-centre ray of sample 0
   // Guiding debug passes.
   std::vector<float> supervoxel, importance, guide_pdf, attempts, accepts;
+  static constexpr size_t kFloatsPerPixel = 4 + 1 + 3 * 3 + 1 + 3 + 1 + 3 + 4;  // the vectors above
   void allocate(int w, int h);
+  size_t bytes() const;  // what the vectors hold
 };
 
 struct RenderStats {
@@ -59,6 +61,12 @@ class Renderer {
   // Adaptive sampling: true once every pixel has converged (render() then returns at once).
   bool converged() const { return convergence_.all_converged(); }
   const PixelConvergence& convergence() const { return convergence_; }
+  // Memory: what this render holds now, and what one needs per pixel before it is made (the
+  // add-on's up-front guard). The guide's learning records of a pass are counted at
+  // kRecordsPerPixel, an allowance measured on the sample scenes (0.3-1 per pixel and pass).
+  size_t memory_bytes() const;
+  static size_t bytes_per_pixel(const RenderSettings& s);
+  static constexpr size_t kRecordsPerPixel = 2;
 
  private:
   struct ThreadTally {  // one render thread's counts

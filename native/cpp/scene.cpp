@@ -40,6 +40,19 @@ Scene::Scene() {
   }, this);
 }
 
+size_t Scene::memory_bytes() const {
+  auto bytes = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
+  size_t b = size_t(std::max<int64_t>(0, embree_bytes())) + bytes(instances_) + bytes(lights_) + bytes(user_lights_);
+  for (const auto& m : meshes_) {
+    b += bytes(m->P) + bytes(m->tri) + bytes(m->N) + bytes(m->Nc) + bytes(m->uv) + bytes(m->slot);
+    for (const auto& l : m->uv_layers) b += bytes(l.second);
+    for (const auto& l : m->tangents) b += bytes(l.second);
+  }
+  for (const auto& in : instances_) b += bytes(in.Pw) + bytes(in.materials) + bytes(in.motion);
+  for (const auto& im : images_) b += bytes(im->u8) + bytes(im->f32);
+  return b;
+}
+
 RTCScene Scene::new_scene() {
   RTCScene sc = rtcNewScene(device_);
   rtcSetSceneProgressMonitorFunction(sc, [](void* self, double) { return !static_cast<Scene*>(self)->cancelled(); },

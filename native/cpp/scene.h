@@ -117,6 +117,7 @@ class Scene {
   void commit(const std::atomic<bool>* cancel = nullptr);
   // Bytes Embree holds for this scene's BVHs (its memory monitor's running sum).
   int64_t embree_bytes() const { return embree_bytes_.load(); }
+  size_t memory_bytes() const;  // meshes, instances, images, lights and embree_bytes()
 
   bool intersect(const Vec3& o, const Vec3& d, float tmin, float tmax, Hit* h) const;
   bool occluded(const Vec3& o, const Vec3& d, float tmin, float tmax) const;

@@ -45,6 +45,12 @@ class GuidingTrial {
   // warmup: guided passes before measuring; per_strategy: the most measured passes of each
   // strategy (the trial stops after two pairs when one strategy is clearly ahead).
   GuidingTrial(int width, int height, int warmup, int per_strategy, double eval_weight, double record_weight);
+  static constexpr size_t kBytesPerPixel = 4 * sizeof(float);  // two strategies' sums and squares
+  size_t memory_bytes() const {
+    size_t b = 0;
+    for (int k = 0; k < 2; ++k) b += (sum_[k].capacity() + sum2_[k].capacity()) * sizeof(float);
+    return b;
+  }
 
   // Whether sample pass `pass` uses the guide.
   bool guided_pass(int pass) const;

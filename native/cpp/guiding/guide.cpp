@@ -688,4 +688,28 @@ std::vector<Guide::VoxelInfo> Guide::voxels() const {
 
 std::vector<float> Guide::superpixel_table() const { return sp_pmf_; }
 
+template <class V>
+static size_t vec_bytes(const V& v) {
+  return v.capacity() * sizeof(typename V::value_type);
+}
+template <class V>
+static size_t nested_bytes(const V& v) {
+  size_t b = vec_bytes(v);
+  for (const auto& x : v) b += vec_bytes(x);
+  return b;
+}
+
+size_t Guide::memory_bytes() const {
+  constexpr size_t kMapNode = 48;  // an unordered_map node's overhead (next, hash, allocation)
+  size_t b = vec_bytes(pixels_) + nested_bytes(tile_records_) + nested_bytes(tile_path_records_) +
+             vec_bytes(tile_counts_) + nested_bytes(sp_members_) + vec_bytes(pop_) + vec_bytes(dense_index_) +
+             vec_bytes(cluster_I_) + nested_bytes(cluster_voxels_) + nested_bytes(cluster_cdf_) +
+             vec_bytes(global_cdf_) + vec_bytes(sp_cdf_) + vec_bytes(sp_pmf_) + vec_bytes(sp_total_);
+  b += acc_.size() * (sizeof(std::pair<int64_t, VoxelAcc>) + kMapNode);
+  b += pop_index_.size() * (sizeof(std::pair<int64_t, int>) + kMapNode);
+  if (boxes_) b += boxes_->size() * (sizeof(std::pair<int64_t, Box>) + kMapNode);
+  b += size_t(stats_.region_entries) * 16 + size_t(stats_.region_tables) * 64;
+  return b;
+}
+
 }  // namespace vxpg

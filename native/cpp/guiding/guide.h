@@ -160,6 +160,9 @@ class Guide {
   const VoxelGrid& grid() const { return grid_; }
   std::vector<float> superpixel_table() const;  // (superpixels x clusters) P(c|s)
   int num_superpixels() const { return n_sp_; }
+  // Bytes of the per-pixel data, the learning records and the tables (hash maps counted by
+  // entries; the region tables by their entries, RegionGuide::entries()).
+  size_t memory_bytes() const;
   int num_clusters() const { return n_clusters_; }
   // Rebuild from the current sums immediately (tests, dumps).
   void rebuild();
