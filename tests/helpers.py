@@ -3,8 +3,10 @@ import atexit
 import math
 import os
 import shutil
+import subprocess
 import sys
 import tempfile
+import textwrap
 
 import bpy
 import numpy as np
@@ -143,3 +145,25 @@ def sky_scene(scene, kind):
     msb.quad("Ground", (-20, -20, 0), (20, -20, 0), (20, 20, 0), (-20, 20, 0), msb.material("G", color=(0.5, 0.5, 0.5)))
     msb.box("Box", (-0.5, -0.5, 0), (0.5, 0.5, 1), msb.material("B", color=(0.7, 0.3, 0.2)))
     msb.camera((0, -6, 1.5), (0, 0, 1.2), lens=20)
+
+
+# A fresh process with bpy and the add-on from this checkout (measurements that need their own
+# peak RSS, a resource limit, or may hang).
+_CHILD_PRELUDE = f"""import sys
+sys.path.insert(0, {os.path.join(ROOT, 'tests')!r}); sys.path.insert(0, {ROOT!r})
+import bpy, addon
+addon.register()
+"""
+
+
+def run_child(code, timeout=300, blender=True):
+    """Run `code` (dedented) in a fresh Python, after importing bpy and registering the add-on
+    when `blender`; returns the fields after "RESULT" of the line it prints, failing with its
+    output when there is none."""
+    src = textwrap.dedent(code)
+    if blender:
+        src = _CHILD_PRELUDE + src + "\naddon.unregister()\n"
+    r = subprocess.run([sys.executable, "-c", src], capture_output=True, text=True, timeout=timeout, cwd=ROOT)
+    line = next((ln for ln in r.stdout.splitlines() if ln.startswith("RESULT")), None)
+    assert line is not None and r.returncode == 0, f"rc {r.returncode}\n" + r.stdout[-2000:] + r.stderr[-3000:]
+    return line.split()[1:]

@@ -449,16 +449,9 @@ def test_dropping_a_running_interactive_renderer_does_not_deadlock():
     """Found broken (a hang): the render thread released its job's scene, whose last reference from
     Python needs the GIL, while the destructor joined it holding the GIL. In a fresh process with
     a timeout: start a viewport job, drop the renderer and its scene without stop()."""
-    import os
-    import subprocess
-    import sys
-    import textwrap
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    script = textwrap.dedent(f"""
-        import gc, sys, time
-        sys.path.insert(0, {os.path.join(root, 'tests')!r}); sys.path.insert(0, {root!r})
-        import bpy, addon
-        addon.register()
+    from helpers import run_child
+    assert run_child("""
+        import gc, time
         import helpers, vxpg_core
         from addon.export import ExportReport
         from addon.export.camera import camera_dict
@@ -470,11 +463,8 @@ def test_dropping_a_running_interactive_renderer_does_not_deadlock():
         assert ir.status()["running"]
         del ir, scn
         gc.collect()
-        print("DROPPED", flush=True)
-        addon.unregister()
-    """)
-    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
-    assert "DROPPED" in r.stdout, r.stdout[-2000:] + r.stderr[-3000:]
+        print("RESULT dropped", flush=True)
+    """, timeout=120) == ["dropped"]
 
 
 def test_binding_rejects_indices_out_of_range():

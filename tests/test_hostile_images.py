@@ -4,9 +4,6 @@ unbounded memory, and the same texels every time they are loaded."""
 import io
 import os
 import struct
-import subprocess
-import sys
-import textwrap
 import zlib
 
 import bpy
@@ -17,8 +14,8 @@ from PIL import Image
 import vxpg_core
 from addon.export import ExportReport
 from addon.export.textures import TextureTable
+from helpers import run_child
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 MiB = 1 << 20
 
 
@@ -185,11 +182,8 @@ def test_huge_packed_images_are_refused_before_decoding(tmp_path):
     and the process's peak memory grows by less than 300 MiB."""
     blob = tmp_path / "huge.png"
     blob.write_bytes(flat_png(16384))
-    script = textwrap.dedent(f"""
-        import resource, sys
-        sys.path.insert(0, {os.path.join(ROOT, 'tests')!r}); sys.path.insert(0, {ROOT!r})
-        import bpy, addon
-        addon.register()
+    grew, refused, native = (int(x) for x in run_child(f"""
+        import resource
         from helpers import msb
         from addon import final_render
         bpy.ops.wm.read_homefile(use_empty=True)
@@ -217,14 +211,8 @@ def test_huge_packed_images_are_refused_before_decoding(tmp_path):
         st = final_render.LAST_STATS[-1]
         refused = sum(("'Huge" in w and "texture memory limit" in w) for w in st["warnings"])
         print("RESULT", grew * 1024, refused, st["images_decoded_natively"])
-        addon.unregister()
-    """)
-    env = dict(os.environ)
-    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300, env=env)
-    line = next((ln for ln in r.stdout.splitlines() if ln.startswith("RESULT")), None)
-    assert line, r.stdout[-2000:] + r.stderr[-3000:]
-    grew, refused, native = (int(x) for x in line.split()[1:])
-    assert refused == 8 and native == 0, line
+    """))
+    assert refused == 8 and native == 0, (refused, native)
     assert grew < 300 * MiB, f"peak RSS grew by {grew / MiB:.0f} MiB"
 
 
@@ -237,11 +225,8 @@ def test_render_under_an_address_space_limit(tmp_path):
     blob.write_bytes(flat_png(16384))
     small = tmp_path / "small.png"
     small.write_bytes(noisy_file("png"))
-    script = textwrap.dedent(f"""
-        import resource, sys
-        sys.path.insert(0, {os.path.join(ROOT, 'tests')!r}); sys.path.insert(0, {ROOT!r})
-        import bpy, addon
-        addon.register()
+    spp, refused, native, film = run_child(f"""
+        import resource
         from helpers import msb
         from addon import final_render
         bpy.ops.wm.read_homefile(use_empty=True)
@@ -273,11 +258,6 @@ def test_render_under_an_address_space_limit(tmp_path):
         except RuntimeError as e:
             film = "refused" if "GiB of memory" in str(e) else f"other: {{e}}"
         print("RESULT", st["spp"], ",".join(refused), st["images_decoded_natively"], film)
-        addon.unregister()
     """)
-    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
-    line = next((ln for ln in r.stdout.splitlines() if ln.startswith("RESULT")), None)
-    assert r.returncode == 0 and line, r.stdout[-2000:] + r.stderr[-3000:]
-    spp, refused, native, film = line.split()[1:]
-    assert spp == "2" and refused == "Tex0,Tex1" and native == "1", line
-    assert film == "refused", line
+    assert spp == "2" and refused == "Tex0,Tex1" and native == "1", (spp, refused, native)
+    assert film == "refused", film

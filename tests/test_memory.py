@@ -1,14 +1,9 @@
 """The up-front memory estimate (final_render.memory_estimate: the core's own per-pixel sizes,
 the pass copies, Blender's result buffers, the denoiser, the exported scene) against the peak RSS a
 render really adds, measured in a fresh process (peak reset through /proc/self/clear_refs)."""
-import os
-import subprocess
-import sys
-import textwrap
-
 import pytest
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from helpers import run_child
 
 
 @pytest.mark.parametrize("sample, width, height, guiding, prefilter", [
@@ -17,11 +12,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     ("interior", 960, 540, False, "FAST"),
 ])
 def test_memory_estimate_within_20_percent_of_peak_rss(sample, width, height, guiding, prefilter):
-    script = textwrap.dedent(f"""
-        import sys
-        sys.path.insert(0, {os.path.join(ROOT, 'tests')!r}); sys.path.insert(0, {ROOT!r})
-        import bpy, addon
-        addon.register()
+    measured, estimate, denoised = run_child(f"""
         from helpers import open_sample
         from addon import final_render
 
@@ -44,12 +35,7 @@ def test_memory_estimate_within_20_percent_of_peak_rss(sample, width, height, gu
         bpy.ops.render.render()
         st = final_render.LAST_STATS[-1]
         print("RESULT", status("VmHWM:") - base, st["memory_estimate"], st["denoise_seconds"] is not None)
-        addon.unregister()
     """)
-    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
-    line = next((ln for ln in r.stdout.splitlines() if ln.startswith("RESULT")), None)
-    assert line, r.stdout[-2000:] + r.stderr[-3000:]
-    measured, estimate, denoised = line.split()[1:]
     measured, estimate = int(measured), int(estimate)
     assert denoised == str(prefilter is not None)
     assert 0.8 * measured <= estimate <= 1.2 * measured, \

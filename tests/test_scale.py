@@ -1,25 +1,12 @@
 """Scenes far larger than an artist means to make: a million instances (a scatter gone wrong)
 builds, renders and frees in bounded time and memory, measured in a fresh process."""
-import os
-import subprocess
-import sys
-import textwrap
-
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-
-
-def run_child(code, timeout=300):
-    r = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True, text=True, timeout=timeout,
-                       cwd=ROOT)
-    line = next((ln for ln in r.stdout.splitlines() if ln.startswith("RESULT")), None)
-    assert line, r.stdout[-2000:] + r.stderr[-3000:]
-    return [float(x) for x in line.split()[1:]]
+from helpers import run_child
 
 
 def test_a_million_instances_in_bounded_time_and_memory():
     """Measured here: add 0.3 s, BVH 1.6 s, 0.9 GiB (Embree 0.3 GiB of it) for 10^6 instances of a
     4-triangle mesh; bounds at about 5x."""
-    commit_s, render_s, grew, mean = run_child("""
+    commit_s, render_s, grew, mean = (float(x) for x in run_child("""
         import resource, time
         import numpy as np
         import vxpg_core
@@ -46,7 +33,7 @@ def test_a_million_instances_in_bounded_time_and_memory():
         img = r.passes()["Combined"]
         assert np.isfinite(img).all()
         print("RESULT", t1 - t0, t2 - t1, rss() - before, float(img[..., :3].mean()))
-    """)
+    """, blender=False))
     assert commit_s < 10 and render_s < 20, (commit_s, render_s)
     assert grew < 4.5 * 2 ** 30, f"peak memory grew by {grew / 2 ** 30:.2f} GiB"
     assert mean > 0.01  # the instances are there and lit
@@ -55,11 +42,8 @@ def test_a_million_instances_in_bounded_time_and_memory():
 def test_a_million_geometry_nodes_instances_render():
     """Through Blender: a Geometry Nodes scatter of 10^6 cubes exports (measured 11.6 s, +1.1 GiB,
     Python's per-instance walk of depsgraph.object_instances dominating) and renders."""
-    export_s, grew, instances, spp = run_child(f"""
+    export_s, grew, instances, spp = (float(x) for x in run_child(f"""
         import resource, sys, time
-        sys.path.insert(0, {os.path.join(ROOT, 'tests')!r}); sys.path.insert(0, {ROOT!r})
-        import bpy, addon
-        addon.register()
         from helpers import msb
         from addon import final_render
         bpy.ops.wm.read_homefile(use_empty=True)
@@ -92,8 +76,7 @@ def test_a_million_geometry_nodes_instances_render():
         st = final_render.LAST_STATS[-1]
         grew = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 - before
         print("RESULT", st["export_seconds"], grew, st["instances"], st["spp"])
-        addon.unregister()
-    """)
+    """))
     assert instances == 1_000_000 and spp == 1
     assert export_s < 60, f"export took {export_s:.1f} s"
     assert grew < 4 * 2 ** 30, f"peak memory grew by {grew / 2 ** 30:.2f} GiB"
