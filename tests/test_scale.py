@@ -42,7 +42,7 @@ def test_a_million_instances_in_bounded_time_and_memory():
 def test_a_million_geometry_nodes_instances_render():
     """Through Blender: a Geometry Nodes scatter of 10^6 cubes exports (measured 11.6 s, +1.1 GiB,
     Python's per-instance walk of depsgraph.object_instances dominating) and renders."""
-    export_s, grew, instances, spp = (float(x) for x in run_child(f"""
+    export_s, grew, instances, spp = (float(x) for x in run_child("""
         import resource, sys, time
         from helpers import msb
         from addon import final_render

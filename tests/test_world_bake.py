@@ -5,7 +5,7 @@ import bpy
 import numpy as np
 
 from addon import final_render
-from helpers import msb, render_combined, sky_scene, two_sample_block_test
+from helpers import render_combined, sky_scene, two_sample_block_test
 
 
 def compare(kind, seeds=3, spp=16):
