@@ -147,7 +147,7 @@ FUZZ_SECONDS ?= 45
 FUZZ := build/fuzz
 CORE_SRC := $(filter-out native/cpp/bindings.cpp,$(wildcard native/cpp/*.cpp native/cpp/guiding/*.cpp))
 CORE_OBJ := $(patsubst native/cpp/%.cpp,$(FUZZ)/obj/%.o,$(CORE_SRC))
-SAN := -std=c++17 -O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=undefined \
+SAN := -std=c++17 -O1 -g -fPIC -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=undefined \
        -Inative/cpp -isystem build/deps/embree4/include -isystem build/deps/stb/include
 SAN_LIBS := build/deps/embree4/lib/libembree4.so.4 -Wl,--disable-new-dtags,-rpath,$(ROOT)/build/deps/embree4/lib -lpthread -ldl
 export UBSAN_OPTIONS := print_stacktrace=1:halt_on_error=1
@@ -167,6 +167,24 @@ $(FUZZ)/%: native/fuzz/%.cpp native/fuzz/fuzz_input.h $(CORE_OBJ)
 $(FUZZ)/selftest: native/fuzz/selftest.cpp $(CORE_OBJ)
 	$(CLANG) $(SAN) $< $(CORE_OBJ) $(SAN_LIBS) -o $@
 
+# The binding too: the Python module built from the same sanitized objects (nanobind compiled in),
+# loaded into a plain Python with the ASan runtime preloaded, runs the binding's random-input
+# test (tests/test_binding_input.py needs no bpy, so conftest is left out).
+NB_DIR = $(shell $(V313)/bin/python -c "import nanobind, os; print(os.path.dirname(nanobind.__file__))")
+PY_INC = $(shell $(V313)/bin/python -c "import sysconfig; print(sysconfig.get_paths()['include'])")
+ASAN_MODULE := $(FUZZ)/module/vxpg_core/_core$(shell $(V313)/bin/python -c "import sysconfig; print(sysconfig.get_config_var('EXT_SUFFIX'))")
+NB_FLAGS = -isystem $(NB_DIR)/include -isystem $(NB_DIR)/ext/robin_map/include -isystem $(PY_INC) -DNB_COMPACT_ASSERTIONS
+
+$(FUZZ)/nb_combined.o: | $(V313)/.ok fuzz-toolchain
+	@mkdir -p $(FUZZ)
+	$(CLANG) $(SAN) $(NB_FLAGS) -Wno-everything -c $(NB_DIR)/src/nb_combined.cpp -o $@
+
+$(ASAN_MODULE): native/cpp/bindings.cpp native/src/vxpg_core/__init__.py $(CORE_OBJ) $(FUZZ)/nb_combined.o
+	@mkdir -p $(dir $@)
+	cp native/src/vxpg_core/__init__.py $(dir $@)
+	$(CLANG) $(SAN) $(NB_FLAGS) -shared-libsan -shared native/cpp/bindings.cpp $(CORE_OBJ) $(FUZZ)/nb_combined.o \
+	  $(SAN_LIBS) -o $@
+
 $(FUZZ)/seeds/.ok: tools/fuzz_seeds.py | $(V313)/.ok
 	$(V313)/bin/python tools/fuzz_seeds.py $(FUZZ)/seeds
 	touch $@
@@ -184,3 +202,10 @@ sanitize: $(FUZZ)/fuzz_image $(FUZZ)/fuzz_scene $(FUZZ)/selftest $(FUZZ)/seeds/.
 	    tail -60 $(FUZZ)/replay_$$t.log; exit 1; fi; \
 	  echo "fuzz_$$t: seeds and corpus replayed under ASan/UBSan, no failure"; done
 	$(FUZZ)/selftest
+	$(MAKE) --no-print-directory sanitize-binding
+
+.PHONY: sanitize-binding
+sanitize-binding: $(ASAN_MODULE)
+	ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 LD_PRELOAD=$$($(CLANG) -print-file-name=libclang_rt.asan-x86_64.so) \
+	  PYTHONPATH=$(FUZZ)/module $(V313)/bin/python -m pytest -q -s -p no:cacheprovider --noconftest \
+	  tests/test_binding_input.py

@@ -485,6 +485,10 @@ def test_binding_rejects_indices_out_of_range():
     scn.add_instance(mesh, np.eye(4, dtype=np.float32), [ok + 7])
     with pytest.raises(ValueError, match=f"instance 0 uses material {ok + 7} of {ok + 1}"):
         scn.commit()
+    # Found by make sanitize (ASan): triangles of a mesh without vertices were kept with their
+    # indices set to 0, and the guide read vertex 0 of an empty array. Now they are dropped.
+    empty = scn.add_mesh(np.zeros((0, 3), np.float32), np.array([[0, 1, 2], [2, 1, 0]], np.uint32))
+    assert scn.bad_triangles == 2 and empty >= 0
     # Test hooks index rows of arrays and 3-vectors: wrong shapes are refused, not read past.
     with pytest.raises(TypeError):
         vxpg_core._core.box_sample([0, 0, 0], [1, 1, 1], [2, 2], np.zeros((4, 3), np.float32))

@@ -90,6 +90,11 @@ void Scene::check_editable() const {
 void Scene::sanitize(Mesh& m) {
   m.num_verts = m.P.size() / 3;
   m.num_tris = m.tri.size() / 3;
+  if (m.num_verts == 0 && m.num_tris > 0) {  // no vertex to point a bad index at: no triangles
+    m.bad_tris = m.num_tris;
+    m.tri.clear();
+    m.num_tris = 0;
+  }
   // Sanitise: non-finite vertices are zeroed and every triangle using one (or an index out of
   // range) is made degenerate, which Embree skips; the counts are reported to the user.
   std::vector<uint8_t> bad(m.num_verts, 0);

@@ -18,7 +18,7 @@ namespace {
 
 Mesh make_mesh(Input& in) {
   Mesh m;
-  const int nv = 3 + in.below(24), nt = 1 + in.below(24);
+  const int nv = in.below(26), nt = 1 + in.below(24);  // no vertices at all, too
   for (int i = 0; i < 3 * nv; ++i) m.P.push_back(in.flag() ? in.value() : in.unit() * 2 - 1);
   for (int i = 0; i < 3 * nt; ++i) m.tri.push_back(uint32_t(in.below(nv + 2)));  // some out of range
   if (in.flag())
