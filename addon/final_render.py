@@ -203,8 +203,8 @@ class FinalRender:
         return store.export(self.depsgraph, width, height, engine, cancel=cancel), store.guide_cache
 
     def _prepare(self, width, height, window):
-        """(ExportResult, Renderer, GuideCache or None), or None when Esc stopped the export, BVH build, world bake or
-        the guide's set-up (the stats then say cancelled; there is no image)."""
+        """(ExportResult, Renderer, GuideCache or None), or None when Esc stopped the export, BVH
+        build, world bake or the guide's set-up (the stats then say cancelled; there is no image)."""
         engine, props = self.engine, self.props
         engine.update_stats("", "Exporting scene")
         try:
@@ -224,7 +224,9 @@ class FinalRender:
             engine.persistent = None  # a half-built scene is not kept for the next frame
             engine.update_stats("", f"Cancelled ({e})")
             LAST_STATS.append({"view_layer": self.view_layer.name, "spp": 0, "cancelled": True,
-                               "cancelled_in": str(e), "warnings": []})
+                               "cancelled_in": str(e), "warnings": [], "first_sample_seconds": None,
+                               "export_seconds": None, "scene_seconds": None, "triangles": None,
+                               "denoise_seconds": None})
             return None
 
     def _render_passes(self, renderer, result, t0, pixels):

@@ -125,6 +125,7 @@ def test_esc_stops_the_world_bake_and_the_render(sky, monkeypatch):
     took = time.perf_counter() - t0
     st = final_render.LAST_STATS[-1]
     assert st["cancelled"] and "baking the world" in st["cancelled_in"], st
+    assert st["export_seconds"] is None and st["first_sample_seconds"] is None  # the keys the CLI reads
     assert took < 0.5 + 1.0, took
     assert bake_dirs() == before
 

@@ -271,12 +271,10 @@ def main(argv):
             cancelled = cancelled or any(s["cancelled"] for s in st)
             spp = min(s["spp"] for s in st) if st else 0
             warnings = sorted({w for s in st for w in s["warnings"]})
-            extra = {"first_sample_seconds": st[0]["first_sample_seconds"] if st else None,
-                     "export_seconds": st[0]["export_seconds"] if st else None,
-                     "scene_seconds": st[0]["scene_seconds"] if st else None,
-                     "triangles": st[0]["triangles"] if st else None,
-                     "denoise_seconds": st[0]["denoise_seconds"] if st else None,
-                     "guide": st[0].get("guide") if st else None}
+            # (a render cancelled before its first sample has no timings)
+            extra = {k: st[0].get(k) if st else None for k in ("first_sample_seconds", "export_seconds",
+                                                                 "scene_seconds", "triangles", "denoise_seconds",
+                                                                 "guide")}
             for key in ("adaptive", "persistent", "border"):
                 if st and st[0].get(key) is not None:
                     extra[key] = st[0][key]
