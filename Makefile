@@ -172,18 +172,19 @@ $(FUZZ)/selftest: native/fuzz/selftest.cpp $(CORE_OBJ)
 # test (tests/test_binding_input.py needs no bpy, so conftest is left out).
 NB_DIR = $(shell $(V313)/bin/python -c "import nanobind, os; print(os.path.dirname(nanobind.__file__))")
 PY_INC = $(shell $(V313)/bin/python -c "import sysconfig; print(sysconfig.get_paths()['include'])")
-ASAN_MODULE := $(FUZZ)/module/vxpg_core/_core$(shell $(V313)/bin/python -c "import sysconfig; print(sysconfig.get_config_var('EXT_SUFFIX'))")
+EXT_SUFFIX = $(shell $(V313)/bin/python -c "import sysconfig; print(sysconfig.get_config_var('EXT_SUFFIX'))")
 NB_FLAGS = -isystem $(NB_DIR)/include -isystem $(NB_DIR)/ext/robin_map/include -isystem $(PY_INC) -DNB_COMPACT_ASSERTIONS
 
 $(FUZZ)/nb_combined.o: | $(V313)/.ok fuzz-toolchain
 	@mkdir -p $(FUZZ)
 	$(CLANG) $(SAN) $(NB_FLAGS) -Wno-everything -c $(NB_DIR)/src/nb_combined.cpp -o $@
 
-$(ASAN_MODULE): native/cpp/bindings.cpp native/src/vxpg_core/__init__.py $(CORE_OBJ) $(FUZZ)/nb_combined.o
-	@mkdir -p $(dir $@)
-	cp native/src/vxpg_core/__init__.py $(dir $@)
+$(FUZZ)/module/.ok: native/cpp/bindings.cpp native/src/vxpg_core/__init__.py $(CORE_OBJ) $(FUZZ)/nb_combined.o
+	@mkdir -p $(FUZZ)/module/vxpg_core
+	cp native/src/vxpg_core/__init__.py $(FUZZ)/module/vxpg_core/
 	$(CLANG) $(SAN) $(NB_FLAGS) -shared-libsan -shared native/cpp/bindings.cpp $(CORE_OBJ) $(FUZZ)/nb_combined.o \
-	  $(SAN_LIBS) -o $@
+	  $(SAN_LIBS) -o $(FUZZ)/module/vxpg_core/_core$(EXT_SUFFIX)
+	touch $@
 
 $(FUZZ)/seeds/.ok: tools/fuzz_seeds.py | $(V313)/.ok
 	$(V313)/bin/python tools/fuzz_seeds.py $(FUZZ)/seeds
@@ -205,7 +206,7 @@ sanitize: $(FUZZ)/fuzz_image $(FUZZ)/fuzz_scene $(FUZZ)/selftest $(FUZZ)/seeds/.
 	$(MAKE) --no-print-directory sanitize-binding
 
 .PHONY: sanitize-binding
-sanitize-binding: $(ASAN_MODULE)
+sanitize-binding: $(FUZZ)/module/.ok
 	ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 LD_PRELOAD=$$($(CLANG) -print-file-name=libclang_rt.asan-x86_64.so) \
 	  PYTHONPATH=$(FUZZ)/module $(V313)/bin/python -m pytest -q -s -p no:cacheprovider --noconftest \
 	  tests/test_binding_input.py

@@ -100,15 +100,18 @@ def memory_estimate(width, height, scene, props, view_layer, scn=None):
 
 
 def check_memory(width, height, scene, props, view_layer, scn=None):
-    """Refuse (RuntimeError) a render whose memory estimate exceeds Max Film Memory or 80 % of
+    """Refuse (RuntimeError) a render whose memory estimate exceeds Max Film Memory, or whose part
+    still to allocate (all but the exported scene, which is in memory already) exceeds 80 % of
     what the process may still take; returns the estimate."""
-    need = memory_estimate(width, height, scene, props, view_layer, scn)
-    limit = min(props.max_film_memory * 2 ** 30, 0.8 * available_memory())
-    if need > limit:
+    rest = memory_estimate(width, height, scene, props, view_layer)
+    need = rest + (scn.memory_bytes if scn is not None else 0)
+    cap, avail = props.max_film_memory * 2 ** 30, 0.8 * available_memory()
+    if need > cap or rest > avail:
         what = "film, guide, textures and BVHs" if scn is not None else "film and guide"
-        raise RuntimeError(f"Resolution {width}x{height} needs about {need / 2**30:.1f} GiB of memory ({what}), "
-                           f"more than the {limit / 2**30:.1f} GiB allowed (Max Film Memory / available "
-                           "memory); lower the resolution or render with a border")
+        raise RuntimeError(f"Resolution {width}x{height} needs about {need / 2**30:.1f} GiB of memory ({what}; "
+                           f"{rest / 2**30:.1f} GiB still to allocate), more than allowed: Max Film Memory "
+                           f"{cap / 2**30:.1f} GiB, available {avail / 2**30:.1f} GiB; lower the resolution or "
+                           "render with a border")
     return need
 
 
@@ -202,23 +205,22 @@ class FinalRender:
         store = engine.persistent
         return store.export(self.depsgraph, width, height, engine, cancel=cancel), store.guide_cache
 
-    def _prepare(self, width, height, window):
+    def _prepare(self, width, height, window, flag):
         """(ExportResult, Renderer, GuideCache or None), or None when Esc stopped the export, BVH
         build, world bake or the guide's set-up (the stats then say cancelled; there is no image)."""
         engine, props = self.engine, self.props
         engine.update_stats("", "Exporting scene")
         try:
-            with CancelWatch(engine) as flag:
-                exported, cache = self._export(width, height, flag)
-                for w in exported.report.warnings:
-                    engine.report({'WARNING'}, w)
-                    print(w)
-                self.memory_estimate = check_memory(width if window is None else window[2],
-                                                    height if window is None else window[3], self.scene, props,
-                                                    self.view_layer, exported.scene)
-                engine.update_stats("", "Preparing guide" if props.use_guiding else "Preparing")
-                renderer = core().Renderer(exported.scene, settings_dict(self.scene, props), props.threads, window,
-                                           cache, flag)
+            exported, cache = self._export(width, height, flag)
+            for w in exported.report.warnings:
+                engine.report({'WARNING'}, w)
+                print(w)
+            self.memory_estimate = check_memory(width if window is None else window[2],
+                                                height if window is None else window[3], self.scene, props,
+                                                self.view_layer, exported.scene)
+            engine.update_stats("", "Preparing guide" if props.use_guiding else "Preparing")
+            renderer = core().Renderer(exported.scene, settings_dict(self.scene, props), props.threads, window,
+                                       cache, flag)
             return exported, renderer, cache
         except core().Cancelled as e:
             engine.persistent = None  # a half-built scene is not kept for the next frame
@@ -282,15 +284,18 @@ class FinalRender:
         out_w, out_h = (window[2], window[3]) if window else (width, height)
         check_resolution(out_w, out_h, props)
         check_memory(out_w, out_h, self.scene, props, self.view_layer)  # before exporting anything
-        prepared = self._prepare(width, height, window)
-        if prepared is None:
-            return
-        exported, renderer, cache = prepared
-        # Blender's result covers the render region only (it pastes it into the full frame itself
-        # unless Crop to Render Region is on), so the engine writes from (0, 0) of the region.
-        result = engine.begin_result(0, 0, out_w, out_h, layer=self.view_layer.name)
-        layer = result.layers[0]
-        first_sample, cancelled = self._render_passes(renderer, result, t0, out_w * out_h)
+        # Esc reaches the native phases that cannot call back (BVH build, guide set-up and
+        # rebuilds, the world bake) through the watcher's flag, for the whole render.
+        with CancelWatch(engine) as flag:
+            prepared = self._prepare(width, height, window, flag)
+            if prepared is None:
+                return
+            exported, renderer, cache = prepared
+            # Blender's result covers the render region only (it pastes it into the full frame
+            # itself unless Crop to Render Region is on), so the engine writes from (0, 0).
+            result = engine.begin_result(0, 0, out_w, out_h, layer=self.view_layer.name)
+            layer = result.layers[0]
+            first_sample, cancelled = self._render_passes(renderer, result, t0, out_w * out_h)
         native_passes = renderer.passes()
         denoise_seconds = self._denoise(native_passes) if props.use_denoising and renderer.samples_done else None
         passes.write_passes(layer, native_passes)

@@ -132,14 +132,17 @@ def test_esc_stops_the_world_bake_and_the_render(sky, monkeypatch):
 
 def test_esc_during_a_guide_rebuild_stops_within_a_second():
     """The paper estimator rebuilds its superpixel tables before pass 2: 0.7 s at 3840x2160 here
-    (the PATH estimator's region tables take 10 ms). Esc 0.2 s into that pass returns within 1 s;
-    a pass takes several seconds, so a late stop would show."""
+    (the PATH estimator's region tables take 10 ms), more on a loaded machine. Esc (the render's
+    CancelFlag, which the add-on's watcher sets for the whole render) 0.2 s into that pass stops
+    the rebuild and the pass within 1 s; a pass takes seconds, so a late stop would show."""
     scn, settings = exported_sample("door_ajar", 3840, 2160, bounces=1, use_guiding=True, guiding_estimator='PAPER')
-    r = vxpg_core.Renderer(scn, settings, 0)
+    flag = vxpg_core.CancelFlag()
+    r = vxpg_core.Renderer(scn, settings, 0, cancel=flag)
     one_pass = timed(lambda: r.render(1, 0.0, 0, None))
     assert one_pass > 1.5, "a pass is too short for the test to see a late stop"
+    cancel_after(flag, 0.2)
     t0 = time.perf_counter()
-    st = r.render(2, 0.0, 0, lambda done, total, frac: time.perf_counter() - t0 < 0.2)
+    st = r.render(2, 0.0, 0, None)
     took = time.perf_counter() - t0
-    assert st["cancelled"] and r.guide_stats()["rebuilds"] == 1, (st, r.guide_stats())
+    assert st["cancelled"] and r.samples_done == 1, (st, r.samples_done)
     assert took < 0.2 + 1.0, took

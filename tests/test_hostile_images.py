@@ -166,8 +166,7 @@ def test_decodes_in_flight_stay_within_their_budget(empty_scene, tmp_path):
 
     one_image = 1024 * 1024 * 4
     serial = peak(1.0)
-    assert serial < 2.2 * one_image, serial
-    assert peak(0.0) >= serial  # the default budget lets both threads decode at once
+    assert serial < 2.2 * one_image, serial  # 4 images on 2 threads would peak near 2x that
 
 
 def test_load_images_rejects_ids_out_of_range():

@@ -64,6 +64,14 @@ class SceneSync:
 
     # -- full export ---------------------------------------------------------------------------
     def full(self, depsgraph, motion=None):
+        try:
+            return self._full(depsgraph, motion)
+        except BaseException:
+            self.scn = None  # half-built: the next update starts again with a full export
+            self._signature = None
+            raise
+
+    def _full(self, depsgraph, motion):
         t0 = time.perf_counter()
         self.motion = motion
         self.report = ExportReport()

@@ -81,7 +81,7 @@ _CACHE_SIZE = 4
 
 def _run(cmd, timeout, cancel):
     """Run the bake process; RuntimeError if it fails or times out, Cancelled on Esc."""
-    with tempfile.TemporaryFile("w+") as log:
+    with tempfile.TemporaryFile("w+b") as log:
         p = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
         t0 = time.monotonic()
         try:
@@ -98,7 +98,7 @@ def _run(cmd, timeout, cancel):
                 p.wait()
         if p.returncode != 0:
             log.seek(0)
-            tail = log.read().strip().splitlines()[-3:]
+            tail = log.read().decode("utf-8", "replace").strip().splitlines()[-3:]
             raise RuntimeError(f"the bake process failed ({p.returncode}): {' | '.join(tail)}")
 
 
@@ -121,8 +121,8 @@ def bake_world(world, size=BAKE_SIZE, samples=BAKE_SAMPLES, timeout=None, cancel
              BAKE_TIMEOUT if timeout is None else timeout, cancel)
         try:
             px = np.load(out, allow_pickle=False)
-        except (OSError, ValueError) as e:
-            raise RuntimeError(f"the bake process wrote no image ({e})") from None
+        except (OSError, ValueError, EOFError) as e:
+            raise RuntimeError(f"the bake process wrote no image ({e or type(e).__name__})") from None
         if px.shape != (size[1], size[0], 4) or px.dtype != np.float32:
             raise RuntimeError(f"the bake process wrote a {px.shape} {px.dtype} image")
         if not np.isfinite(px).all():

@@ -558,10 +558,10 @@ NB_MODULE(_core, m) {
   nb::exception<Cancelled>(m, "Cancelled");
   nb::class_<CancelFlag>(m, "CancelFlag",
                          "Set from any thread (e.g. a watcher polling Blender's Esc) to stop Scene.commit and "
-                         "Renderer(...) set-up early; they then raise Cancelled.")
+                         "Renderer(...) set-up early; they then raise Cancelled. Once set it stays set (the "
+                         "phases read it more than once), so a new render takes a new flag.")
       .def(nb::init<>())
       .def("set", [](CancelFlag& c) { c.flag = true; })
-      .def("clear", [](CancelFlag& c) { c.flag = false; })
       .def("is_set", [](const CancelFlag& c) { return c.flag.load(); });
 
   m.def("abi_selfcheck", [] {

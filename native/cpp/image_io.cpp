@@ -214,14 +214,16 @@ void decode(const ImageSource& src, Plan& plan, DecodedImage& out) {
   std::vector<uint8_t> file;
   if (src.data.empty()) {
     std::ifstream f(src.path, std::ios::binary);
+    if (!f) return fail(out, "cannot open '" + src.path + "'");
     file.assign(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
-    if (!f.eof() && !f) return fail(out, "cannot read '" + src.path + "'");
     plan.file_bytes = std::max(plan.file_bytes, file.size());
   }
   plan.head.clear();
   plan.head.shrink_to_fit();
   const auto& b = src.data.empty() ? file : src.data;
   if (b.size() > size_t(INT32_MAX)) return fail(out, "file over 2 GiB");
+  const size_t need = declared_file_bytes(b, plan.w, plan.h);  // again: the file may have changed
+  if (need > b.size()) return fail(out, "truncated file (" + std::to_string(b.size()) + " of " + std::to_string(need) + " bytes)");
   Allowance allowance{0, stb_allowance(plan)};
   struct Scope {  // the allowance covers the decode and the free of its result
     explicit Scope(Allowance* a) { t_allowance = a; }

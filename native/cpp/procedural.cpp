@@ -254,7 +254,7 @@ float perlin(const VecN<D>& p) {
   float fr[D], u[D];
   for (int d = 0; d < D; ++d) {
     float fl = std::floor(p[d]);
-    cell[d] = int(fl);
+    cell[d] = floor_int(p[d]);  // NaN and huge inputs clamp (an int() of them is undefined)
     fr[d] = p[d] - fl;
     u[d] = D == 1 ? fade1(fr[d]) : fade(fr[d]);
   }
@@ -491,7 +491,7 @@ struct VCell {
     for (int d = 0; d < D; ++d) {
       f[d] = std::floor(co[d]);
       local[d] = co[d] - f[d];
-      i[d] = int(f[d]);
+      i[d] = floor_int(co[d]);
     }
   }
   void neighbour_index(const VecN<D>& off, int* out) const {

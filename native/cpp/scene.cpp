@@ -32,11 +32,11 @@ Scene::Scene() {
   }, this);
   // Counts BVH memory, and fails Embree's allocations once a build is cancelled (it then
   // unwinds at once instead of finishing the level it is on).
-  rtcSetDeviceMemoryMonitorFunction(device_, [](void* self, ssize_t bytes, bool) {
+  rtcSetDeviceMemoryMonitorFunction(device_, [](void* self, ssize_t bytes, bool post) {
     auto* s = static_cast<Scene*>(self);
-    if (bytes > 0 && s->cancelled()) return false;
-    s->embree_bytes_ += bytes;
-    return true;
+    const bool refuse = bytes > 0 && s->cancelled();
+    if (!refuse || post) s->embree_bytes_ += bytes;  // post: allocated anyway, freed later (and counted then)
+    return !refuse;
   }, this);
 }
 
@@ -323,11 +323,6 @@ static RTCBuildQuality quality_for(size_t tris) {
 void Scene::commit(const std::atomic<bool>* cancel) {
   if (committed_ && !dynamic_) return;
   check_editable();
-  cancel_ = cancel;
-  {
-    std::lock_guard<std::mutex> lock(embree_message_mutex_);
-    embree_message_.clear();
-  }
   auto t0 = std::chrono::steady_clock::now();
   if (materials_.empty()) {
     Material def;
@@ -341,20 +336,30 @@ void Scene::commit(const std::atomic<bool>* cancel) {
       if (mid < 0 || mid >= int32_t(materials_.size()))
         throw std::invalid_argument("instance " + std::to_string(i) + " uses material " + std::to_string(mid) + " of " +
                                     std::to_string(materials_.size()));
-  if (!dynamic_) build_static();
-  else if (top_dirty_) build_dynamic();
-  if (cancelled()) {
-    abandon_build();
-    throw Cancelled("cancelled while building the BVH");
+  {
+    std::lock_guard<std::mutex> lock(embree_message_mutex_);
+    embree_message_.clear();
   }
-  cancel_ = nullptr;
-  if (top_dirty_) {
-    RTCError err = rtcGetDeviceError(device_);
+  // The flag is read by Embree's callbacks during the build only: never past this function, and on
+  // any failure (a cancel, an Embree error, bad_alloc) every BVH is released, so that the next
+  // commit builds from scratch rather than on a half-built prototype.
+  cancel_ = cancel;
+  try {
+    if (!dynamic_) build_static();
+    else if (top_dirty_) build_dynamic();
+    if (cancelled()) throw Cancelled("cancelled while building the BVH");
+    RTCError err = top_dirty_ ? rtcGetDeviceError(device_) : RTC_ERROR_NONE;
     if (err != RTC_ERROR_NONE) {
       std::lock_guard<std::mutex> lock(embree_message_mutex_);
       throw std::runtime_error("Embree BVH build failed: " + embree_error_string(err) +
                                (embree_message_.empty() ? "" : " (" + embree_message_ + ")"));
     }
+  } catch (...) {
+    abandon_build();
+    throw;
+  }
+  cancel_ = nullptr;
+  if (top_dirty_) {
     if (!(bmin_.x <= bmax_.x)) { bmin_ = Vec3(-1); bmax_ = Vec3(1); }
     ++geometry_version_;
   }
@@ -424,7 +429,11 @@ void Scene::build_dynamic() {
 }
 
 void Scene::build_static() {
+  if (top_) rtcReleaseScene(top_);  // a failed earlier build
   top_ = new_scene();
+  geom_to_inst_.clear();
+  bmin_ = Vec3(kInf);
+  bmax_ = Vec3(-kInf);
   rtcSetSceneBuildQuality(top_, quality_for(num_triangles()));
   for (size_t ii = 0; ii < instances_.size() && !cancelled(); ++ii) {
     Instance& in = instances_[ii];

@@ -500,7 +500,7 @@ Rgba ShaderGraph::eval_node(size_t i, const ShadeContext& ctx, const std::vector
       if (n.mode == 0) {  // tangent space (MikkTSpace tangent of UV layer p[0])
         Vec3 T;
         float sign;
-        if (!ctx.tangent(int(n.p[0]), &T, &sign)) { r.rgb = ctx.N; break; }
+        if (!ctx.tangent(floor_int(n.p[0]), &T, &sign)) { r.rgb = ctx.N; break; }
         Vec3 nrm = ctx.N;
         Vec3 B = cross(nrm, T) * sign;
         N = c.x * T + c.y * B + c.z * nrm;
@@ -624,9 +624,9 @@ Rgba ShaderGraph::eval_node(size_t i, const ShadeContext& ctx, const std::vector
       Vec3 T;
       float sign;
       if (n.mode == 1) {
-        if (!ctx.tangent(int(n.p[0]), &T, &sign)) T = Vec3(0);
+        if (!ctx.tangent(floor_int(n.p[0]), &T, &sign)) T = Vec3(0);
       } else {
-        T = ctx.radial_tangent(int(n.p[0]));
+        T = ctx.radial_tangent(floor_int(n.p[0]));
         T = cross(ctx.N, cross(T, ctx.N));  // onto the tangent plane, like Blender
       }
       r.rgb = dot(T, T) > 0 ? normalize(T) : Vec3(0);

@@ -1,5 +1,5 @@
 // Image decoding of untrusted files (packed images of a .blend): any bytes must decode or fail
-// with an error, within the memory limits, with every texel written.
+// with an error, within the memory limits, with a texel buffer of the declared size.
 #include "../cpp/image_io.h"
 
 #include <cstddef>
@@ -14,7 +14,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   limits.texel_bytes = size_t(4) << 20;  // 1M texels: big enough for every decoder path, fast to fuzz
   limits.in_flight_bytes = size_t(256) << 20;
   std::vector<DecodedImage> out = decode_images(src, 1, limits);
-  if (out[0].image) {  // read every texel: uninitialised or short buffers show up under the sanitizers
+  if (out[0].image) {  // read every texel: a short buffer shows up under ASan
     const ImageTexture& im = *out[0].image;
     if (im.u8.size() != size_t(im.width) * im.height * 4) __builtin_trap();
     unsigned sum = 0;

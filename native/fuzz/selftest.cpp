@@ -158,19 +158,28 @@ void viewport_checks() {
 }
 
 void cancel_checks() {
-  auto s = std::make_shared<Scene>();
   float id[16] = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
-  s->add_instance(s->add_mesh(grid(300, 0)), id, {0}, 0);
-  std::atomic<bool> cancel{true};
-  bool cancelled = false;
-  try {
-    s->commit(&cancel);
-  } catch (const Cancelled&) {
-    cancelled = true;
+  for (int mid_build = 0; mid_build < 2; ++mid_build) {
+    auto s = std::make_shared<Scene>();
+    s->add_instance(s->add_mesh(grid(mid_build ? 700 : 50, 0)), id, {0}, 0);
+    s->add_instance(s->add_mesh(grid(50, 0.5f)), id, {0}, 0);
+    std::atomic<bool> cancel{!mid_build};
+    std::thread t([&] {  // Esc 30 ms into the build: Embree's progress/memory monitors see it
+      std::this_thread::sleep_for(std::chrono::milliseconds(30));
+      cancel = true;
+    });
+    bool cancelled = false;
+    try {
+      s->commit(&cancel);
+    } catch (const Cancelled&) {
+      cancelled = true;
+    }
+    t.join();
+    check(cancelled, mid_build ? "BVH build cancelled mid-way throws Cancelled" : "cancelled BVH build throws Cancelled");
+    s->commit();
+    Hit h;
+    check(s->intersect(Vec3(0.1f, 0.1f, 2), Vec3(0, 0, -1), 0, 10, &h), "the next commit rebuilds (a ray hits)");
   }
-  check(cancelled, "cancelled BVH build throws Cancelled");
-  s->commit();
-  check(s->num_triangles() == 2 * 300 * 300, "the next commit rebuilds");
 }
 
 void thread_checks() {

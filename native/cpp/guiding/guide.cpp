@@ -471,6 +471,7 @@ void Guide::rebuild_voxels() {
     // (c) 128-bit visibility signature per populated voxel.
     std::vector<Sig> sig(n);
     parallel_for(threads_, size_t(n), [&](size_t i) {
+      if (stop_ && stop_->load()) return;  // Esc: the tables are left unusable (ready_ false)
       const Populated& v = pop_[i];
       for (int k = 0; k < 128; ++k) {
         const Rep& r = reps[k];
@@ -541,7 +542,7 @@ void Guide::rebuild_voxels() {
     sp_cdf_.assign(size_t(n_sp_) * n_clusters_, 0.0f);
     parallel_for(threads_, size_t(n_sp_), [&](size_t s) {
       const auto& members = sp_members_[s];
-      if (members.empty()) return;
+      if (members.empty() || (stop_ && stop_->load())) return;
       float* pm = &sp_pmf_[s * n_clusters_];
       for (int c = 0; c < n_clusters_; ++c) {
         const auto& vox = cluster_voxels_[c];
@@ -578,7 +579,9 @@ void Guide::rebuild_voxels() {
       if (acc2 > 0) for (int c = 0; c < n_clusters_; ++c) pm[c] /= acc2;
     });
   }
-  ready_ = true;
+  // A rebuild abandoned on Esc leaves its tables half filled: the guide is not used again (the
+  // render stops at its next tile; the renderer is discarded).
+  ready_ = !(stop_ && stop_->load());
   stats_.populated = n;
   stats_.clusters = n_clusters_;
   stats_.build_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
