@@ -153,6 +153,12 @@ SAN_LIBS := build/deps/embree4/lib/libembree4.so.4 -Wl,--disable-new-dtags,-rpat
 export UBSAN_OPTIONS := print_stacktrace=1:halt_on_error=1
 export ASAN_OPTIONS := detect_leaks=1:abort_on_error=1
 
+# Lint: ruff (ruff.toml) over the Python; the native sources are checked by the sanitizer builds.
+.PHONY: lint
+lint: | $(V313)/.ok
+	@test -x $(V313)/bin/ruff || $(V313)/bin/pip install -q ruff==0.8.4
+	$(V313)/bin/ruff check .
+
 .PHONY: fuzz-smoke sanitize fuzz-toolchain
 fuzz-toolchain:
 	@command -v $(CLANG) >/dev/null || { apt-get update -qq && apt-get install -y -qq clang-16 libclang-rt-16-dev >/dev/null; }

@@ -36,7 +36,7 @@ def main():
     import test_motion
     import test_principled
     import test_textures
-    from helpers import open_sample, render_combined, two_sample_block_test
+    from helpers import render_combined, two_sample_block_test
 
     def principled(case):
         params = dict(test_principled.CASES[case])

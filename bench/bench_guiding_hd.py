@@ -10,7 +10,6 @@ import sys
 import tempfile
 import time
 
-import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from bench_guiding import METHODS, NCORES, metrics, run  # noqa: E402

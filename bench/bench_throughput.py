@@ -53,7 +53,7 @@ def main():
     empty = os.path.join(ROOT, "sample_blends", "cornell_box.blend")
     cyc0 = run_cli(empty, os.path.join(tmp, "empty_cyc.exr"), "CYCLES", samples=1, resolution=(64, 64))
     vx0 = run_cli(empty, os.path.join(tmp, "empty_vx.exr"), "VXPG", samples=1, resolution=(256, 256), sets=["use_guiding=0"])
-    md = [f"# Throughput: VXPG path tracer vs Cycles CPU\n",
+    md = ["# Throughput: VXPG path tracer vs Cycles CPU\n",
           f"Measured {time.strftime('%Y-%m-%d %H:%M')} on {info['cpu']} ({info['cores']} cores), load average "
           f"{info['load'][0]:.2f}/{info['load'][1]:.2f}/{info['load'][2]:.2f}. {BOUNCES} bounces (total, diffuse, "
           "glossy, transmission) in both engines, no guiding, adaptive sampling/denoising/clamping off, same "

@@ -1,6 +1,5 @@
 """Shared test helpers: scene building, rendering through Blender, EXR reading, statistics."""
 import atexit
-import math
 import os
 import shutil
 import subprocess

@@ -1,7 +1,6 @@
 """Agreement with Cycles on the diffuse-only Cornell box at equal bounce settings, rendered in
 the same test run: per-channel image mean within 1 %, 8x8-block means within a Welch t-test
 bound (Bonferroni-corrected), and matching Depth / Normal passes."""
-import bpy
 import numpy as np
 import pytest
 

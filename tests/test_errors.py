@@ -9,7 +9,6 @@ import bpy
 import numpy as np
 import pytest
 
-import addon
 from addon import final_render
 from helpers import layer_pass, msb, render_to_exr
 

@@ -10,10 +10,8 @@ import sys
 import textwrap
 import zipfile
 
-import bpy
 import pytest
 
-import addon
 from helpers import ROOT
 
 sys.path.insert(0, os.path.join(ROOT, "tools"))

@@ -10,7 +10,6 @@ import bpy
 import numpy as np
 import pytest
 
-import addon
 from addon import final_render
 from helpers import (ROOT, SAMPLE_BLENDS, layer_pass, msb, open_sample, read_exr, render_combined, render_to_exr,
                      vxpg_render)

@@ -5,7 +5,6 @@ The texture coordinate is snapped to the pixel centre (Vector Math Snap + half a
 node tree itself, so both renderers evaluate the texture at bit-identical coordinates and any
 difference comes from the texture evaluation alone: smooth and discontinuous (cell, hash)
 textures alike must agree to float precision."""
-import bpy
 import numpy as np
 import pytest
 
@@ -152,7 +151,7 @@ def noise_gain_bias(params):
 def test_noise_color_matches_cycles(empty_scene, request, case):
     params = NOISE_CASES[case]
     gain, bias = noise_gain_bias(params)
-    tex = textured(empty_scene, "ShaderNodeTexNoise", "Color", configure_from(params), gain=gain, bias=bias)
+    textured(empty_scene, "ShaderNodeTexNoise", "Color", configure_from(params), gain=gain, bias=bias)
     v, c, warnings = both(empty_scene)
     assert_no_warning(warnings)
     record(request, compare(v, c))
@@ -191,7 +190,7 @@ def test_noise_comparison_detects_a_small_shift(empty_scene):
 @pytest.mark.parametrize("output", ["Color", "Value"])
 def test_white_noise_matches_cycles(empty_scene, request, dims, output):
     scene = empty_scene
-    tex = textured(scene, "ShaderNodeTexWhiteNoise", output, configure_from(dict(noise_dimensions=dims, W=0.75)))
+    textured(scene, "ShaderNodeTexWhiteNoise", output, configure_from(dict(noise_dimensions=dims, W=0.75)))
     v, c, warnings = both(scene)
     assert_no_warning(warnings)
     record(request, compare(v, c, max_tol=1e-6, mean_tol=1e-7))

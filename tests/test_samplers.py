@@ -623,7 +623,6 @@ def test_two_lights_selection_pmf():
         sel = s["light"] == li
         frac = sel.mean()
         assert abs(frac - pmf[li]) < 5 * math.sqrt(pmf[li] * (1 - pmf[li]) / n), f"light {li}: chosen {frac:.4f}, pmf {pmf[li]:.4f}"
-        wi, dist = s["wi"][sel].astype(np.float64), s["dist"][sel].astype(np.float64)
         if li == 0:
             d = np.linalg.norm(TWO_SPHERE_C - p)
             own = np.full(sel.sum(), 1 / (2 * math.pi * (1 - math.sqrt(1 - (0.4 / d) ** 2))))
