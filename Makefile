@@ -153,6 +153,18 @@ SAN_LIBS := build/deps/embree4/lib/libembree4.so.4 -Wl,--disable-new-dtags,-rpat
 export UBSAN_OPTIONS := print_stacktrace=1:halt_on_error=1
 export ASAN_OPTIONS := detect_leaks=1:abort_on_error=1
 
+# Type stubs of the native module (native/src/vxpg_core/_core.pyi, shipped in the wheel) from
+# nanobind's stubgen: `make stubs` writes them, `make stubs-check` (CI) fails when the committed
+# file is not what the module built from this checkout gives.
+.PHONY: stubs stubs-check
+stubs: build/.installed313
+	$(V313)/bin/python -m nanobind.stubgen -q -m vxpg_core._core -o native/src/vxpg_core/_core.pyi
+stubs-check: build/.installed313
+	@mkdir -p build/stubs
+	$(V313)/bin/python -m nanobind.stubgen -q -m vxpg_core._core -o build/stubs/_core.pyi
+	@diff -u native/src/vxpg_core/_core.pyi build/stubs/_core.pyi || \
+	  { echo "native/src/vxpg_core/_core.pyi is stale: run make stubs"; exit 1; }
+
 # Lint: ruff (ruff.toml) over the Python; the native sources are checked by the sanitizer builds.
 .PHONY: lint
 lint: | $(V313)/.ok
