@@ -147,6 +147,15 @@ size_t declared_file_bytes(const std::vector<uint8_t>& b, int w, int h) {
   return 0;
 }
 
+// False (with the error) when an uncompressed BMP/TGA of `bytes` bytes, starting with `head`, is
+// shorter than its header says.
+bool check_complete(const std::vector<uint8_t>& head, size_t bytes, const Plan& plan, DecodedImage& out) {
+  const size_t need = declared_file_bytes(head, plan.w, plan.h);
+  if (need <= bytes) return true;
+  fail(out, "truncated file (" + std::to_string(bytes) + " of " + std::to_string(need) + " bytes)");
+  return false;
+}
+
 // Phase 1: read the header (never the whole file) and ask stb what it declares.
 void inspect(const ImageSource& src, Plan& plan, DecodedImage& out) {
   if (src.data.empty()) {
@@ -169,9 +178,7 @@ void inspect(const ImageSource& src, Plan& plan, DecodedImage& out) {
   // 16-bit images become float images in Blender (with its colour handling): not ours to decode.
   if (stbi_is_16_bit_from_memory(b.data(), int(b.size()))) return fail(out, "16-bit image");
   if (plan.w <= 0 || plan.h <= 0) return fail(out, "empty image");
-  const size_t need = declared_file_bytes(b, plan.w, plan.h);
-  if (need > plan.file_bytes)
-    return fail(out, "truncated file (" + std::to_string(plan.file_bytes) + " of " + std::to_string(need) + " bytes)");
+  check_complete(b, plan.file_bytes, plan, out);
 }
 
 // Bytes stb may allocate for a w x h image read from a file of n bytes: the compressed data
@@ -222,8 +229,7 @@ void decode(const ImageSource& src, Plan& plan, DecodedImage& out) {
   plan.head.shrink_to_fit();
   const auto& b = src.data.empty() ? file : src.data;
   if (b.size() > size_t(INT32_MAX)) return fail(out, "file over 2 GiB");
-  const size_t need = declared_file_bytes(b, plan.w, plan.h);  // again: the file may have changed
-  if (need > b.size()) return fail(out, "truncated file (" + std::to_string(b.size()) + " of " + std::to_string(need) + " bytes)");
+  if (!check_complete(b, b.size(), plan, out)) return;  // again: the file may have changed since
   Allowance allowance{0, stb_allowance(plan)};
   struct Scope {  // the allowance covers the decode and the free of its result
     explicit Scope(Allowance* a) { t_allowance = a; }
