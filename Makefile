@@ -18,7 +18,8 @@ BPY42 := bpy==4.2.23
 VERSION := 0.1.0
 WHEEL313 := wheels/vxpg_core-$(VERSION)-cp313-cp313-manylinux_2_34_x86_64.whl
 WHEEL311 := wheels/vxpg_core-$(VERSION)-cp311-cp311-manylinux_2_34_x86_64.whl
-NATIVE_SRC := $(wildcard native/cpp/*.cpp native/cpp/*.h native/cpp/guiding/*.cpp native/cpp/guiding/*.h) native/CMakeLists.txt native/pyproject.toml \
+NATIVE_SRC := $(wildcard native/cpp/*.cpp native/cpp/*.h native/cpp/guiding/*.cpp native/cpp/guiding/*.h \
+                native/cpp/binding/*.cpp native/cpp/binding/*.h) native/CMakeLists.txt native/pyproject.toml \
               native/src/vxpg_core/__init__.py
 EMBREE := build/deps/embree4/lib/libembree4.so.4
 STB := build/deps/stb/include/stb_image.h
@@ -145,7 +146,8 @@ clean:
 CLANG ?= clang++-16
 FUZZ_SECONDS ?= 45
 FUZZ := build/fuzz
-CORE_SRC := $(filter-out native/cpp/bindings.cpp,$(wildcard native/cpp/*.cpp native/cpp/guiding/*.cpp))
+CORE_SRC := $(wildcard native/cpp/*.cpp native/cpp/guiding/*.cpp)
+BINDING_SRC := $(wildcard native/cpp/binding/*.cpp)
 CORE_OBJ := $(patsubst native/cpp/%.cpp,$(FUZZ)/obj/%.o,$(CORE_SRC))
 SAN := -std=c++17 -O1 -g -fPIC -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=undefined \
        -Inative/cpp -isystem build/deps/embree4/include -isystem build/deps/stb/include
@@ -197,10 +199,10 @@ $(FUZZ)/nb_combined.o: | $(V313)/.ok fuzz-toolchain
 	@mkdir -p $(FUZZ)
 	$(CLANG) $(SAN) $(NB_FLAGS) -Wno-everything -c $(NB_DIR)/src/nb_combined.cpp -o $@
 
-$(FUZZ)/module/.ok: native/cpp/bindings.cpp native/src/vxpg_core/__init__.py $(CORE_OBJ) $(FUZZ)/nb_combined.o
+$(FUZZ)/module/.ok: $(BINDING_SRC) native/cpp/binding/binding.h native/src/vxpg_core/__init__.py $(CORE_OBJ) $(FUZZ)/nb_combined.o
 	@mkdir -p $(FUZZ)/module/vxpg_core
 	cp native/src/vxpg_core/__init__.py $(FUZZ)/module/vxpg_core/
-	$(CLANG) $(SAN) $(NB_FLAGS) -shared-libsan -shared native/cpp/bindings.cpp $(CORE_OBJ) $(FUZZ)/nb_combined.o \
+	$(CLANG) $(SAN) $(NB_FLAGS) -shared-libsan -shared $(BINDING_SRC) $(CORE_OBJ) $(FUZZ)/nb_combined.o \
 	  $(SAN_LIBS) -o $(FUZZ)/module/vxpg_core/_core$(EXT_SUFFIX)
 	touch $@
 

@@ -123,6 +123,43 @@ Color superpixel_color(const Guide& g, size_t pixel) {
   return c;
 }
 
+std::vector<FilmPass> Renderer::passes() const {
+  const Film& f = film_;
+  const size_t n = size_t(f.width) * f.height;
+  std::vector<float> comb(4 * n), nrm(3 * n), alb(3 * n), dn(3 * n);
+  for (size_t i = 0; i < n; ++i) {
+    float c = f.count[i], inv = c > 0 ? 1 / c : 0;
+    for (int k = 0; k < 4; ++k) comb[4 * i + k] = f.combined[4 * i + k] * inv;
+    Vec3 nv(f.normal[3 * i], f.normal[3 * i + 1], f.normal[3 * i + 2]);
+    float l = length(nv);
+    for (int k = 0; k < 3; ++k) {
+      nrm[3 * i + k] = l > 0 ? nv[k] / l : 0;
+      alb[3 * i + k] = f.albedo[3 * i + k] * inv;
+      dn[3 * i + k] = f.dnormal[3 * i + k] * inv;
+    }
+  }
+  std::vector<FilmPass> out{{"Combined", 4, std::move(comb)},       {"Depth", 1, f.depth},
+                            {"Normal", 3, std::move(nrm)},          {"Position", 3, f.position},
+                            {"Denoising Albedo", 3, std::move(alb)}, {"Denoising Normal", 3, std::move(dn)},
+                            {"Object Index", 1, f.object_index},    {"Sample Count", 1, f.count}};
+  if (!guide_) return out;
+  std::vector<float> spc(3 * n), svc(3 * n), imp(n), gp(n), acc(n);
+  for (size_t i = 0; i < n; ++i) {
+    float c = f.count[i], inv = c > 0 ? 1 / c : 0;
+    Color sc = superpixel_color(*guide_, i);
+    for (int k = 0; k < 3; ++k) { spc[3 * i + k] = sc[k]; svc[3 * i + k] = f.supervoxel[3 * i + k] * inv; }
+    imp[i] = f.importance[i] * inv;
+    gp[i] = f.guide_pdf[i] * inv;
+    acc[i] = f.attempts[i] > 0 ? f.accepts[i] / f.attempts[i] : 0;
+  }
+  out.push_back({"VXPG Superpixel", 3, std::move(spc)});
+  out.push_back({"VXPG Supervoxel", 3, std::move(svc)});
+  out.push_back({"VXPG Voxel Importance", 1, std::move(imp)});
+  out.push_back({"VXPG Guide PDF", 1, std::move(gp)});
+  out.push_back({"VXPG Guided Acceptance", 1, std::move(acc)});
+  return out;
+}
+
 // What pass k samples from may depend on passes < k: the guide's tables, the adaptive trial's
 // decision. In one Sobol sequence over all passes, pass k's points are stratified against, so
 // correlated with, the points that shaped that dependence, and the image is biased (measured:

@@ -25,6 +25,14 @@ struct Film {
   size_t bytes() const;  // what the vectors hold
 };
 
+// One averaged pass of the film (sums / sample count; unit normals), rows bottom-up like
+// Blender's RenderPass.rect, `channels` floats per pixel.
+struct FilmPass {
+  std::string name;
+  int channels;
+  std::vector<float> pixels;
+};
+
 struct RenderStats {
   int samples_done = 0;
   double wall_seconds = 0, cpu_seconds = 0;
@@ -50,6 +58,8 @@ class Renderer {
   void cancel() { cancel_ = true; }
   bool cancel_requested() const { return cancel_ || (stop_ && stop_->load()); }
   const Film& film() const { return film_; }
+  // The film as Blender's passes: the standard ones, and with a guide its debug passes.
+  std::vector<FilmPass> passes() const;
   int samples_done() const { return samples_done_; }
   const RenderSettings& settings() const { return settings_; }
   const Guide* guide() const { return guide_.get(); }
