@@ -168,10 +168,20 @@ stubs-check: build/.installed313
 	  { echo "native/src/vxpg_core/_core.pyi is stale: run make stubs"; exit 1; }
 
 # Lint: ruff (ruff.toml) over the Python; the native sources are checked by the sanitizer builds.
-.PHONY: lint
-lint: | $(V313)/.ok
+.PHONY: lint format
+# Python: ruff (ruff.toml); C++: clang-format (.clang-format), both pinned from PyPI.
+CXX_FILES := $(wildcard native/cpp/*.cpp native/cpp/*.h native/cpp/*/*.cpp native/cpp/*/*.h native/fuzz/*.cpp native/fuzz/*.h)
+CLANG_FORMAT := $(V313)/bin/clang-format
+$(CLANG_FORMAT): | $(V313)/.ok
+	$(V313)/bin/pip install -q clang-format==19.1.7
+
+lint: $(CLANG_FORMAT) | $(V313)/.ok
 	@test -x $(V313)/bin/ruff || $(V313)/bin/pip install -q ruff==0.8.4
 	$(V313)/bin/ruff check .
+	@echo "clang-format --dry-run -Werror <C++ files of native/>"; $(CLANG_FORMAT) --dry-run -Werror $(CXX_FILES)
+
+format: $(CLANG_FORMAT)
+	@echo "clang-format -i <C++ files of native/>"; $(CLANG_FORMAT) -i $(CXX_FILES)
 
 .PHONY: fuzz-smoke sanitize fuzz-toolchain
 fuzz-toolchain:

@@ -35,7 +35,10 @@ bool PixelConvergence::update(int samples, const std::vector<float>& sums, const
   // relative to the square root of the intensity (the perceived noise of an HDR value).
   for (size_t i = 0; i < n; ++i) {
     const float c = count[i];
-    if (c < 2) { converged_[i] = 0; continue; }
+    if (c < 2) {
+      converged_[i] = 0;
+      continue;
+    }
     const float inv = 1.0f / c;
     float diff = 0, intensity = 0;
     for (int k = 0; k < 3; ++k) {
@@ -59,7 +62,10 @@ bool PixelConvergence::update(int samples, const std::vector<float>& sums, const
         if (yy < 0 || yy >= height_) continue;
         for (int dx = -1; dx <= 1; ++dx) {
           const int xx = x + dx;
-          if (xx >= 0 && xx < width_ && !converged_[size_t(yy) * width_ + xx]) { act = true; break; }
+          if (xx >= 0 && xx < width_ && !converged_[size_t(yy) * width_ + xx]) {
+            act = true;
+            break;
+          }
         }
       }
       active_[size_t(y) * width_ + x] = act;

@@ -26,7 +26,9 @@ class PixelConvergence {
   void add(size_t pix, int sample, const Color& L) {
     if (!enabled_ || !(sample & 1)) return;
     float* h = &odd_[3 * pix];
-    h[0] += L.x; h[1] += L.y; h[2] += L.z;
+    h[0] += L.x;
+    h[1] += L.y;
+    h[2] += L.z;
   }
   bool pixel_active(size_t pix) const { return !enabled_ || active_[pix]; }
   bool tile_active(int tile) const { return !enabled_ || tile_active_[tile]; }
@@ -48,7 +50,7 @@ class PixelConvergence {
   float threshold_ = 0;
   int min_samples_ = 0, step_ = 16;
   int width_ = 0, height_ = 0, tile_ = 16, tiles_x_ = 0;
-  std::vector<float> odd_;           // RGB sums of each pixel's odd-indexed samples
+  std::vector<float> odd_;  // RGB sums of each pixel's odd-indexed samples
   std::vector<uint8_t> active_, converged_, tile_active_;
   size_t active_pixels_ = 0;
 };

@@ -7,7 +7,10 @@ inline bool same_hemisphere(const Vec3& a, const Vec3& b) { return a.z * b.z > 0
 
 // Reflection-only lobes are two-sided: mirror both directions into the upper hemisphere.
 inline void to_upper(Vec3* wo, Vec3* wi) {
-  if (wo->z < 0) { wo->z = -wo->z; wi->z = -wi->z; }
+  if (wo->z < 0) {
+    wo->z = -wo->z;
+    wi->z = -wi->z;
+  }
 }
 
 Color microfacet_reflection_eval(const Lobe& l, Vec3 wo, Vec3 wi, float* pdf) {
@@ -69,10 +72,8 @@ Color lobe_eval(const Lobe& l, const Vec3& wo_in, const Vec3& wi_in, float* pdf)
     }
     case LobeKind::Conductor:
     case LobeKind::Glossy:
-    case LobeKind::CoatReflection:
-      return microfacet_reflection_eval(l, wo, wi, pdf);
-    case LobeKind::Dielectric:
-      return dielectric_eval(l, wo, wi, pdf);
+    case LobeKind::CoatReflection: return microfacet_reflection_eval(l, wo, wi, pdf);
+    case LobeKind::Dielectric: return dielectric_eval(l, wo, wi, pdf);
   }
   return Color(0);
 }
@@ -101,8 +102,8 @@ bool lobe_sample(const Lobe& l, const Vec3& wo_in, float u_c, Vec2 u, Vec3* wi, 
       if (l.singular()) {
         Vec3 w(-wo_u.x, -wo_u.y, wo_u.z);
         Color F = l.kind == LobeKind::Conductor ? fresnel_schlick(l.color, wo_u.z)
-                  : l.kind == LobeKind::Glossy   ? l.color
-                                                 : tinted_fresnel(l.color, wo_u.z, l.eta);
+                  : l.kind == LobeKind::Glossy  ? l.color
+                                                : tinted_fresnel(l.color, wo_u.z, l.eta);
         *wi = Vec3(w.x, w.y, w.z * s);
         *f_cos = F * l.energy;
         *pdf = 1;
@@ -226,7 +227,7 @@ uint32_t Bsdf::label(const Vec3& wo_w, const Vec3& wi_w, float u) const {
   if (n_lobes == 1 && !lobes[0].singular() && lobes[0].kind != LobeKind::Dielectric) {  // no choice to make
     if (wo.z * wi.z <= 0) return 0;
     return (lobes[0].kind == LobeKind::Lambert || lobes[0].kind == LobeKind::CoatedDiffuse) ? kLobeDiffuse
-                                                                                             : kLobeGlossy;
+                                                                                            : kLobeGlossy;
   }
   float p[kMaxLobes], total = 0;
   for (int i = 0; i < n_lobes; ++i) {
@@ -240,7 +241,10 @@ uint32_t Bsdf::label(const Vec3& wo_w, const Vec3& wi_w, float u) const {
   int k = n_lobes - 1;
   for (int i = 0; i < n_lobes; ++i) {
     acc += p[i];
-    if (t < acc && p[i] > 0) { k = i; break; }
+    if (t < acc && p[i] > 0) {
+      k = i;
+      break;
+    }
   }
   while (k > 0 && !(p[k] > 0)) --k;
   const Lobe& l = lobes[k];

@@ -29,8 +29,8 @@ struct Lobe {
   Color color{1};
   float alpha = 1;
   float eta = 1.5f;
-  float sel = 0;  // selection probability (normalised by Bsdf::finalize)
-  Color energy{1};  // microfacet reflection: multiple-scattering compensation (microfacet_albedo.h)
+  float sel = 0;       // selection probability (normalised by Bsdf::finalize)
+  Color energy{1};     // microfacet reflection: multiple-scattering compensation (microfacet_albedo.h)
   float alpha_y = -1;  // anisotropic roughness along the frame's t (-1: isotropic, = alpha)
   float ay() const { return alpha_y < 0 ? alpha : alpha_y; }
   bool singular() const {
@@ -43,15 +43,15 @@ struct BsdfSample {
   Color weight{0};  // f * |cos| / pdf
   float pdf = 0;    // solid-angle pdf of the non-singular mixture; selection prob. for singular lobes
   uint32_t flags = 0;
-  float eta = 1;    // relative IOR crossed (1 unless refracted)
+  float eta = 1;  // relative IOR crossed (1 unless refracted)
 };
 
 constexpr int kMaxLobes = 8;
 
 class Bsdf {
  public:
-  Frame frame;        // shading frame; n oriented to the geometric outside
-  Vec3 ng;            // geometric normal, same side as frame.n
+  Frame frame;  // shading frame; n oriented to the geometric outside
+  Vec3 ng;      // geometric normal, same side as frame.n
   int n_lobes = 0;
   Lobe lobes[kMaxLobes];
 
@@ -67,7 +67,8 @@ class Bsdf {
     for (int i = 0; i < n_lobes; ++i) lobes[i].sel = s > 0 ? lobes[i].sel / s : 0;
   }
   bool has_non_singular() const {
-    for (int i = 0; i < n_lobes; ++i) if (!lobes[i].singular()) return true;
+    for (int i = 0; i < n_lobes; ++i)
+      if (!lobes[i].singular()) return true;
     return false;
   }
   bool empty() const { return n_lobes == 0; }
@@ -91,7 +92,7 @@ class Bsdf {
 
 // Per-lobe functions in the local frame (exposed for the sampler tests).
 Color lobe_eval(const Lobe& l, const Vec3& wo, const Vec3& wi, float* pdf);
-bool lobe_sample(const Lobe& l, const Vec3& wo, float u_c, Vec2 u, Vec3* wi, Color* f_cos, float* pdf,
-                 uint32_t* flags, float* eta);
+bool lobe_sample(const Lobe& l, const Vec3& wo, float u_c, Vec2 u, Vec3* wi, Color* f_cos, float* pdf, uint32_t* flags,
+                 float* eta);
 
 }  // namespace vxpg

@@ -12,7 +12,7 @@ namespace vxpg {
 enum class Panorama : int { None = 0, Equirectangular = 1, FisheyeEquidistant = 2, FisheyeEquisolid = 3 };
 
 struct Camera {
-  Xform cam_to_world;   // Blender camera matrix_world, scale removed (camera looks down its local -Z)
+  Xform cam_to_world;  // Blender camera matrix_world, scale removed (camera looks down its local -Z)
   float inv_proj[16] = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};  // row-major inverse projection
   bool ortho = false;
   float clip_start = 1e-4f, clip_end = 1e30f;
@@ -77,7 +77,8 @@ struct Camera {
   // Point on the lens in camera units (Cycles' camera_sample_aperture): uniform over the disk by the
   // concentric map or over the regular polygon, then squeezed in x for anamorphic bokeh.
   Vec2 sample_aperture(Vec2 u) const {
-    Vec2 b = blades >= 3 ? sample_regular_polygon(float(blades), blades_rotation, u) : sample_uniform_disk_concentric(u);
+    Vec2 b =
+        blades >= 3 ? sample_regular_polygon(float(blades), blades_rotation, u) : sample_uniform_disk_concentric(u);
     b.x /= aperture_ratio > 0 ? aperture_ratio : 1.0f;
     return {b.x * aperture_size, b.y * aperture_size};
   }

@@ -66,9 +66,9 @@ EnvMap::EnvMap(const float* pixels, int width, int height, int channels, const f
       }
     for (int y = 0; y < h_; ++y)
       for (int x = 0; x < w_; ++x)
-        func_[size_t(y) * w_ + x] = 0.75f * tmp[size_t(y) * w_ + x] +
-                                    0.125f * (tmp[size_t(clampi(y - 1, 0, h_ - 1)) * w_ + x] +
-                                              tmp[size_t(clampi(y + 1, 0, h_ - 1)) * w_ + x]);
+        func_[size_t(y) * w_ + x] =
+            0.75f * tmp[size_t(y) * w_ + x] +
+            0.125f * (tmp[size_t(clampi(y - 1, 0, h_ - 1)) * w_ + x] + tmp[size_t(clampi(y + 1, 0, h_ - 1)) * w_ + x]);
   }
 
   // Weights lum * sin(theta) (the Jacobian of the (u, v) -> sphere map), the marginal over rows
@@ -128,8 +128,7 @@ Color EnvMap::decode(const Color& c) const { return srgb_encoded_ ? srgb_code_to
 
 Color EnvMap::eval(const Vec3& d) const {
   Vec2 uv = direction_to_uv(normalize(to_map(d)));
-  if (interp_ == Interp::Closest)
-    return decode(texel(floor_int(uv.x * w_), floor_int(uv.y * h_)));
+  if (interp_ == Interp::Closest) return decode(texel(floor_int(uv.x * w_), floor_int(uv.y * h_)));
   // Bilinear between texel centres ((i + 0.5) / n), as Cycles' Linear interpolation.
   float fx = uv.x * w_ - 0.5f, fy = uv.y * h_ - 0.5f;
   float x0 = std::floor(fx), y0 = std::floor(fy);

@@ -6,8 +6,8 @@
 // so v = 1 at +Z (the top row of the image), u = 0.5 looks along +X, u = 0.25 along +Y.
 // Texels are linear float RGB, or sRGB codes (srgb_encoded: sRGB images, which Cycles
 // interpolates in their stored codes and decodes after the lookup), rows bottom-up like
-// Blender's Image.pixels (row 0 is v in [0, 1/h), around -Z). Lookups wrap in u (the map is periodic in longitude) and clamp in v.
-// A world->map rotation (Blender's Mapping node) is applied to the direction before lookup.
+// Blender's Image.pixels (row 0 is v in [0, 1/h), around -Z). Lookups wrap in u (the map is periodic in longitude) and
+// clamp in v. A world->map rotation (Blender's Mapping node) is applied to the direction before lookup.
 //
 // Sampling: a piecewise-constant 2D distribution over texels (marginal over rows, conditional
 // over columns) with weights luminance * sin(theta at the row centre). For Linear interpolation
@@ -53,7 +53,7 @@ class EnvMap {
  private:
   Vec3 to_map(const Vec3& d) const;
   Vec3 to_world(const Vec3& m) const;
-  Color texel(int x, int y) const;  // x wrapped, y clamped; stored values
+  Color texel(int x, int y) const;     // x wrapped, y clamped; stored values
   Color decode(const Color& c) const;  // stored (interpolated) value -> linear
   // Index of the piecewise-constant bin that contains u of a cdf with n bins (cdf has n + 1
   // entries, cdf[0] = 0, cdf[n] = 1); never a zero-width bin.
@@ -62,12 +62,12 @@ class EnvMap {
   int w_ = 0, h_ = 0;
   Interp interp_ = Interp::Linear;
   bool srgb_encoded_ = false;
-  float R_[9];                 // world -> map, row-major
-  std::vector<float> rgb_;     // 3 floats per texel
-  std::vector<float> func_;    // sampling weight per texel (luminance * sin theta)
-  std::vector<float> col_cdf_; // per row: w + 1 entries, the conditional cdf over columns
+  float R_[9];                             // world -> map, row-major
+  std::vector<float> rgb_;                 // 3 floats per texel
+  std::vector<float> func_;                // sampling weight per texel (luminance * sin theta)
+  std::vector<float> col_cdf_;             // per row: w + 1 entries, the conditional cdf over columns
   std::vector<float> row_func_, row_cdf_;  // per row: sum of its weights; marginal cdf (h + 1)
-  double total_ = 0;           // sum of all weights
+  double total_ = 0;                       // sum of all weights
   Color average_{0};
 };
 

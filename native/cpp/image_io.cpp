@@ -183,9 +183,7 @@ void inspect(const ImageSource& src, Plan& plan, DecodedImage& out) {
 
 // Bytes stb may allocate for a w x h image read from a file of n bytes: the compressed data
 // (gathered, grown by doubling), the inflated scanlines, the decoded and the RGBA-converted image.
-size_t stb_allowance(const Plan& p) {
-  return 2 * p.file_bytes + size_t(p.w) * p.h * 12 + 2 * size_t(p.h) + MiB;
-}
+size_t stb_allowance(const Plan& p) { return 2 * p.file_bytes + size_t(p.w) * p.h * 12 + 2 * size_t(p.h) + MiB; }
 size_t reservation(const Plan& p) { return p.file_bytes + stb_allowance(p) + size_t(p.w) * p.h * 4; }
 
 // Polled rather than a condition variable: std::condition_variable::wait is a GCC 12 symbol
@@ -255,7 +253,8 @@ void decode(const ImageSource& src, Plan& plan, DecodedImage& out) {
   img->u8.resize(size_t(w) * h * 4);
   // Files store the top row first; Blender's pixels (and our lookups) start at the bottom.
   const size_t row = size_t(w) * 4;
-  for (int y = 0; y < h; ++y) std::copy(px + size_t(h - 1 - y) * row, px + size_t(h - y) * row, img->u8.data() + size_t(y) * row);
+  for (int y = 0; y < h; ++y)
+    std::copy(px + size_t(h - 1 - y) * row, px + size_t(h - y) * row, img->u8.data() + size_t(y) * row);
   decoded.reset();
   if (src.opaque)
     for (size_t i = 3; i < img->u8.size(); i += 4) img->u8[i] = 255;
@@ -302,9 +301,7 @@ std::vector<DecodedImage> decode_images(const std::vector<ImageSource>& sources,
         step(sources[i], plans[i], out[i]);
       } catch (const std::bad_alloc&) {
         fail(out[i], "out of memory while decoding");
-      } catch (const std::exception& e) {
-        fail(out[i], e.what());
-      }
+      } catch (const std::exception& e) { fail(out[i], e.what()); }
     };
   };
   parallel_for(t, n, guarded(&inspect));
@@ -315,26 +312,29 @@ std::vector<DecodedImage> decode_images(const std::vector<ImageSource>& sources,
     if (!out[i].error.empty()) continue;
     const size_t texels = size_t(p.w) * p.h * 4;
     if (p.w > limits.max_side || p.h > limits.max_side)
-      fail(out[i], std::to_string(p.w) + "x" + std::to_string(p.h) + " is over the largest supported size (" +
-                       std::to_string(limits.max_side) + " pixels a side)", true);
+      fail(out[i],
+           std::to_string(p.w) + "x" + std::to_string(p.h) + " is over the largest supported size (" +
+               std::to_string(limits.max_side) + " pixels a side)",
+           true);
     else if (texels > limits.texel_bytes || total > limits.texel_bytes - texels)
-      fail(out[i], "its " + mib(texels) + " of texels would exceed the texture memory limit (" +
-                       mib(limits.texel_bytes) + ", " + mib(total) + " already used)", true);
-    else
-      total += texels, p.accept = true;
+      fail(out[i],
+           "its " + mib(texels) + " of texels would exceed the texture memory limit (" + mib(limits.texel_bytes) +
+               ", " + mib(total) + " already used)",
+           true);
+    else total += texels, p.accept = true;
   }
   MemoryBudget budget(limits.in_flight_bytes == SIZE_MAX ? quarter_of_memory() : limits.in_flight_bytes);
   parallel_for(t, n, guarded([&](const ImageSource& src, Plan& p, DecodedImage& o) {
-    if (!p.accept) return;
-    const size_t need = reservation(p);
-    budget.acquire(need);
-    struct Release {
-      MemoryBudget& b;
-      size_t n;
-      ~Release() { b.release(n); }
-    } release{budget, need};
-    decode(src, p, o);
-  }));
+                 if (!p.accept) return;
+                 const size_t need = reservation(p);
+                 budget.acquire(need);
+                 struct Release {
+                   MemoryBudget& b;
+                   size_t n;
+                   ~Release() { b.release(n); }
+                 } release{budget, need};
+                 decode(src, p, o);
+               }));
   return out;
 }
 

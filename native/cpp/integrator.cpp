@@ -21,13 +21,13 @@ PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 
   Guide* guide = gc.guide;
   const bool balance = s.guide.balance_heuristic;
   // Guiding state carried from a guided vertex to the next one.
-  bool from_guided = false;     // previous vertex was guided: NEE here estimates D, weight w_b
-  float emit_scale = 1;         // guiding MIS weight of the emission reached at this vertex
-  int sp = -1;                  // fuzzy superpixel of this pixel sample (drawn once)
-  int guided_level = -1;        // 0: superpixel guide at x1, 1: global guide at x2
-  Vec3 gx;                      // guided vertex position
-  int64_t gown = -1;            // its voxel
-  float g_pb = 0;               // BSDF pdf of the continuation direction (non-singular)
+  bool from_guided = false;  // previous vertex was guided: NEE here estimates D, weight w_b
+  float emit_scale = 1;      // guiding MIS weight of the emission reached at this vertex
+  int sp = -1;               // fuzzy superpixel of this pixel sample (drawn once)
+  int guided_level = -1;     // 0: superpixel guide at x1, 1: global guide at x2
+  Vec3 gx;                   // guided vertex position
+  int64_t gown = -1;         // its voxel
+  float g_pb = 0;            // BSDF pdf of the continuation direction (non-singular)
   bool g_singular = false;
   bool record = false;
   // Transparent surfaces are passed straight through without a bounce; light-pdf distances for

@@ -34,16 +34,16 @@ struct RenderSettings {
   AdaptiveSamplingSettings adaptive;
 };
 
-struct PathAux {     // first-hit data for the denoising / data / guiding debug passes
+struct PathAux {  // first-hit data for the denoising / data / guiding debug passes
   bool hit = false;
-  Vec3 normal;       // world space shading normal, facing the camera ray
+  Vec3 normal;  // world space shading normal, facing the camera ray
   Color albedo{0};
   int64_t bounce_voxel = -1;  // voxel of the first BSDF bounce's hit
   float guide_pdf = 0;        // guide pdf of the first-bounce BSDF direction
   int guided_attempts = 0, guided_accepts = 0;
-  float importance = 0;       // E_v of the primary hit's voxel
-  int64_t region = -1;        // PATH estimator: source region of the primary hit
-  PassWork work;              // rays and guide queries of this path (the adaptive trial's cost)
+  float importance = 0;  // E_v of the primary hit's voxel
+  int64_t region = -1;   // PATH estimator: source region of the primary hit
+  PassWork work;         // rays and guide queries of this path (the adaptive trial's cost)
 };
 
 struct PathResult {

@@ -48,14 +48,14 @@ struct PendingContinuation {
   float p_guide = 0;    // guided draws: the guide pdf of the drawn direction (= pdf() if accepted)
   Color f{0};           // f·cos at the direction
   float p_bsdf = 0;
-  int bounce = 0;       // index of the vertex it leaves from (statistics)
-  int record = -1;      // its learning record, if any
+  int bounce = 0;   // index of the vertex it leaves from (statistics)
+  int record = -1;  // its learning record, if any
 };
 
 struct LearningRecord {
   int64_t region, cell, target;
-  Color beta;    // throughput at the vertex, before f·cos/p
-  Color L_mark;  // radiance gathered before the continuation's contributions
+  Color beta;                // throughput at the vertex, before f·cos/p
+  Color L_mark;              // radiance gathered before the continuation's contributions
   float c, p_bsdf, p_guide;  // the mixture that drew it (for learning c)
   float weight;              // 1 / recording probability
 };
@@ -72,7 +72,7 @@ PathResult trace_path_guided(const Scene& scene, const RenderSettings& s, Vec3 o
   bool prev_singular = true;  // camera rays: no MIS against NEE
   float prev_pdf = 0;
   Vec3 prev_p = o, prev_n(0);  // last real vertex and its shading normal (light-tree pmf)
-  MixVertex prev;  // the vertex the current ray left from
+  MixVertex prev;              // the vertex the current ray left from
   PendingContinuation pend;
   union RecordSlot {  // uninitialised storage: no per-path clearing of kMaxRecorded records
     LearningRecord r;
@@ -188,12 +188,12 @@ PathResult trace_path_guided(const Scene& scene, const RenderSettings& s, Vec3 o
       here.c = here.sp >= 0 ? s.guide.bsdf_fraction : 1.0f;
     }
 
-    Color nee = direct_light_nee(scene, sp_hit, bsdf, wo, rng,
-                                 [&](float pb, const Vec3& wi, float dist, const Light& l) {
-                                   int64_t cell = light_cell(l, here.x + wi * dist, dist);
-                                   if (aux && here.guided() && cell >= 0) ++aux->work.guide_evals;
-                                   return here.pdf(G, pb, wi, cell);
-                                 });
+    Color nee =
+        direct_light_nee(scene, sp_hit, bsdf, wo, rng, [&](float pb, const Vec3& wi, float dist, const Light& l) {
+          int64_t cell = light_cell(l, here.x + wi * dist, dist);
+          if (aux && here.guided() && cell >= 0) ++aux->work.guide_evals;
+          return here.pdf(G, pb, wi, cell);
+        });
     res.L += beta * nee;
     // Vertex 1's direct light feeds the superpixel tables (the paper's injection, any technique).
     if (bounce == 1 && G.primary_superpixels() && G.records_injections()) {
@@ -213,10 +213,10 @@ PathResult trace_path_guided(const Scene& scene, const RenderSettings& s, Vec3 o
       if (aux) ++aux->work.guide_evals;
       float u_f = rng.uniform();
       Vec2 ug = rng.uniform2();
-      bool drawn = here.sp >= 0
-                       ? G.sample(here.sp, here.x, here.own, u_lobe, rng.uniform(), u_f, ug, &wi, &pend.target,
-                                  &pend.p_guide)
-                       : R.sample(here.table, here.x, here.own, u_lobe, u_f, ug, &wi, &pend.target, &pend.p_guide);
+      bool drawn =
+          here.sp >= 0
+              ? G.sample(here.sp, here.x, here.own, u_lobe, rng.uniform(), u_f, ug, &wi, &pend.target, &pend.p_guide)
+              : R.sample(here.table, here.x, here.own, u_lobe, u_f, ug, &wi, &pend.target, &pend.p_guide);
       Color f = drawn ? bsdf.eval(wo, wi, &pend.p_bsdf) : Color(0);
       flags = drawn ? bsdf.label(wo, wi, u2.x) : 0;
       if (is_black(f) || flags == 0) {  // a draw behind the surface or a failed one: zero, path ends
@@ -278,7 +278,8 @@ PathResult trace_path_guided(const Scene& scene, const RenderSettings& s, Vec3 o
       if (r.beta[k] > 0) v = std::max(v, dL[k] / r.beta[k]);
     if (!(v > 0 && std::isfinite(v))) continue;
     if (aux) ++aux->work.records;
-    G.record_path(gc.tile, PathRecord{int32_t(r.region), int32_t(r.cell), int32_t(r.target), v, r.c, r.p_bsdf, r.p_guide, r.weight});
+    G.record_path(gc.tile, PathRecord{int32_t(r.region), int32_t(r.cell), int32_t(r.target), v, r.c, r.p_bsdf,
+                                      r.p_guide, r.weight});
   }
   return res;
 }

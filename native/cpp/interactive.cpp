@@ -115,7 +115,7 @@ void InteractiveRenderer::run(uint64_t id) {
     }
     std::lock_guard<std::mutex> lk(m_);
     if (!stop_) status_.idle = true;
-  } catch (const Cancelled&) {  // stop() during the guide's set-up: nothing to report
+  } catch (const Cancelled&) {         // stop() during the guide's set-up: nothing to report
   } catch (const std::exception& e) {  // reported through status(); the thread never throws
     std::lock_guard<std::mutex> lk(m_);
     status_.error = e.what();

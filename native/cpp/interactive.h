@@ -70,7 +70,7 @@ class InteractiveRenderer {
   InteractiveFrame latest_;
   Status status_;
   InteractiveJob job_;  // the running job: set and released only while no thread runs
-  GuideCache cache_;  // touched only by the render thread (and while it is stopped)
+  GuideCache cache_;    // touched only by the render thread (and while it is stopped)
   uint64_t next_job_ = 0;
 };
 

@@ -44,7 +44,11 @@ float surface_area(const LightBounds& b) {
 }  // namespace
 
 LightCone::LightCone(const LightBounds& b)
-    : w(b.w), phi(b.phi), cos_o(b.cos_o), sin_o(safe_sqrt(1 - b.cos_o * b.cos_o)), cos_e(b.cos_e),
+    : w(b.w),
+      phi(b.phi),
+      cos_o(b.cos_o),
+      sin_o(safe_sqrt(1 - b.cos_o * b.cos_o)),
+      cos_e(b.cos_e),
       two_sided(b.two_sided) {
   if (b.phi > 0) {
     c = (b.lo + b.hi) * 0.5f;
@@ -115,8 +119,7 @@ LightBounds light_bounds(const Light& l) {
       b.cos_o = 1;
       b.cos_e = 0;
       break;
-    default:
-      throw std::invalid_argument("light_bounds: infinite lights are not in the light tree");
+    default: throw std::invalid_argument("light_bounds: infinite lights are not in the light tree");
   }
   return b;
 }
@@ -134,10 +137,22 @@ LightBounds merge(const LightBounds& a, const LightBounds& b) {
   const float th_a = std::acos(std::clamp(a.cos_o, -1.0f, 1.0f));
   const float th_b = std::acos(std::clamp(b.cos_o, -1.0f, 1.0f));
   const float th_d = std::acos(std::clamp(dot(a.w, b.w), -1.0f, 1.0f));
-  if (std::min(th_d + th_b, kPi) <= th_a) { m.w = a.w; m.cos_o = a.cos_o; return m; }
-  if (std::min(th_d + th_a, kPi) <= th_b) { m.w = b.w; m.cos_o = b.cos_o; return m; }
+  if (std::min(th_d + th_b, kPi) <= th_a) {
+    m.w = a.w;
+    m.cos_o = a.cos_o;
+    return m;
+  }
+  if (std::min(th_d + th_a, kPi) <= th_b) {
+    m.w = b.w;
+    m.cos_o = b.cos_o;
+    return m;
+  }
   const float th_o = 0.5f * (th_a + th_d + th_b);
-  if (th_o >= kPi || length(cross(a.w, b.w)) < 1e-6f) { m.w = a.w; m.cos_o = -1; return m; }
+  if (th_o >= kPi || length(cross(a.w, b.w)) < 1e-6f) {
+    m.w = a.w;
+    m.cos_o = -1;
+    return m;
+  }
   m.w = rotate_towards(a.w, b.w, th_o - th_a);
   m.cos_o = std::cos(th_o);
   return m;
@@ -234,7 +249,11 @@ int LightTree::build_node(const std::vector<LightBounds>& lb, std::vector<int>& 
       left = merge(left, bucket[s - 1]);
       if (right_cost[s] < 0) continue;
       const float c = cost(left) + right_cost[s];
-      if (c < best) { best = c; best_dim = dim; best_split = s; }
+      if (c < best) {
+        best = c;
+        best_dim = dim;
+        best_split = s;
+      }
     }
   }
   int mid = begin;
@@ -250,9 +269,8 @@ int LightTree::build_node(const std::vector<LightBounds>& lb, std::vector<int>& 
     if (cs.y > cs[dim]) dim = 1;
     if (cs.z > cs[dim]) dim = 2;
     mid = begin + (end - begin) / 2;
-    std::nth_element(ids.begin() + begin, ids.begin() + mid, ids.begin() + end, [&](int a, int b) {
-      return lb[a].lo[dim] + lb[a].hi[dim] < lb[b].lo[dim] + lb[b].hi[dim];
-    });
+    std::nth_element(ids.begin() + begin, ids.begin() + mid, ids.begin() + end,
+                     [&](int a, int b) { return lb[a].lo[dim] + lb[a].hi[dim] < lb[b].lo[dim] + lb[b].hi[dim]; });
   }
   if (depth >= 63) throw std::runtime_error("light tree: too deep");
   build_node(lb, ids, begin, mid, depth + 1, trail, nb);

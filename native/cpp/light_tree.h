@@ -33,8 +33,8 @@ struct LightBounds {
 // The form of a node's bounds the sampler reads on every NEE: bounding sphere and sin(theta_o)
 // precomputed, since importance() runs twice per tree level per shading point.
 struct LightCone {
-  Vec3 c;              // bounding sphere centre
-  float r2 = 0;        // and squared radius
+  Vec3 c;        // bounding sphere centre
+  float r2 = 0;  // and squared radius
   Vec3 w{0, 0, 1};
   float phi = 0, cos_o = 1, sin_o = 0, cos_e = 1;
   bool two_sided = false;

@@ -130,7 +130,7 @@ bool sample_light(const Light& l, const Vec3& p, Vec2 u, LightSample* s) {
       SphericalRect sr;
       SphericalTriangle st;
       const bool by_angle = l.type == LightType::Rect ? rect_spherical(l, p, &sr)
-                            : l.type == LightType::Triangle && tri_spherical(l, p, &st);
+                                                      : l.type == LightType::Triangle && tri_spherical(l, p, &st);
       if (by_angle && l.type == LightType::Rect) {
         float t = 0;
         Vec3 w = spherical_rect_sample(sr, u, &t);
@@ -187,8 +187,7 @@ float light_pdf(const Light& l, const Vec3& p, const Vec3& wi, float t) {
     case LightType::Sun:
       if (l.delta()) return 0;
       return dot(wi, l.n) >= l.cos_spread ? uniform_cone_pdf(l.cos_spread) : 0;
-    case LightType::World:
-      return l.env ? l.env->pdf(wi) : kUniformSpherePdf;
+    case LightType::World: return l.env ? l.env->pdf(wi) : kUniformSpherePdf;
     case LightType::Rect:
     case LightType::Ellipse:
     case LightType::Triangle: {
@@ -235,8 +234,7 @@ float intersect_light(const Light& l, const Vec3& o, const Vec3& d) {
       bool in = l.type == LightType::Rect ? (std::fabs(a) <= 1 && std::fabs(b) <= 1) : (a * a + b * b <= 1);
       return in ? t : kInf;
     }
-    default:
-      return kInf;
+    default: return kInf;
   }
 }
 
@@ -244,13 +242,10 @@ Color light_emitted(const Light& l, const Vec3& o, const Vec3& d, float t) {
   (void)t;
   switch (l.type) {
     case LightType::Point:
-    case LightType::Spot:
-      return l.L * spot_attenuation(l, normalize(o - l.pos));
+    case LightType::Spot: return l.L * spot_attenuation(l, normalize(o - l.pos));
     case LightType::Rect:
-    case LightType::Ellipse:
-      return dot(d, l.n) < 0 ? l.L : Color(0);
-    default:
-      return Color(0);
+    case LightType::Ellipse: return dot(d, l.n) < 0 ? l.L : Color(0);
+    default: return Color(0);
   }
 }
 

@@ -14,16 +14,16 @@ enum class LightType : uint8_t { Point, Spot, Sun, Rect, Ellipse, World, Triangl
 
 struct Light {
   LightType type = LightType::Point;
-  Color L{0};       // radiance (intensity [W/sr] for zero-radius point/spot, irradiance for a delta sun)
-  Vec3 pos;         // centre
+  Color L{0};           // radiance (intensity [W/sr] for zero-radius point/spot, irradiance for a delta sun)
+  Vec3 pos;             // centre
   Vec3 axis_u, axis_v;  // area: half-extent vectors; triangle: edges p1-p0, p2-p0
-  Vec3 n{0, 0, 1};  // area/triangle: emitting normal; sun: direction towards the sun; spot: axis
+  Vec3 n{0, 0, 1};      // area/triangle: emitting normal; sun: direction towards the sun; spot: axis
   float radius = 0, area = 0;
-  float cos_spread = -1;          // sun: cos of the half angle
+  float cos_spread = -1;  // sun: cos of the half angle
   float spot_cos = -1, spot_smooth = 0;
-  Color L_back{0};  // triangle: radiance of the back side
-  int sides = 1;    // triangle: emission sampling sides mask (1 front, 2 back)
-  float power = 0;  // importance for light selection
+  Color L_back{0};             // triangle: radiance of the back side
+  int sides = 1;               // triangle: emission sampling sides mask (1 front, 2 back)
+  float power = 0;             // importance for light selection
   bool visible_camera = true;  // Blender's object ray visibility for camera rays
   // World: an HDRI (owned by the Scene) whose radiance is L * env->eval(d) and which is sampled
   // by its own importance; nullptr: the constant colour L, sampled uniformly.
@@ -39,7 +39,7 @@ struct LightSample {
   Vec3 wi;
   float dist = kInf;  // distance to the sampled point (kInf for infinite lights)
   Color Le{0};
-  float pdf = 0;      // solid angle, excluding light selection; 1 for delta lights
+  float pdf = 0;  // solid angle, excluding light selection; 1 for delta lights
   bool delta = false;
 };
 

@@ -16,9 +16,23 @@ namespace vxpg {
 
 enum class ClosureKind : uint8_t { Principled, Diffuse, Glossy, Glass };
 
-enum ClosureParam : int { kParamBase, kParamWeight, kParamRoughness, kParamMetallic, kParamIor, kParamTransmission,
-                          kParamSpecularTint, kParamCoatWeight, kParamCoatRoughness, kParamCoatIor, kParamCoatTint,
-                          kParamAnisotropic, kParamAnisoRotation, kParamTangent, kNumClosureParams };
+enum ClosureParam : int {
+  kParamBase,
+  kParamWeight,
+  kParamRoughness,
+  kParamMetallic,
+  kParamIor,
+  kParamTransmission,
+  kParamSpecularTint,
+  kParamCoatWeight,
+  kParamCoatRoughness,
+  kParamCoatIor,
+  kParamCoatTint,
+  kParamAnisotropic,
+  kParamAnisoRotation,
+  kParamTangent,
+  kNumClosureParams
+};
 
 struct Closure {
   ClosureKind kind = ClosureKind::Diffuse;
@@ -38,8 +52,8 @@ struct Closure {
 
 struct MaterialSide {
   std::vector<Closure> closures;
-  Color emission{0};          // radiance emitted from this side
-  Color transparency{0};      // weight of Transparent BSDF closures (pass-through)
+  Color emission{0};      // radiance emitted from this side
+  Color transparency{0};  // weight of Transparent BSDF closures (pass-through)
   int16_t emission_ref = -1, transparency_ref = -1, normal_ref = -1;
 };
 
@@ -99,7 +113,9 @@ inline void shade_side(const MaterialSide& side, const Rgba* vals, ShadedSide* o
     if (out->n >= kMaxLobes) break;
     Closure c = c0;
     if (vals) {
-      auto fl = [&](int k, float* dst) { if (c.ref[k] >= 0) *dst = vals[c.ref[k]].rgb.x; };
+      auto fl = [&](int k, float* dst) {
+        if (c.ref[k] >= 0) *dst = vals[c.ref[k]].rgb.x;
+      };
       if (c.ref[kParamBase] >= 0) c.base = vmax(vals[c.ref[kParamBase]].rgb, Color(0));
       fl(kParamWeight, &c.weight);
       fl(kParamRoughness, &c.roughness);
@@ -174,8 +190,9 @@ inline void build_bsdf(const Closure* closures, int n, float cos_o, Bsdf* b, boo
         if (cw > 0) {
           float ce = std::max(c.coat_ior, 1.0001f), cr = clampf(c.coat_roughness, 0, 1);
           Lobe coat{LobeKind::CoatReflection, Color(1), roughness_to_alpha(cr), ce};
-          coat.energy = Color(c.weight * cw) *
-                        (c.multiscatter ? multiscatter_factor(cr, cos_o, Color(dielectric_fresnel_average(ce))) : Color(1));
+          coat.energy =
+              Color(c.weight * cw) *
+              (c.multiscatter ? multiscatter_factor(cr, cos_o, Color(dielectric_fresnel_average(ce))) : Color(1));
           b->add(coat, c.weight * cw * fresnel_dielectric(cos_o, ce) + 1e-4f);
           below = Color(1 - cw * dielectric_specular_albedo(cr, cos_o, ce, c.multiscatter));
           if (!(c.coat_tint.x == 1 && c.coat_tint.y == 1 && c.coat_tint.z == 1)) {
@@ -189,7 +206,8 @@ inline void build_bsdf(const Closure* closures, int n, float cos_o, Bsdf* b, boo
           Lobe l{LobeKind::Conductor, c.base, alpha, 1};
           l.alpha_y = alpha_y;
           Color F_avg = c.base + (Color(1) - c.base) * (1.0f / 21);
-          l.energy = below * (c.weight * m) * (c.multiscatter ? multiscatter_factor(c.roughness, cos_o, F_avg) : Color(1));
+          l.energy =
+              below * (c.weight * m) * (c.multiscatter ? multiscatter_factor(c.roughness, cos_o, F_avg) : Color(1));
           b->add(l, luminance(l.color * l.energy) + 1e-4f);
         }
         float wd = c.weight * (1 - m);
@@ -205,8 +223,10 @@ inline void build_bsdf(const Closure* closures, int n, float cos_o, Bsdf* b, boo
           Color tint = vmax(c.specular_tint, Color(0));
           Lobe spec{LobeKind::CoatReflection, tint, alpha, eta};
           spec.alpha_y = alpha_y;
-          spec.energy = below * wop *
-                        (c.multiscatter ? multiscatter_factor(c.roughness, cos_o, Color(dielectric_fresnel_average(eta))) : Color(1));
+          spec.energy =
+              below * wop *
+              (c.multiscatter ? multiscatter_factor(c.roughness, cos_o, Color(dielectric_fresnel_average(eta)))
+                              : Color(1));
           b->add(spec, wop * luminance(below) * max_comp(tinted_fresnel(tint, cos_o, eta)) + 1e-4f);
           Color E = tinted_specular_albedo(tint, c.roughness, cos_o, eta, c.multiscatter);
           Lobe diff{LobeKind::Lambert, c.base * below * (wop * (1 - max_comp(E))), 1, eta};

@@ -23,11 +23,29 @@ struct Vec3 {
   Vec3 operator*(const Vec3& o) const { return {x * o.x, y * o.y, z * o.z}; }
   Vec3 operator/(const Vec3& o) const { return {x / o.x, y / o.y, z / o.z}; }
   Vec3 operator*(float s) const { return {x * s, y * s, z * s}; }
-  Vec3 operator/(float s) const { float r = 1.0f / s; return {x * r, y * r, z * r}; }
+  Vec3 operator/(float s) const {
+    float r = 1.0f / s;
+    return {x * r, y * r, z * r};
+  }
   Vec3 operator-() const { return {-x, -y, -z}; }
-  Vec3& operator+=(const Vec3& o) { x += o.x; y += o.y; z += o.z; return *this; }
-  Vec3& operator*=(const Vec3& o) { x *= o.x; y *= o.y; z *= o.z; return *this; }
-  Vec3& operator*=(float s) { x *= s; y *= s; z *= s; return *this; }
+  Vec3& operator+=(const Vec3& o) {
+    x += o.x;
+    y += o.y;
+    z += o.z;
+    return *this;
+  }
+  Vec3& operator*=(const Vec3& o) {
+    x *= o.x;
+    y *= o.y;
+    z *= o.z;
+    return *this;
+  }
+  Vec3& operator*=(float s) {
+    x *= s;
+    y *= s;
+    z *= s;
+    return *this;
+  }
 };
 using Color = Vec3;
 
@@ -94,9 +112,18 @@ struct Xform {
     float det = a * A + b * B + c * C;
     float s = std::fabs(det) > 1e-30f ? 1.0f / det : 0.0f;
     Xform r;  // cofactor matrix / det == inverse transpose
-    r.m[0] = A * s; r.m[1] = B * s; r.m[2] = C * s; r.m[3] = 0;
-    r.m[4] = D * s; r.m[5] = E * s; r.m[6] = F * s; r.m[7] = 0;
-    r.m[8] = G * s; r.m[9] = H * s; r.m[10] = I * s; r.m[11] = 0;
+    r.m[0] = A * s;
+    r.m[1] = B * s;
+    r.m[2] = C * s;
+    r.m[3] = 0;
+    r.m[4] = D * s;
+    r.m[5] = E * s;
+    r.m[6] = F * s;
+    r.m[7] = 0;
+    r.m[8] = G * s;
+    r.m[9] = H * s;
+    r.m[10] = I * s;
+    r.m[11] = 0;
     return r;
   }
 };

@@ -56,7 +56,11 @@ inline Vec3 reflect(const Vec3& wo, const Vec3& n) { return -wo + n * (2 * dot(w
 // Refract wi about n (same side as wi); eta = eta_t / eta_i. Returns false on total internal reflection.
 inline bool refract(const Vec3& wi, Vec3 n, float eta, float* etap, Vec3* wt) {
   float cos_i = dot(n, wi);
-  if (cos_i < 0) { eta = 1 / eta; cos_i = -cos_i; n = -n; }
+  if (cos_i < 0) {
+    eta = 1 / eta;
+    cos_i = -cos_i;
+    n = -n;
+  }
   float sin2_i = std::max(0.0f, 1 - cos_i * cos_i);
   float sin2_t = sin2_i / (eta * eta);
   if (sin2_t >= 1) return false;
@@ -69,7 +73,10 @@ inline bool refract(const Vec3& wi, Vec3 n, float eta, float* etap, Vec3* wt) {
 // Unpolarised Fresnel reflectance of a dielectric interface; cos_i signed (negative = inside).
 inline float fresnel_dielectric(float cos_i, float eta) {
   cos_i = clampf(cos_i, -1, 1);
-  if (cos_i < 0) { eta = 1 / eta; cos_i = -cos_i; }
+  if (cos_i < 0) {
+    eta = 1 / eta;
+    cos_i = -cos_i;
+  }
   float sin2_t = (1 - cos_i * cos_i) / (eta * eta);
   if (sin2_t >= 1) return 1;
   float cos_t = safe_sqrt(1 - sin2_t);

@@ -8,9 +8,9 @@
 namespace vxpg {
 namespace {
 
-constexpr int kN = 32;           // roughness x mu for E(mu)
-constexpr int kD = 16;           // roughness x mu x eta for the dielectric layer
-constexpr int kSamples = 16;     // per axis (stratified VNDF samples: 256 per cell)
+constexpr int kN = 32;        // roughness x mu for E(mu)
+constexpr int kD = 16;        // roughness x mu x eta for the dielectric layer
+constexpr int kSamples = 16;  // per axis (stratified VNDF samples: 256 per cell)
 
 struct Tables {
   std::vector<float> E, E_avg, D_ss, F_avg;  // F_avg over z in [0, 0.9] (kF entries)

@@ -8,9 +8,9 @@
 
 namespace vxpg {
 
-float ggx_albedo(float roughness, float mu);       // E(mu), F = 1, single scattering
-float ggx_average_albedo(float roughness);         // E_avg = 2 int E(mu) mu dmu
-float dielectric_fresnel_average(float eta);       // 2 int F(mu) mu dmu
+float ggx_albedo(float roughness, float mu);  // E(mu), F = 1, single scattering
+float ggx_average_albedo(float roughness);    // E_avg = 2 int E(mu) mu dmu
+float dielectric_fresnel_average(float eta);  // 2 int F(mu) mu dmu
 // Albedo of a dielectric-Fresnel GGX reflection layer (with multiscatter compensation if ms).
 float dielectric_specular_albedo(float roughness, float mu, float eta, bool ms);
 // Albedo of the Principled specular layer with F0 tinted (tinted_fresnel), per channel:

@@ -67,22 +67,41 @@ inline uint32_t bits(float f) {
 inline uint32_t rotl(uint32_t x, int k) { return (x << k) | (x >> (32 - k)); }
 
 inline void lookup3_final(uint32_t& a, uint32_t& b, uint32_t& c) {
-  c ^= b; c -= rotl(b, 14);
-  a ^= c; a -= rotl(c, 11);
-  b ^= a; b -= rotl(a, 25);
-  c ^= b; c -= rotl(b, 16);
-  a ^= c; a -= rotl(c, 4);
-  b ^= a; b -= rotl(a, 14);
-  c ^= b; c -= rotl(b, 24);
+  c ^= b;
+  c -= rotl(b, 14);
+  a ^= c;
+  a -= rotl(c, 11);
+  b ^= a;
+  b -= rotl(a, 25);
+  c ^= b;
+  c -= rotl(b, 16);
+  a ^= c;
+  a -= rotl(c, 4);
+  b ^= a;
+  b -= rotl(a, 14);
+  c ^= b;
+  c -= rotl(b, 24);
 }
 
 inline void lookup3_mix(uint32_t& a, uint32_t& b, uint32_t& c) {
-  a -= c; a ^= rotl(c, 4);  c += b;
-  b -= a; b ^= rotl(a, 6);  a += c;
-  c -= b; c ^= rotl(b, 8);  b += a;
-  a -= c; a ^= rotl(c, 16); c += b;
-  b -= a; b ^= rotl(a, 19); a += c;
-  c -= b; c ^= rotl(b, 4);  b += a;
+  a -= c;
+  a ^= rotl(c, 4);
+  c += b;
+  b -= a;
+  b ^= rotl(a, 6);
+  a += c;
+  c -= b;
+  c ^= rotl(b, 8);
+  b += a;
+  a -= c;
+  a ^= rotl(c, 16);
+  c += b;
+  b -= a;
+  b ^= rotl(a, 19);
+  a += c;
+  c -= b;
+  c ^= rotl(b, 4);
+  b += a;
 }
 
 // Hash of n 32-bit words (n = 1..4), initial state 0xdeadbeef + 4n + 13 as in lookup3's hashword.
@@ -90,7 +109,9 @@ inline uint32_t hash_words(const uint32_t* k, int n) {
   uint32_t a, b, c;
   a = b = c = 0xdeadbeefu + (uint32_t(n) << 2) + 13u;
   if (n == 4) {
-    a += k[0]; b += k[1]; c += k[2];
+    a += k[0];
+    b += k[1];
+    c += k[2];
     lookup3_mix(a, b, c);
     a += k[3];
   } else {
@@ -145,8 +166,7 @@ Vec3 hash_vec_to_color(const VecN<D>& p) {
   else if constexpr (D == 2) return {hashf(p[0], p[1]), hashf(p[0], p[1], 1.0f), hashf(p[0], p[1], 2.0f)};
   else if constexpr (D == 3)
     return {hashf(p[0], p[1], p[2]), hashf(p[0], p[1], p[2], 1.0f), hashf(p[0], p[1], p[2], 2.0f)};
-  else
-    return {hashf(p[0], p[1], p[2], p[3]), hashf(p[2], p[0], p[3], p[1]), hashf(p[3], p[2], p[1], p[0])};
+  else return {hashf(p[0], p[1], p[2], p[3]), hashf(p[2], p[0], p[3], p[1]), hashf(p[3], p[2], p[1], p[0])};
 }
 
 // PCG 2D/3D/4D integer hashes (Jarzynski & Olano 2020) in Cycles' signed-integer form (arithmetic
@@ -543,10 +563,16 @@ VOctave<D> voronoi_f2(const VParams& vp, const VecN<D>& co) {
     VecN<D> pt = cell.point(off, vp.randomness);
     float dist = vdistance<D>(pt, local, vp);
     if (dist < d1) {
-      d2 = d1; off2 = off1; pos2 = pos1;
-      d1 = dist; off1 = off; pos1 = pt;
+      d2 = d1;
+      off2 = off1;
+      pos2 = pos1;
+      d1 = dist;
+      off1 = off;
+      pos1 = pt;
     } else if (dist < d2) {
-      d2 = dist; off2 = off; pos2 = pt;
+      d2 = dist;
+      off2 = off;
+      pos2 = pt;
     }
   }
   VOctave<D> o;

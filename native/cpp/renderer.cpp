@@ -138,16 +138,19 @@ std::vector<FilmPass> Renderer::passes() const {
       dn[3 * i + k] = f.dnormal[3 * i + k] * inv;
     }
   }
-  std::vector<FilmPass> out{{"Combined", 4, std::move(comb)},       {"Depth", 1, f.depth},
-                            {"Normal", 3, std::move(nrm)},          {"Position", 3, f.position},
+  std::vector<FilmPass> out{{"Combined", 4, std::move(comb)},        {"Depth", 1, f.depth},
+                            {"Normal", 3, std::move(nrm)},           {"Position", 3, f.position},
                             {"Denoising Albedo", 3, std::move(alb)}, {"Denoising Normal", 3, std::move(dn)},
-                            {"Object Index", 1, f.object_index},    {"Sample Count", 1, f.count}};
+                            {"Object Index", 1, f.object_index},     {"Sample Count", 1, f.count}};
   if (!guide_) return out;
   std::vector<float> spc(3 * n), svc(3 * n), imp(n), gp(n), acc(n);
   for (size_t i = 0; i < n; ++i) {
     float c = f.count[i], inv = c > 0 ? 1 / c : 0;
     Color sc = superpixel_color(*guide_, i);
-    for (int k = 0; k < 3; ++k) { spc[3 * i + k] = sc[k]; svc[3 * i + k] = f.supervoxel[3 * i + k] * inv; }
+    for (int k = 0; k < 3; ++k) {
+      spc[3 * i + k] = sc[k];
+      svc[3 * i + k] = f.supervoxel[3 * i + k] * inv;
+    }
     imp[i] = f.importance[i] * inv;
     gp[i] = f.guide_pdf[i] * inv;
     acc[i] = f.attempts[i] > 0 ? f.accepts[i] / f.attempts[i] : 0;
@@ -226,23 +229,34 @@ void Renderer::render_tile(int pass, int tile, bool guided, ThreadTally* tally) 
       if (measure) trial_->add_sample(pix, guided, r.L);
       convergence_.add(pix, int(film_.count[pix]), r.L);
       float* c = &film_.combined[4 * pix];
-      c[0] += r.L.x; c[1] += r.L.y; c[2] += r.L.z; c[3] += r.alpha;
+      c[0] += r.L.x;
+      c[1] += r.L.y;
+      c[2] += r.L.z;
+      c[3] += r.alpha;
       film_.count[pix] += 1;
       if (aux.hit && is_finite(aux.normal)) {
         float* n = &film_.normal[3 * pix];
-        n[0] += aux.normal.x; n[1] += aux.normal.y; n[2] += aux.normal.z;
+        n[0] += aux.normal.x;
+        n[1] += aux.normal.y;
+        n[2] += aux.normal.z;
         float* a = &film_.albedo[3 * pix];
-        a[0] += aux.albedo.x; a[1] += aux.albedo.y; a[2] += aux.albedo.z;
+        a[0] += aux.albedo.x;
+        a[1] += aux.albedo.y;
+        a[2] += aux.albedo.z;
         Vec3 cn = cam_frame.to_local(aux.normal);  // Cycles stores denoising normals in camera space
         float* dn = &film_.dnormal[3 * pix];
-        dn[0] += cn.x; dn[1] += cn.y; dn[2] += -cn.z;
+        dn[0] += cn.x;
+        dn[1] += cn.y;
+        dn[2] += -cn.z;
       }
       if (guide_) {
-        Color sv = !guide_->ready() ? Color(0)
+        Color sv = !guide_->ready()      ? Color(0)
                    : guide_->path_mode() ? hash_color(aux.region)
                                          : hash_color(guide_->cluster_of(aux.bounce_voxel));
         float* s = &film_.supervoxel[3 * pix];
-        s[0] += sv.x; s[1] += sv.y; s[2] += sv.z;
+        s[0] += sv.x;
+        s[1] += sv.y;
+        s[2] += sv.z;
         film_.importance[pix] += aux.importance;
         film_.guide_pdf[pix] += aux.guide_pdf;
         film_.attempts[pix] += float(aux.guided_attempts);
@@ -330,7 +344,7 @@ RenderStats Renderer::render(int samples, double time_limit, int threads, const 
     for (auto& th : pool) th.join();
     errors.rethrow();
     if (done_tiles.load() < ntiles) break;  // cancelled mid-pass: the partial pass stays in the film
-    if (guided) guide_->end_pass();          // this pass's injections feed later passes only
+    if (guided) guide_->end_pass();         // this pass's injections feed later passes only
     PassWork work;
     for (const ThreadTally& t : tally) work.add(t.work);
     st.work.add(work);

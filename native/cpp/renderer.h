@@ -14,9 +14,9 @@ namespace vxpg {
 
 struct Film {
   int width = 0, height = 0;
-  std::vector<float> combined;  // RGBA sums
-  std::vector<float> count;     // samples per pixel
-  std::vector<float> normal, albedo, dnormal;  // sums (3 per pixel)
+  std::vector<float> combined;                       // RGBA sums
+  std::vector<float> count;                          // samples per pixel
+  std::vector<float> normal, albedo, dnormal;        // sums (3 per pixel)
   std::vector<float> depth, position, object_index;  // from the pixel-centre ray of sample 0
   // Guiding debug passes.
   std::vector<float> supervoxel, importance, guide_pdf, attempts, accepts;
@@ -79,7 +79,7 @@ class Renderer {
   static constexpr size_t kRecordsPerPixel = 2;
 
  private:
-  struct ThreadTally {  // one render thread's counts
+  struct ThreadTally {     // one render thread's counts
     uint64_t invalid = 0;  // non-finite samples (whole render() call)
     PassWork work;         // this pass's work
   };

@@ -29,7 +29,8 @@ class Rng {
     return r;
   }
   Rng(uint64_t seed, uint64_t pixel, uint64_t sample) {
-    uint64_t h = mix64(seed * 0x9e3779b97f4a7c15ULL + mix64(pixel + 0x632be59bd9b4e019ULL) + mix64(sample * 0xd6e8feb86659fd93ULL + 1));
+    uint64_t h = mix64(seed * 0x9e3779b97f4a7c15ULL + mix64(pixel + 0x632be59bd9b4e019ULL) +
+                       mix64(sample * 0xd6e8feb86659fd93ULL + 1));
     inc_ = (mix64(h ^ 0xda942042e4dd58b5ULL) << 1u) | 1u;
     state_ = 0;
     next();
@@ -65,7 +66,7 @@ class Rng {
       group_valid_ = true;
       const uint32_t gs = sobol::hash32(pixel_seed_, group);
       shuffled_ = sobol::scrambled(index_reversed_, gs);  // nested scramble of the index
-      seed0_ = gs * 0x9e3779b9u + 0x7f4a7c15u;  // LK adds the seed first: distinct seeds suffice
+      seed0_ = gs * 0x9e3779b9u + 0x7f4a7c15u;            // LK adds the seed first: distinct seeds suffice
       seed1_ = gs * 0x85ebca6bu + 0xc2b2ae35u;
     }
     const uint32_t coord = dim_ & 1;

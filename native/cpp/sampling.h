@@ -4,14 +4,21 @@
 
 namespace vxpg {
 
-struct Vec2 { float x = 0, y = 0; };
+struct Vec2 {
+  float x = 0, y = 0;
+};
 
 inline Vec2 sample_uniform_disk_concentric(Vec2 u) {
   float a = 2 * u.x - 1, b = 2 * u.y - 1;
   if (a == 0 && b == 0) return {0, 0};
   float r, phi;
-  if (std::fabs(a) > std::fabs(b)) { r = a; phi = (kPi / 4) * (b / a); }
-  else { r = b; phi = kPi / 2 - (kPi / 4) * (a / b); }
+  if (std::fabs(a) > std::fabs(b)) {
+    r = a;
+    phi = (kPi / 4) * (b / a);
+  } else {
+    r = b;
+    phi = kPi / 2 - (kPi / 4) * (a / b);
+  }
   return {r * std::cos(phi), r * std::sin(phi)};
 }
 
@@ -39,8 +46,13 @@ inline float uniform_cone_pdf(float cos_max) { return 1.0f / (2 * kPi * (1 - cos
 // Barycentrics (b1, b2) uniform over a triangle.
 inline Vec2 sample_uniform_triangle(Vec2 u) {
   float b0, b1;
-  if (u.x < u.y) { b0 = u.x / 2; b1 = u.y - b0; }
-  else { b1 = u.y / 2; b0 = u.x - b1; }
+  if (u.x < u.y) {
+    b0 = u.x / 2;
+    b1 = u.y - b0;
+  } else {
+    b1 = u.y / 2;
+    b0 = u.x - b1;
+  }
   return {b1, 1 - b0 - b1};
 }
 

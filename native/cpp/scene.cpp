@@ -23,21 +23,29 @@ std::string embree_error_string(RTCError e) {
 Scene::Scene() {
   // No "threads=" config: it would install a process-wide TBB limit inside Blender.
   device_ = rtcNewDevice(nullptr);
-  if (!device_) throw std::runtime_error("Embree: could not create a device (" + embree_error_string(rtcGetDeviceError(nullptr)) + ")");
+  if (!device_)
+    throw std::runtime_error("Embree: could not create a device (" + embree_error_string(rtcGetDeviceError(nullptr)) +
+                             ")");
   // Embree's own words for an error (the code alone says little), kept for commit's message.
-  rtcSetDeviceErrorFunction(device_, [](void* self, RTCError, const char* str) {
-    auto* s = static_cast<Scene*>(self);
-    std::lock_guard<std::mutex> lock(s->embree_message_mutex_);
-    if (s->embree_message_.empty() && str) s->embree_message_ = str;
-  }, this);
+  rtcSetDeviceErrorFunction(
+      device_,
+      [](void* self, RTCError, const char* str) {
+        auto* s = static_cast<Scene*>(self);
+        std::lock_guard<std::mutex> lock(s->embree_message_mutex_);
+        if (s->embree_message_.empty() && str) s->embree_message_ = str;
+      },
+      this);
   // Counts BVH memory, and fails Embree's allocations once a build is cancelled (it then
   // unwinds at once instead of finishing the level it is on).
-  rtcSetDeviceMemoryMonitorFunction(device_, [](void* self, ssize_t bytes, bool post) {
-    auto* s = static_cast<Scene*>(self);
-    const bool refuse = bytes > 0 && s->cancelled();
-    if (!refuse || post) s->embree_bytes_ += bytes;  // post: allocated anyway, freed later (and counted then)
-    return !refuse;
-  }, this);
+  rtcSetDeviceMemoryMonitorFunction(
+      device_,
+      [](void* self, ssize_t bytes, bool post) {
+        auto* s = static_cast<Scene*>(self);
+        const bool refuse = bytes > 0 && s->cancelled();
+        if (!refuse || post) s->embree_bytes_ += bytes;  // post: allocated anyway, freed later (and counted then)
+        return !refuse;
+      },
+      this);
 }
 
 size_t Scene::memory_bytes() const {
@@ -55,8 +63,8 @@ size_t Scene::memory_bytes() const {
 
 RTCScene Scene::new_scene() {
   RTCScene sc = rtcNewScene(device_);
-  rtcSetSceneProgressMonitorFunction(sc, [](void* self, double) { return !static_cast<Scene*>(self)->cancelled(); },
-                                     this);
+  rtcSetSceneProgressMonitorFunction(
+      sc, [](void* self, double) { return !static_cast<Scene*>(self)->cancelled(); }, this);
   return sc;
 }
 
@@ -73,7 +81,8 @@ void Scene::abandon_build() {
 
 Scene::~Scene() {
   if (top_) rtcReleaseScene(top_);
-  for (auto& m : meshes_) if (m->proto) rtcReleaseScene(m->proto);
+  for (auto& m : meshes_)
+    if (m->proto) rtcReleaseScene(m->proto);
   if (device_) rtcReleaseDevice(device_);
 }
 
@@ -217,16 +226,25 @@ int Scene::add_instance(int mesh, const float* m4, std::vector<int32_t> material
     // Affine inverse: the 3x3 inverse is the transpose of the normal matrix.
     const float* n = in.nxf.m;
     float* r = in.inv.m;
-    r[0] = n[0]; r[1] = n[4]; r[2] = n[8];
-    r[4] = n[1]; r[5] = n[5]; r[6] = n[9];
-    r[8] = n[2]; r[9] = n[6]; r[10] = n[10];
+    r[0] = n[0];
+    r[1] = n[4];
+    r[2] = n[8];
+    r[4] = n[1];
+    r[5] = n[5];
+    r[6] = n[9];
+    r[8] = n[2];
+    r[9] = n[6];
+    r[10] = n[10];
     Vec3 t(in.xf.m[3], in.xf.m[7], in.xf.m[11]);
     Vec3 it = in.inv.vector(t);
-    r[3] = -it.x; r[7] = -it.y; r[11] = -it.z;
+    r[3] = -it.x;
+    r[7] = -it.y;
+    r[11] = -it.z;
   }
   {
     const float* a = in.xf.m;
-    float det = a[0] * (a[5] * a[10] - a[6] * a[9]) - a[1] * (a[4] * a[10] - a[6] * a[8]) + a[2] * (a[4] * a[9] - a[5] * a[8]);
+    float det =
+        a[0] * (a[5] * a[10] - a[6] * a[9]) - a[1] * (a[4] * a[10] - a[6] * a[8]) + a[2] * (a[4] * a[9] - a[5] * a[8]);
     in.winding = det < 0 ? -1.0f : 1.0f;  // mirrored objects keep their outside as the front
   }
   in.materials = std::move(materials);
@@ -360,7 +378,10 @@ void Scene::commit(const std::atomic<bool>* cancel) {
   }
   cancel_ = nullptr;
   if (top_dirty_) {
-    if (!(bmin_.x <= bmax_.x)) { bmin_ = Vec3(-1); bmax_ = Vec3(1); }
+    if (!(bmin_.x <= bmax_.x)) {
+      bmin_ = Vec3(-1);
+      bmax_ = Vec3(1);
+    }
     ++geometry_version_;
   }
   if (lights_dirty_) build_lights();
@@ -399,8 +420,12 @@ unsigned Scene::attach_instance(const Instance& in, Mesh& m) {
   for (size_t st = 0; st < std::max<size_t>(1, in.motion.size()); ++st) {
     const Xform& x = in.motion.empty() ? in.xf : in.motion[st];
     for (int c = 0; c < 8; ++c) {
-      Vec3 q = x.point(Vec3(c & 1 ? b.upper_x : b.lower_x, c & 2 ? b.upper_y : b.lower_y, c & 4 ? b.upper_z : b.lower_z));
-      if (is_finite(q)) { bmin_ = vmin(bmin_, q); bmax_ = vmax(bmax_, q); }
+      Vec3 q =
+          x.point(Vec3(c & 1 ? b.upper_x : b.lower_x, c & 2 ? b.upper_y : b.lower_y, c & 4 ? b.upper_z : b.lower_z));
+      if (is_finite(q)) {
+        bmin_ = vmin(bmin_, q);
+        bmax_ = vmax(bmax_, q);
+      }
     }
   }
   return gid;
@@ -445,8 +470,11 @@ void Scene::build_static() {
       in.Pw.resize(m.P.size());
       for (size_t i = 0; i < m.num_verts; ++i) {
         Vec3 q = in.xf.point(Vec3(m.P[3 * i], m.P[3 * i + 1], m.P[3 * i + 2]));
-        in.Pw[3 * i] = q.x; in.Pw[3 * i + 1] = q.y; in.Pw[3 * i + 2] = q.z;
-        bmin_ = vmin(bmin_, q); bmax_ = vmax(bmax_, q);
+        in.Pw[3 * i] = q.x;
+        in.Pw[3 * i + 1] = q.y;
+        in.Pw[3 * i + 2] = q.z;
+        bmin_ = vmin(bmin_, q);
+        bmax_ = vmax(bmax_, q);
       }
       in.Pw.back() = 0;
       RTCGeometry g = make_triangles(device_, in.Pw.data(), m.num_verts, m.tri.data(), m.num_tris);
@@ -469,18 +497,13 @@ void Scene::build_lights() {
     float lum = std::max(0.0f, luminance(l.L));
     switch (l.type) {
       case LightType::Point:
-      case LightType::Spot:
-        l.power = l.radius > 0 ? lum * kPi * 4 * kPi * l.radius * l.radius : lum * 4 * kPi;
-        break;
+      case LightType::Spot: l.power = l.radius > 0 ? lum * kPi * 4 * kPi * l.radius * l.radius : lum * 4 * kPi; break;
       case LightType::Sun:
         l.power = (l.delta() ? lum : lum * kPi * (1 - l.cos_spread * l.cos_spread)) * kPi * radius * radius;
         break;
       case LightType::Rect:
-      case LightType::Ellipse:
-        l.power = lum * kPi * l.area;
-        break;
-      default:
-        l.power = lum;
+      case LightType::Ellipse: l.power = lum * kPi * l.area; break;
+      default: l.power = lum;
     }
   }
   world_light_ = -1;
@@ -554,8 +577,12 @@ void Scene::build_lights() {
 
 bool Scene::intersect(const Vec3& o, const Vec3& d, float tmin, float tmax, Hit* h) const {
   RTCRayHit rh;
-  rh.ray.org_x = o.x; rh.ray.org_y = o.y; rh.ray.org_z = o.z;
-  rh.ray.dir_x = d.x; rh.ray.dir_y = d.y; rh.ray.dir_z = d.z;
+  rh.ray.org_x = o.x;
+  rh.ray.org_y = o.y;
+  rh.ray.org_z = o.z;
+  rh.ray.dir_x = d.x;
+  rh.ray.dir_y = d.y;
+  rh.ray.dir_z = d.z;
   rh.ray.tnear = tmin;
   rh.ray.tfar = tmax;
   rh.ray.mask = 0xFFFFFFFFu;
@@ -576,8 +603,12 @@ bool Scene::intersect(const Vec3& o, const Vec3& d, float tmin, float tmax, Hit*
 
 bool Scene::occluded(const Vec3& o, const Vec3& d, float tmin, float tmax) const {
   RTCRay r;
-  r.org_x = o.x; r.org_y = o.y; r.org_z = o.z;
-  r.dir_x = d.x; r.dir_y = d.y; r.dir_z = d.z;
+  r.org_x = o.x;
+  r.org_y = o.y;
+  r.org_z = o.z;
+  r.dir_x = d.x;
+  r.dir_y = d.y;
+  r.dir_z = d.z;
   r.tnear = tmin;
   r.tfar = tmax;
   r.mask = 0xFFFFFFFFu;
@@ -661,7 +692,8 @@ void Scene::shade_context(const SurfacePoint& sp, const Vec3& wo, ShadeContext* 
   // World -> object for normals is the transpose of the object -> world 3x3.
   const float* a = in.xf.m;
   Vec3 n = ctx->N;
-  Vec3 no(a[0] * n.x + a[4] * n.y + a[8] * n.z, a[1] * n.x + a[5] * n.y + a[9] * n.z, a[2] * n.x + a[6] * n.y + a[10] * n.z);
+  Vec3 no(a[0] * n.x + a[4] * n.y + a[8] * n.z, a[1] * n.x + a[5] * n.y + a[9] * n.z,
+          a[2] * n.x + a[6] * n.y + a[10] * n.z);
   ctx->Nobj = normalize(no);
   Vec3 lo = m.texspace_loc - m.texspace_size;
   ctx->gen = (ctx->Pobj - lo) / (m.texspace_size * 2.0f);

@@ -18,12 +18,12 @@
 namespace vxpg {
 
 struct Mesh {
-  std::vector<float> P;        // 3 floats per vertex (+ padding for Embree's 16-byte reads)
-  std::vector<uint32_t> tri;   // 3 per triangle
-  std::vector<float> N;        // per-vertex normals (3 per vertex) or empty
-  std::vector<float> Nc;       // per-corner normals (9 per triangle) or empty
-  std::vector<float> uv;       // per-corner UVs (6 per triangle) or empty
-  std::vector<int32_t> slot;   // material slot per triangle or empty (= slot 0)
+  std::vector<float> P;       // 3 floats per vertex (+ padding for Embree's 16-byte reads)
+  std::vector<uint32_t> tri;  // 3 per triangle
+  std::vector<float> N;       // per-vertex normals (3 per vertex) or empty
+  std::vector<float> Nc;      // per-corner normals (9 per triangle) or empty
+  std::vector<float> uv;      // per-corner UVs (6 per triangle) or empty
+  std::vector<int32_t> slot;  // material slot per triangle or empty (= slot 0)
   // Texture inputs, exported only for meshes whose materials read them: per UV layer (scene-wide
   // layer id, see Scene::uv_layer_id) 6 floats per triangle, and MikkTSpace tangents (xyz +
   // bitangent sign per corner, 12 floats per triangle). Texture space for Generated coordinates.
@@ -37,11 +37,11 @@ struct Mesh {
 
 struct Instance {
   int mesh = -1;
-  Xform xf, nxf, inv;          // object to world, normal matrix, world to object
-  float winding = 1;           // -1 for mirroring transforms (negative determinant)
+  Xform xf, nxf, inv;              // object to world, normal matrix, world to object
+  float winding = 1;               // -1 for mirroring transforms (negative determinant)
   std::vector<int32_t> materials;  // slot -> material id
-  int object_index = 0;        // Blender pass_index
-  std::vector<float> Pw;       // world-space positions when flattened
+  int object_index = 0;            // Blender pass_index
+  std::vector<float> Pw;           // world-space positions when flattened
   bool flattened = false;
   std::vector<int32_t> tri_light;  // per triangle: index into lights or -1 (emissive meshes)
   // Motion blur: object -> world at evenly spaced shutter times (empty = static). Moving
@@ -63,7 +63,7 @@ struct SurfacePoint {
   int object_index = 0;
   int light = -1;  // light index if this triangle is a sampled emitter
   float area = 0;
-  int inst = -1;   // hit record, for texture coordinates (Scene::shade_context)
+  int inst = -1;  // hit record, for texture coordinates (Scene::shade_context)
   uint32_t prim = 0;
   float b1 = 0, b2 = 0;
 };
@@ -77,7 +77,11 @@ class Scene {
 
   void set_dynamic(bool d);
   // Finite lights picked by the light tree (default) or by power alone (light_tree.h).
-  void set_light_tree(bool on) { check_editable(); if (on != light_tree_) lights_dirty_ = true; light_tree_ = on; }
+  void set_light_tree(bool on) {
+    check_editable();
+    if (on != light_tree_) lights_dirty_ = true;
+    light_tree_ = on;
+  }
   bool light_tree() const { return light_tree_; }
   bool dynamic() const { return dynamic_; }
   int add_mesh(Mesh&& m);
@@ -107,10 +111,18 @@ class Scene {
   void shade_context(const SurfacePoint& sp, const Vec3& wo, ShadeContext* ctx) const;
   void add_light(const Light& l);
   // The world: a constant colour, or an environment map times strength (replaces the colour).
-  void set_world(const Color& L) { check_editable(); world_ = L; world_env_.reset(); lights_dirty_ = true; }
+  void set_world(const Color& L) {
+    check_editable();
+    world_ = L;
+    world_env_.reset();
+    lights_dirty_ = true;
+  }
   void set_world_texture(std::shared_ptr<const EnvMap> env, const Color& strength);
   const EnvMap* world_texture() const { return world_env_.get(); }
-  void set_camera(const Camera& c) { check_editable(); camera_ = c; }
+  void set_camera(const Camera& c) {
+    check_editable();
+    camera_ = c;
+  }
   // Builds BVHs, emissive-triangle lights and the light sampler (dynamic: what changed). When
   // *cancel becomes true the BVH build stops within Embree's next progress report and commit
   // throws Cancelled; the scene is then uncommitted and its next commit builds everything again.
@@ -155,9 +167,9 @@ class Scene {
   std::atomic<int64_t> embree_bytes_{0};
   std::string embree_message_;  // Embree's first error text since the last commit
   std::mutex embree_message_mutex_;
-  RTCScene new_scene();         // with the progress monitor that honours cancel_
+  RTCScene new_scene();  // with the progress monitor that honours cancel_
   bool cancelled() const { return cancel_ && cancel_->load(); }
-  void abandon_build();         // after a cancelled build: release every BVH, mark all dirty
+  void abandon_build();  // after a cancelled build: release every BVH, mark all dirty
   RTCScene top_ = nullptr;
   std::vector<std::unique_ptr<Mesh>> meshes_;
   std::vector<Instance> instances_;

@@ -12,20 +12,99 @@ namespace {
 
 // Modes mirrored by addon/export/shader_graph.py (same order).
 enum MathOp {
-  M_ADD, M_SUBTRACT, M_MULTIPLY, M_DIVIDE, M_MULTIPLY_ADD, M_POWER, M_LOGARITHM, M_SQRT, M_INVERSE_SQRT,
-  M_ABSOLUTE, M_EXPONENT, M_MINIMUM, M_MAXIMUM, M_LESS_THAN, M_GREATER_THAN, M_SIGN, M_COMPARE, M_SMOOTH_MIN,
-  M_SMOOTH_MAX, M_ROUND, M_FLOOR, M_CEIL, M_TRUNC, M_FRACT, M_MODULO, M_FLOORED_MODULO, M_WRAP, M_SNAP,
-  M_PINGPONG, M_SINE, M_COSINE, M_TANGENT, M_ARCSINE, M_ARCCOSINE, M_ARCTANGENT, M_ARCTAN2, M_SINH, M_COSH,
-  M_TANH, M_RADIANS, M_DEGREES
+  M_ADD,
+  M_SUBTRACT,
+  M_MULTIPLY,
+  M_DIVIDE,
+  M_MULTIPLY_ADD,
+  M_POWER,
+  M_LOGARITHM,
+  M_SQRT,
+  M_INVERSE_SQRT,
+  M_ABSOLUTE,
+  M_EXPONENT,
+  M_MINIMUM,
+  M_MAXIMUM,
+  M_LESS_THAN,
+  M_GREATER_THAN,
+  M_SIGN,
+  M_COMPARE,
+  M_SMOOTH_MIN,
+  M_SMOOTH_MAX,
+  M_ROUND,
+  M_FLOOR,
+  M_CEIL,
+  M_TRUNC,
+  M_FRACT,
+  M_MODULO,
+  M_FLOORED_MODULO,
+  M_WRAP,
+  M_SNAP,
+  M_PINGPONG,
+  M_SINE,
+  M_COSINE,
+  M_TANGENT,
+  M_ARCSINE,
+  M_ARCCOSINE,
+  M_ARCTANGENT,
+  M_ARCTAN2,
+  M_SINH,
+  M_COSH,
+  M_TANH,
+  M_RADIANS,
+  M_DEGREES
 };
 enum VecOp {
-  V_ADD, V_SUBTRACT, V_MULTIPLY, V_DIVIDE, V_MULTIPLY_ADD, V_CROSS_PRODUCT, V_PROJECT, V_REFLECT, V_REFRACT,
-  V_FACEFORWARD, V_DOT_PRODUCT, V_DISTANCE, V_LENGTH, V_SCALE, V_NORMALIZE, V_SNAP, V_FLOOR, V_CEIL, V_MODULO,
-  V_WRAP, V_FRACTION, V_ABSOLUTE, V_MINIMUM, V_MAXIMUM, V_SINE, V_COSINE, V_TANGENT, V_POWER, V_SIGN
+  V_ADD,
+  V_SUBTRACT,
+  V_MULTIPLY,
+  V_DIVIDE,
+  V_MULTIPLY_ADD,
+  V_CROSS_PRODUCT,
+  V_PROJECT,
+  V_REFLECT,
+  V_REFRACT,
+  V_FACEFORWARD,
+  V_DOT_PRODUCT,
+  V_DISTANCE,
+  V_LENGTH,
+  V_SCALE,
+  V_NORMALIZE,
+  V_SNAP,
+  V_FLOOR,
+  V_CEIL,
+  V_MODULO,
+  V_WRAP,
+  V_FRACTION,
+  V_ABSOLUTE,
+  V_MINIMUM,
+  V_MAXIMUM,
+  V_SINE,
+  V_COSINE,
+  V_TANGENT,
+  V_POWER,
+  V_SIGN
 };
 enum Blend {
-  B_MIX, B_DARKEN, B_MULTIPLY, B_BURN, B_LIGHTEN, B_SCREEN, B_DODGE, B_ADD, B_OVERLAY, B_SOFT_LIGHT,
-  B_LINEAR_LIGHT, B_DIFFERENCE, B_EXCLUSION, B_SUBTRACT, B_DIVIDE, B_HUE, B_SATURATION, B_COLOR, B_VALUE
+  B_MIX,
+  B_DARKEN,
+  B_MULTIPLY,
+  B_BURN,
+  B_LIGHTEN,
+  B_SCREEN,
+  B_DODGE,
+  B_ADD,
+  B_OVERLAY,
+  B_SOFT_LIGHT,
+  B_LINEAR_LIGHT,
+  B_DIFFERENCE,
+  B_EXCLUSION,
+  B_SUBTRACT,
+  B_DIVIDE,
+  B_HUE,
+  B_SATURATION,
+  B_COLOR,
+  B_VALUE
 };
 enum Gradient { G_LINEAR, G_QUADRATIC, G_EASING, G_DIAGONAL, G_SPHERICAL, G_QUADRATIC_SPHERE, G_RADIAL };
 
@@ -91,7 +170,9 @@ float math_op(int op, float a, float b, float c) {
   return 0;
 }
 
-Vec3 per_comp(const Vec3& a, const Vec3& b, float (*f)(float, float)) { return {f(a.x, b.x), f(a.y, b.y), f(a.z, b.z)}; }
+Vec3 per_comp(const Vec3& a, const Vec3& b, float (*f)(float, float)) {
+  return {f(a.x, b.x), f(a.y, b.y), f(a.z, b.z)};
+}
 
 Rgba vec_math(int op, const Vec3& a, const Vec3& b, const Vec3& c, float s) {
   auto vec = [](const Vec3& v) { return Rgba{v, 1}; };
@@ -134,7 +215,9 @@ Rgba vec_math(int op, const Vec3& a, const Vec3& b, const Vec3& c, float s) {
     case V_SINE: return vec({std::sin(a.x), std::sin(a.y), std::sin(a.z)});
     case V_COSINE: return vec({std::cos(a.x), std::cos(a.y), std::cos(a.z)});
     case V_TANGENT: return vec({std::tan(a.x), std::tan(a.y), std::tan(a.z)});
-    case V_POWER: return vec(per_comp(a, b, [](float x, float y) { return (x < 0 && y != std::floor(y)) ? 0.0f : std::pow(x, y); }));
+    case V_POWER:
+      return vec(
+          per_comp(a, b, [](float x, float y) { return (x < 0 && y != std::floor(y)) ? 0.0f : std::pow(x, y); }));
     case V_SIGN: return vec({sign_of(a.x), sign_of(a.y), sign_of(a.z)});
   }
   return vec(Vec3(0));
@@ -287,9 +370,11 @@ Vec3 mapping(int type, const Vec3& v, const float* p) {
   Vec3 loc(p[0], p[1], p[2]), rot(p[3], p[4], p[5]), scale(p[6], p[7], p[8]);
   switch (type) {
     case 0: return euler_rotate(rot, v * scale, false) + loc;  // POINT
-    case 1: return per_comp(euler_rotate(rot, v - loc, true), scale, [](float a, float b) { return safe_div(a, b); });  // TEXTURE
-    case 2: return euler_rotate(rot, v * scale, false);        // VECTOR
-    default: {                                                 // NORMAL
+    case 1:
+      return per_comp(euler_rotate(rot, v - loc, true), scale,
+                      [](float a, float b) { return safe_div(a, b); });  // TEXTURE
+    case 2: return euler_rotate(rot, v * scale, false);                  // VECTOR
+    default: {                                                           // NORMAL
       Vec3 n = euler_rotate(rot, per_comp(v, scale, [](float a, float b) { return safe_div(a, b); }), false);
       return dot(n, n) > 0 ? normalize(n) : Vec3(0);
     }
@@ -331,7 +416,8 @@ void ShaderGraph::validate(size_t num_images) const {
     const GraphNode& n = nodes[i];
     if (n.op >= GOp::Count) throw std::invalid_argument("shader graph: unknown op");
     for (int k : n.in)
-      if (k >= int(i)) throw std::invalid_argument("shader graph: input of node " + std::to_string(i) + " is not earlier");
+      if (k >= int(i))
+        throw std::invalid_argument("shader graph: input of node " + std::to_string(i) + " is not earlier");
     if (n.op == GOp::Image && (n.tex < 0 || size_t(n.tex) >= num_images))
       throw std::invalid_argument("shader graph: invalid image id");
     if (n.op == GOp::Lut && (n.tex < 0 || size_t(n.tex) >= luts.size() || luts[n.tex].size() < 8))
@@ -500,7 +586,10 @@ Rgba ShaderGraph::eval_node(size_t i, const ShadeContext& ctx, const std::vector
       if (n.mode == 0) {  // tangent space (MikkTSpace tangent of UV layer p[0])
         Vec3 T;
         float sign;
-        if (!ctx.tangent(floor_int(n.p[0]), &T, &sign)) { r.rgb = ctx.N; break; }
+        if (!ctx.tangent(floor_int(n.p[0]), &T, &sign)) {
+          r.rgb = ctx.N;
+          break;
+        }
         Vec3 nrm = ctx.N;
         Vec3 B = cross(nrm, T) * sign;
         N = c.x * T + c.y * B + c.z * nrm;
@@ -529,8 +618,13 @@ Rgba ShaderGraph::eval_node(size_t i, const ShadeContext& ctx, const std::vector
       if (fmax != fmin) {
         t = (x - fmin) / (fmax - fmin);
         if (n.mode == 1) t = n.p[1] > 0 ? std::floor(t * (n.p[1] + 1)) / n.p[1] : 0;  // STEPPED
-        else if (n.mode == 2) { t = clampf(t, 0, 1); t = (3 - 2 * t) * t * t; }
-        else if (n.mode == 3) { t = clampf(t, 0, 1); t = t * t * t * (t * (t * 6 - 15) + 10); }
+        else if (n.mode == 2) {
+          t = clampf(t, 0, 1);
+          t = (3 - 2 * t) * t * t;
+        } else if (n.mode == 3) {
+          t = clampf(t, 0, 1);
+          t = t * t * t * (t * (t * 6 - 15) + 10);
+        }
       }
       float res = tmin + t * (tmax - tmin);
       if (n.p[0] != 0 && n.mode < 2) res = tmax > tmin ? clampf(res, tmin, tmax) : clampf(res, tmax, tmin);
@@ -542,7 +636,10 @@ Rgba ShaderGraph::eval_node(size_t i, const ShadeContext& ctx, const std::vector
       // differences along the tangent plane (no ray differentials: smooth heights match).
       Vec3 N = n.in[3] >= 0 && dot(v(3), v(3)) > 0 ? normalize(v(3)) : ctx.N;
       int hi = n.in[0];
-      if (hi < 0) { r.rgb = N; break; }
+      if (hi < 0) {
+        r.rgb = N;
+        break;
+      }
       float hc = out[hi].rgb.x, eps = ctx.bump_eps;
       Frame fr(N);
       Vec3 dPdx = fr.s * eps, dPdy = fr.t * eps;

@@ -36,18 +36,54 @@ struct ShadeContext {
 };
 
 enum class GOp : uint8_t {
-  Const, UV, Generated, Object, Position, Normal, TrueNormal, Incoming, ObjNormal, Backfacing,
-  Gray, Average, Alpha, Channel, Combine, Image, Mapping, Math, VecMath, Mix, Invert, HSV, Gamma,
-  BrightContrast, Lut, ColorConvert, Fresnel, LayerWeight, Checker, Gradient, NormalMap, Clamp, MapRange,
-  Bump, NoiseTex, WhiteNoise, Voronoi, Wave, Tangent, Count
+  Const,
+  UV,
+  Generated,
+  Object,
+  Position,
+  Normal,
+  TrueNormal,
+  Incoming,
+  ObjNormal,
+  Backfacing,
+  Gray,
+  Average,
+  Alpha,
+  Channel,
+  Combine,
+  Image,
+  Mapping,
+  Math,
+  VecMath,
+  Mix,
+  Invert,
+  HSV,
+  Gamma,
+  BrightContrast,
+  Lut,
+  ColorConvert,
+  Fresnel,
+  LayerWeight,
+  Checker,
+  Gradient,
+  NormalMap,
+  Clamp,
+  MapRange,
+  Bump,
+  NoiseTex,
+  WhiteNoise,
+  Voronoi,
+  Wave,
+  Tangent,
+  Count
 };
 
 struct GraphNode {
   GOp op = GOp::Const;
-  int mode = 0;                // operation / blend type / sub-mode
+  int mode = 0;  // operation / blend type / sub-mode
   int in[5] = {-1, -1, -1, -1, -1};
-  float p[12] = {0};           // constants (Const value, Mapping transform, flags)
-  int tex = -1;                // image id (Image) or LUT id (Lut)
+  float p[12] = {0};  // constants (Const value, Mapping transform, flags)
+  int tex = -1;       // image id (Image) or LUT id (Lut)
 };
 
 struct ShaderGraph {

@@ -71,7 +71,8 @@ inline void shade_surface(const Scene& scene, const SurfacePoint& sp, const Vec3
 }
 
 // The BSDF of a surface point seen from direction wo (pointing away from the surface).
-inline void surface_bsdf(const Scene& scene, const SurfacePoint& sp, const Vec3& wo, Bsdf* b, bool* front_out = nullptr) {
+inline void surface_bsdf(const Scene& scene, const SurfacePoint& sp, const Vec3& wo, Bsdf* b,
+                         bool* front_out = nullptr) {
   Shaded sh;
   shade_surface(scene, sp, wo, b, &sh);
   if (front_out) *front_out = sh.front;

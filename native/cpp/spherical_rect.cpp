@@ -13,7 +13,10 @@ bool spherical_rect_init(const Vec3& o, const Vec3& s, const Vec3& ex, const Vec
   r->z = cross(r->x, r->y);
   Vec3 d = s - o;
   r->z0 = dot(d, r->z);
-  if (r->z0 > 0) { r->z0 = -r->z0; r->z = -r->z; }
+  if (r->z0 > 0) {
+    r->z0 = -r->z0;
+    r->z = -r->z;
+  }
   if (!(r->z0 < 0)) return false;  // o in the rectangle's plane
   r->x0 = dot(d, r->x);
   r->y0 = dot(d, r->y);
@@ -26,7 +29,8 @@ bool spherical_rect_init(const Vec3& o, const Vec3& s, const Vec3& ex, const Vec
   };
   auto norm = [](std::array<double, 3> a) {
     double l = std::sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
-    if (l > 0) for (double& c : a) c /= l;
+    if (l > 0)
+      for (double& c : a) c /= l;
     return a;
   };
   auto dotd = [](const std::array<double, 3>& a, const std::array<double, 3>& b) {

@@ -32,10 +32,10 @@ struct Rgba {
 struct ImageTexture {
   int width = 0, height = 0;
   bool is_float = false;
-  std::vector<uint8_t> u8;   // RGBA, rows bottom-up
-  std::vector<float> f32;    // RGBA, rows bottom-up
-  float lut[256];            // 8-bit colour channel -> value interpolated (alpha is always linear)
-  bool srgb_encoded = false; // texels hold sRGB codes (lut = k/255 for 8-bit); decode() after lookups
+  std::vector<uint8_t> u8;    // RGBA, rows bottom-up
+  std::vector<float> f32;     // RGBA, rows bottom-up
+  float lut[256];             // 8-bit colour channel -> value interpolated (alpha is always linear)
+  bool srgb_encoded = false;  // texels hold sRGB codes (lut = k/255 for 8-bit); decode() after lookups
 
   Rgba texel(int x, int y) const {
     size_t i = 4 * (size_t(y) * width + x);

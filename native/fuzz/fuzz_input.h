@@ -19,8 +19,22 @@ class Input {
   bool flag() { return u8() & 1; }
   int below(int n) { return n > 0 ? int(u16() % unsigned(n)) : 0; }
   float value() {
-    static const float special[] = {0.0f, 1.0f, -1.0f, 0.5f, 2.0f, 1e20f, -1e20f, 1e-30f, FLT_MAX, -FLT_MAX,
-                                    std::numeric_limits<float>::quiet_NaN(), INFINITY, -INFINITY, 1e-40f, 3.0f, 100.0f};
+    static const float special[] = {0.0f,
+                                    1.0f,
+                                    -1.0f,
+                                    0.5f,
+                                    2.0f,
+                                    1e20f,
+                                    -1e20f,
+                                    1e-30f,
+                                    FLT_MAX,
+                                    -FLT_MAX,
+                                    std::numeric_limits<float>::quiet_NaN(),
+                                    INFINITY,
+                                    -INFINITY,
+                                    1e-40f,
+                                    3.0f,
+                                    100.0f};
     uint8_t k = u8();
     if (k < 128) return special[k % 16];
     uint32_t bits = uint32_t(u8()) | uint32_t(u8()) << 8 | uint32_t(u8()) << 16 | uint32_t(u8()) << 24;

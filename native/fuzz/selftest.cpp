@@ -107,8 +107,9 @@ std::shared_ptr<Scene> scene(int emitters) {
   glow.back = glow.front;
   int em = s->add_material(std::move(glow));
   for (int k = 0; k < emitters; ++k) {  // small emissive tiles above the grid
-    float t[16] = {0.05f, 0, 0, -0.9f + 1.8f * (k % 17) / 16, 0, 0.05f, 0, -0.9f + 1.8f * (k / 17 % 17) / 16,
-                   0, 0, 1, 1.5f, 0, 0, 0, 1};
+    float t[16] = {
+        0.05f, 0, 0, -0.9f + 1.8f * (k % 17) / 16, 0, 0.05f, 0, -0.9f + 1.8f * (k / 17 % 17) / 16, 0, 0, 1, 1.5f, 0,
+        0,     0, 1};
     s->add_instance(s->add_mesh(grid(1, 0)), t, {em}, 0);
   }
   Light l;
@@ -136,8 +137,9 @@ void render_checks() {
     rs.guide.estimator = estimator == 0 ? GuideEstimator::Paper : GuideEstimator::Path;
     Renderer r(s, rs, 2, nullptr, nullptr, nullptr);
     r.render(8, 0, 2, nullptr);
-    check(r.samples_done() == 8 && finite_film(r), estimator == 2 ? "300 emitters, light tree" :
-                                                   estimator == 1 ? "guided render, PATH" : "guided render, paper");
+    check(r.samples_done() == 8 && finite_film(r), estimator == 2   ? "300 emitters, light tree"
+                                                   : estimator == 1 ? "guided render, PATH"
+                                                                    : "guided render, paper");
   }
 }
 
@@ -171,11 +173,10 @@ void cancel_checks() {
     bool cancelled = false;
     try {
       s->commit(&cancel);
-    } catch (const Cancelled&) {
-      cancelled = true;
-    }
+    } catch (const Cancelled&) { cancelled = true; }
     t.join();
-    check(cancelled, mid_build ? "BVH build cancelled mid-way throws Cancelled" : "cancelled BVH build throws Cancelled");
+    check(cancelled,
+          mid_build ? "BVH build cancelled mid-way throws Cancelled" : "cancelled BVH build throws Cancelled");
     s->commit();
     Hit h;
     check(s->intersect(Vec3(0.1f, 0.1f, 2), Vec3(0, 0, -1), 0, 10, &h), "the next commit rebuilds (a ray hits)");
@@ -188,9 +189,7 @@ void thread_checks() {
     parallel_for(2, 100, [](size_t i) {
       if (i == 57) throw std::runtime_error("worker");
     });
-  } catch (const std::runtime_error&) {
-    caught = true;
-  }
+  } catch (const std::runtime_error&) { caught = true; }
   check(caught, "worker exception reaches the caller");
 }
 

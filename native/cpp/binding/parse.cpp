@@ -78,11 +78,25 @@ MaterialSide parse_side(const nb::dict& d) {
 namespace {
 
 GOp graph_op(const std::string& s) {
-  static const char* names[] = {"CONST", "UV", "GENERATED", "OBJECT", "POSITION", "NORMAL", "TRUE_NORMAL", "INCOMING",
-                                "OBJ_NORMAL", "BACKFACING", "GRAY", "AVERAGE", "ALPHA", "CHANNEL", "COMBINE", "IMAGE",
-                                "MAPPING", "MATH", "VECMATH", "MIX", "INVERT", "HSV", "GAMMA", "BRIGHT_CONTRAST", "LUT",
-                                "COLOR_CONVERT", "FRESNEL", "LAYER_WEIGHT", "CHECKER", "GRADIENT", "NORMAL_MAP", "CLAMP",
-                                "MAP_RANGE", "BUMP", "NOISE_TEX", "WHITE_NOISE", "VORONOI", "WAVE",
+  static const char* names[] = {"CONST",       "UV",
+                                "GENERATED",   "OBJECT",
+                                "POSITION",    "NORMAL",
+                                "TRUE_NORMAL", "INCOMING",
+                                "OBJ_NORMAL",  "BACKFACING",
+                                "GRAY",        "AVERAGE",
+                                "ALPHA",       "CHANNEL",
+                                "COMBINE",     "IMAGE",
+                                "MAPPING",     "MATH",
+                                "VECMATH",     "MIX",
+                                "INVERT",      "HSV",
+                                "GAMMA",       "BRIGHT_CONTRAST",
+                                "LUT",         "COLOR_CONVERT",
+                                "FRESNEL",     "LAYER_WEIGHT",
+                                "CHECKER",     "GRADIENT",
+                                "NORMAL_MAP",  "CLAMP",
+                                "MAP_RANGE",   "BUMP",
+                                "NOISE_TEX",   "WHITE_NOISE",
+                                "VORONOI",     "WAVE",
                                 "TANGENT"};
   static_assert(sizeof(names) / sizeof(names[0]) == size_t(GOp::Count), "op names out of sync");
   for (size_t i = 0; i < size_t(GOp::Count); ++i)
@@ -121,8 +135,11 @@ std::shared_ptr<const ShaderGraph> parse_graph(const nb::dict& d) {
 Material parse_material(const nb::dict& d) {
   Material m;
   m.front = parse_side(as<nb::dict>(d["front"], "front", "a dict"));
-  m.back = (d.contains("back") && !d["back"].is_none()) ? parse_side(as<nb::dict>(d["back"], "back", "a dict")) : m.front;
-  std::string es = d.contains("emission_sampling") ? as<std::string>(d["emission_sampling"], "emission_sampling", "a string") : "BOTH";
+  m.back =
+      (d.contains("back") && !d["back"].is_none()) ? parse_side(as<nb::dict>(d["back"], "back", "a dict")) : m.front;
+  std::string es = d.contains("emission_sampling")
+                       ? as<std::string>(d["emission_sampling"], "emission_sampling", "a string")
+                       : "BOTH";
   if (es == "NONE") m.emission_sampling = kEmitNone;
   else if (es == "FRONT") m.emission_sampling = kEmitFront;
   else if (es == "BACK") m.emission_sampling = kEmitBack;
@@ -152,7 +169,8 @@ Light parse_light(const nb::dict& d) {
   l.visible_camera = !d.contains("visible_camera") || as<bool>(d["visible_camera"], "visible_camera", "a bool");
   if (l.type == LightType::Rect) l.area = 4 * length(cross(l.axis_u, l.axis_v));
   if (l.type == LightType::Ellipse) l.area = kPi * length(cross(l.axis_u, l.axis_v));
-  if (!is_finite(l.L) || !is_finite(l.pos) || !is_finite(l.n)) throw std::invalid_argument("light with non-finite parameters");
+  if (!is_finite(l.L) || !is_finite(l.pos) || !is_finite(l.n))
+    throw std::invalid_argument("light with non-finite parameters");
   return l;
 }
 
@@ -181,7 +199,8 @@ Camera parse_camera(const nb::dict& d) {
     c.set_window(w[0], w[1], w[2], w[3]);
   }
   // Panoramic projection and thin lens: optional keys (the viewport's region cameras have neither).
-  std::string pano = d.contains("panorama") ? as<std::string>(d["panorama"], "panorama", "a string") : std::string("NONE");
+  std::string pano =
+      d.contains("panorama") ? as<std::string>(d["panorama"], "panorama", "a string") : std::string("NONE");
   if (pano == "EQUIRECTANGULAR") c.panorama = Panorama::Equirectangular;
   else if (pano == "FISHEYE_EQUIDISTANT") c.panorama = Panorama::FisheyeEquidistant;
   else if (pano == "FISHEYE_EQUISOLID") c.panorama = Panorama::FisheyeEquisolid;

@@ -24,7 +24,10 @@ class SettingsReader {
   template <class T>
   T get(const char* k, T def) {
     if (defaults_) (*defaults_)[k] = def;
-    return has(k) ? as<T>(d_[k], k, std::is_same_v<T, bool> ? "a bool" : std::is_same_v<T, int> ? "an integer" : "a number")
+    return has(k) ? as<T>(d_[k], k,
+                          std::is_same_v<T, bool>  ? "a bool"
+                          : std::is_same_v<T, int> ? "an integer"
+                                                   : "a number")
                   : def;
   }
   int i(const char* k, int def) { return get<int>(k, def); }
@@ -70,7 +73,8 @@ RenderSettings parse_settings(const nb::dict& d, nb::dict* defaults) {
   s.transmission_bounces = r.i("transmission_bounces", s.transmission_bounces);
   s.film_transparent = r.b("film_transparent", s.film_transparent);
   s.seed = uint64_t(r.i("seed", int(s.seed)));
-  const bool random = r.choice("sampling_pattern", s.sampling_pattern == SamplingPattern::Random, "RANDOM", "SOBOL_BURLEY");
+  const bool random =
+      r.choice("sampling_pattern", s.sampling_pattern == SamplingPattern::Random, "RANDOM", "SOBOL_BURLEY");
   s.sampling_pattern = random ? SamplingPattern::Random : SamplingPattern::SobolBurley;
   const bool throughput = r.choice("russian_roulette", s.roulette == RouletteRule::Throughput, "THROUGHPUT", "CYCLES");
   s.roulette = throughput ? RouletteRule::Throughput : RouletteRule::Cycles;

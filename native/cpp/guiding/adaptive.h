@@ -30,7 +30,11 @@ struct PassWork {
   uint64_t rays = 0;         // scene intersections (each carries a shading point and a shadow ray)
   uint64_t guide_evals = 0;  // guide pdf / sample queries
   uint64_t records = 0;      // learning records made
-  void add(const PassWork& o) { rays += o.rays; guide_evals += o.guide_evals; records += o.records; }
+  void add(const PassWork& o) {
+    rays += o.rays;
+    guide_evals += o.guide_evals;
+    records += o.records;
+  }
   // In units of one ray with its shading; weights measured by bench/bench_guiding_cost.py.
   double cost(double eval_weight, double record_weight) const {
     return double(rays) + eval_weight * double(guide_evals) + record_weight * double(records);
@@ -66,15 +70,16 @@ class GuidingTrial {
   // Relative variance per sample (mean over pixels), work per pass, and their product.
   struct Strategy {
     int passes = 0;
-    double work = 0;         // summed cost units of its measured passes
-    double rel_var = 0;      // updated after every measured pair
-    double efficiency = 0;   // rel_var × work per pass (lower is better)
+    double work = 0;        // summed cost units of its measured passes
+    double rel_var = 0;     // updated after every measured pair
+    double efficiency = 0;  // rel_var × work per pass (lower is better)
   };
   const Strategy& guided() const { return st_[1]; }
   const Strategy& unguided() const { return st_[0]; }
+
  private:
-  void estimate();          // rel_var and efficiency of both strategies from the sums so far
-  void finish(int pass);    // decide and free the sums
+  void estimate();        // rel_var and efficiency of both strategies from the sums so far
+  void finish(int pass);  // decide and free the sums
   // An efficiency ratio beyond this (either way) after two or more pairs decides at once.
   static constexpr double kClearRatio = 1.25;
   int width_, height_;

@@ -52,17 +52,24 @@ bool rebuild_scheduled(int pass) { return pass == 1 || pass == 2 || pass == 4 ||
 
 Guide::Guide(std::shared_ptr<const Scene> scene, const Camera& camera, const GuideSettings& s, int width, int height,
              uint64_t seed, int threads, const std::atomic<bool>* stop, GuideCache* cache)
-    : scene_(std::move(scene)), cam_(camera), stop_(stop), set_(s), width_(width), height_(height), seed_(seed),
+    : scene_(std::move(scene)),
+      cam_(camera),
+      stop_(stop),
+      set_(s),
+      width_(width),
+      height_(height),
+      seed_(seed),
       threads_(std::max(1, threads)) {
   set_.resolution = std::max(8, std::min(256, set_.resolution));
   set_.superpixel_size = std::max(4, set_.superpixel_size);
   set_.supervoxels = std::max(1, std::min(256, set_.supervoxels));
   grid_.fit(scene_->bounds_min(), scene_->bounds_max(), set_.resolution);
-  init_pixels();  // primary hits are also what fit_to_primary needs
+  init_pixels();                       // primary hits are also what fit_to_primary needs
   if (stop_ && stop_->load()) return;  // abandoned: the renderer throws Cancelled
   if (set_.fit_to_primary) {
     Box b;
-    for (const GuidePixel& p : pixels_) if (p.valid) b.expand(p.p);
+    for (const GuidePixel& p : pixels_)
+      if (p.valid) b.expand(p.p);
     if (!b.empty()) {
       Vec3 m = b.extent() * set_.fit_margin + Vec3(1e-3f);
       grid_.fit(b.lo - m, b.hi + m, set_.resolution);
@@ -115,7 +122,9 @@ void Guide::build_geometry_boxes(GuideCache* cache) {
           for (int i = lo_c[0]; i <= hi_c[0]; ++i) {
             Vec3 cmin = grid_.cell_min(i, j, k), cmax = cmin + Vec3(cell);
             Vec3 a[12], b[12];
-            a[0] = v[0]; a[1] = v[1]; a[2] = v[2];
+            a[0] = v[0];
+            a[1] = v[1];
+            a[2] = v[2];
             int n = 3;
             for (int ax = 0; ax < 3 && n > 0; ++ax) {
               n = clip_polygon(a, n, b, ax, cmin[ax] - eps, true);
@@ -199,7 +208,10 @@ void Guide::init_pixels() {
         for (int x = x0; x < x1; ++x) {
           if (!pixels_[size_t(y) * width_ + x].valid) continue;
           long dd = long(x - cx) * (x - cx) + long(y - cy) * (y - cy);
-          if (best < 0 || dd < bd) { best = y * width_ + x; bd = dd; }
+          if (best < 0 || dd < bd) {
+            best = y * width_ + x;
+            bd = dd;
+          }
         }
       centre[ty * sp_x_ + tx] = best;
     }
@@ -230,7 +242,10 @@ void Guide::init_pixels() {
         id[nc] = uy * sp_x_ + ux;
         ++nc;
       }
-    if (nc == 0) { gp.valid = false; continue; }
+    if (nc == 0) {
+      gp.valid = false;
+      continue;
+    }
     int order[9];
     for (int k = 0; k < nc; ++k) order[k] = k;
     std::sort(order, order + nc, [&](int a, int b) {
@@ -322,7 +337,10 @@ uint64_t Guide::merge(const std::vector<Injection>& recs, uint64_t salt) {
     } else {
       Rng rng(seed_ ^ 0x5bd1e995u, uint64_t(r.cell), (salt << 32) + k);
       uint32_t j = rng.next() % (k + 1);
-      if (j < 4) { a.rep[j] = r.y; a.rep_n[j] = r.ny; }
+      if (j < 4) {
+        a.rep[j] = r.y;
+        a.rep_n[j] = r.ny;
+      }
     }
     ++merged;
   }
@@ -411,7 +429,8 @@ void Guide::rebuild_voxels() {
   // (a) populated voxels, sorted by cell for determinism; importance E = mean * largest box face.
   std::vector<int64_t> cells;
   cells.reserve(acc_.size());
-  for (auto& kv : acc_) if (kv.second.count > 0 && kv.second.sum > 0) cells.push_back(kv.first);
+  for (auto& kv : acc_)
+    if (kv.second.count > 0 && kv.second.sum > 0) cells.push_back(kv.first);
   std::sort(cells.begin(), cells.end());
   for (const Populated& p : pop_)
     if (!dense_index_.empty()) dense_index_[size_t(p.cell)] = -1;
@@ -441,7 +460,10 @@ void Guide::rebuild_voxels() {
   const int n = int(pop_.size());
   global_cdf_.resize(n);
   double acc = 0;
-  for (int i = 0; i < n; ++i) { acc += pop_[i].E; global_cdf_[i] = float(acc); }
+  for (int i = 0; i < n; ++i) {
+    acc += pop_[i].E;
+    global_cdf_[i] = float(acc);
+  }
   global_total_ = float(acc);
   cluster_voxels_.clear();
   cluster_cdf_.clear();
@@ -456,7 +478,10 @@ void Guide::rebuild_voxels() {
   }
   if (!set_.global_only) {
     // (b) 128 stratified representative shading points (16 x 8 cells), jittered per rebuild.
-    struct Rep { bool valid = false; Vec3 p, n; };
+    struct Rep {
+      bool valid = false;
+      Vec3 p, n;
+    };
     std::vector<Rep> reps(128);
     for (int k = 0; k < 128; ++k) {
       int cx = k % 16, cy = k / 16;
@@ -465,7 +490,11 @@ void Guide::rebuild_voxels() {
         int x = std::min(width_ - 1, int((cx + rng.uniform()) * width_ / 16));
         int y = std::min(height_ - 1, int((cy + rng.uniform()) * height_ / 8));
         const GuidePixel& gp = pixels_[size_t(y) * width_ + x];
-        if (gp.valid) { reps[k].valid = true; reps[k].p = gp.p; reps[k].n = gp.ns; }
+        if (gp.valid) {
+          reps[k].valid = true;
+          reps[k].p = gp.p;
+          reps[k].n = gp.ns;
+        }
       }
     }
     // (c) 128-bit visibility signature per populated voxel.
@@ -492,8 +521,11 @@ void Guide::rebuild_voxels() {
     };
     Rng krng(seed_ ^ 0x12345678ULL, 77, 0);  // fixed seed: stable clusters across rebuilds
     std::vector<int> cand;
-    if (n <= 1024) { for (int i = 0; i < n; ++i) cand.push_back(i); }
-    else { for (int i = 0; i < 1024; ++i) cand.push_back(int(krng.next() % uint32_t(n))); }
+    if (n <= 1024) {
+      for (int i = 0; i < n; ++i) cand.push_back(i);
+    } else {
+      for (int i = 0; i < 1024; ++i) cand.push_back(int(krng.next() % uint32_t(n)));
+    }
     int C = std::min<int>(set_.supervoxels, int(cand.size()));
     std::vector<int> seeds{cand[0]};
     std::vector<float> D(cand.size(), kInf);
@@ -508,7 +540,10 @@ void Guide::rebuild_voxels() {
       size_t pick = cand.size() - 1;
       for (size_t j = 0; j < cand.size(); ++j) {
         a += double(D[j]) * D[j];
-        if (a > u) { pick = j; break; }
+        if (a > u) {
+          pick = j;
+          break;
+        }
       }
       seeds.push_back(cand[pick]);
     }
@@ -518,7 +553,10 @@ void Guide::rebuild_voxels() {
       float bd = kInf;
       for (int c = 0; c < n_clusters_; ++c) {
         float dd = dist(int(i), seeds[c]);
-        if (dd < bd) { bd = dd; best = c; }
+        if (dd < bd) {
+          bd = dd;
+          best = c;
+        }
       }
       pop_[i].cluster = best;
     });
@@ -533,7 +571,10 @@ void Guide::rebuild_voxels() {
   cluster_I_.assign(n_clusters_, 0.0f);
   for (int c = 0; c < n_clusters_; ++c) {
     double s = 0;
-    for (int i : cluster_voxels_[c]) { s += pop_[i].E; cluster_cdf_[c].push_back(float(s)); }
+    for (int i : cluster_voxels_[c]) {
+      s += pop_[i].E;
+      cluster_cdf_[c].push_back(float(s));
+    }
     cluster_I_[c] = float(s);
   }
   if (!set_.global_only) {
@@ -563,8 +604,14 @@ void Guide::rebuild_voxels() {
           if (dot(ny, -d) <= 1e-4f || dot(q.ng, d) <= 1e-4f) continue;
           if (sc.occluded(offset_ray_origin(q.p, q.ng, d), d, 0, dl * (1 - 1e-3f))) continue;
           SurfacePoint sp;
-          sp.p = q.p; sp.ng = q.ng; sp.ns = q.ns; sp.material = q.material;
-          sp.inst = q.inst; sp.prim = q.prim; sp.b1 = q.b1; sp.b2 = q.b2;
+          sp.p = q.p;
+          sp.ng = q.ng;
+          sp.ns = q.ns;
+          sp.material = q.material;
+          sp.inst = q.inst;
+          sp.prim = q.prim;
+          sp.b1 = q.b1;
+          sp.b2 = q.b2;
           Bsdf b;
           surface_bsdf(sc, sp, q.wo, &b);
           float pdf;
@@ -574,9 +621,13 @@ void Guide::rebuild_voxels() {
       }
       float* cd = &sp_cdf_[s * n_clusters_];
       float acc2 = 0;
-      for (int c = 0; c < n_clusters_; ++c) { acc2 += pm[c]; cd[c] = acc2; }
+      for (int c = 0; c < n_clusters_; ++c) {
+        acc2 += pm[c];
+        cd[c] = acc2;
+      }
       sp_total_[s] = acc2;
-      if (acc2 > 0) for (int c = 0; c < n_clusters_; ++c) pm[c] /= acc2;
+      if (acc2 > 0)
+        for (int c = 0; c < n_clusters_; ++c) pm[c] /= acc2;
     });
   }
   // A rebuild abandoned on Esc leaves its tables half filled: the guide is not used again (the
@@ -608,7 +659,8 @@ int Guide::choose_superpixel(size_t pixel, float u) const {
     a += w[k];
     if (t < a) return gp.cand[k];
   }
-  for (int k = 3; k >= 0; --k) if (w[k] > 0) return gp.cand[k];
+  for (int k = 3; k >= 0; --k)
+    if (w[k] > 0) return gp.cand[k];
   return -1;
 }
 

@@ -23,15 +23,15 @@ enum class GuideEstimator : uint8_t {
 struct GuideSettings {
   bool enabled = true;  // the add-on's defaults (tests/test_errors.py checks they agree)
   GuideEstimator estimator = GuideEstimator::Path;
-  int region_size = 4;          // PATH: source-region side in voxels
-  float bsdf_fraction = 0.5f;   // PATH: BSDF selection probability (fixed, or the start of learning)
-  bool learn_bsdf_fraction = true;  // PATH: learn it per region (region_guide.h)
-  bool primary_superpixels = false; // PATH: the paper's superpixel tables guide the primary vertex
-  bool adaptive = true;         // the frame-level trial of guided against unguided passes (adaptive.h)
-  int adaptive_warmup = 2;      // guided passes before the trial measures
-  int adaptive_passes = 4;      // the most measured passes of each strategy (short: see adaptive.h)
-  float adaptive_query_cost = -1;   // work of a guide query / a learning record in rays; < 0: the
-  float adaptive_record_cost = -1;  // estimator's measured weights (renderer.cpp)
+  int region_size = 4;               // PATH: source-region side in voxels
+  float bsdf_fraction = 0.5f;        // PATH: BSDF selection probability (fixed, or the start of learning)
+  bool learn_bsdf_fraction = true;   // PATH: learn it per region (region_guide.h)
+  bool primary_superpixels = false;  // PATH: the paper's superpixel tables guide the primary vertex
+  bool adaptive = true;              // the frame-level trial of guided against unguided passes (adaptive.h)
+  int adaptive_warmup = 2;           // guided passes before the trial measures
+  int adaptive_passes = 4;           // the most measured passes of each strategy (short: see adaptive.h)
+  float adaptive_query_cost = -1;    // work of a guide query / a learning record in rays; < 0: the
+  float adaptive_record_cost = -1;   // estimator's measured weights (renderer.cpp)
   int resolution = 64;
   bool fit_to_primary = false;  // fit the grid to the primary hits (plus margin) instead of the scene
   float fit_margin = 0.1f;      // relative margin around the primary-hit bounds
@@ -41,9 +41,9 @@ struct GuideSettings {
   bool reference_mode = false;  // per-pass separate injection sample + full rebuild (the paper's pipeline)
   bool second_bounce = false;   // global voxel guiding at the second bounce
   bool balance_heuristic = false;
-  bool global_only = false;     // ablation: no superpixels / supervoxels, global voxel CDF at bounce 1
-  float w_u = 3.5e-5f;          // pixel-distance weight of Eq. 2 (scene units^2 per px^2), scaled by scene size
-  float w_e = 1.0f;             // importance weight of Eq. 4 (on E / mean E)
+  bool global_only = false;  // ablation: no superpixels / supervoxels, global voxel CDF at bounce 1
+  float w_u = 3.5e-5f;       // pixel-distance weight of Eq. 2 (scene units^2 per px^2), scaled by scene size
+  float w_e = 1.0f;          // importance weight of Eq. 4 (on E / mean E)
 };
 
 // Geometry boxes depend only on the scene's geometry and the grid, not on the camera or the
@@ -58,7 +58,7 @@ struct GuideCache {
 
 struct Injection {  // one first-bounce BSDF sample's reflected direct light
   int64_t cell;
-  float value;      // max RGB of the unweighted direct-light estimate at y
+  float value;  // max RGB of the unweighted direct-light estimate at y
   Vec3 y, ny;
 };
 
@@ -83,7 +83,10 @@ struct PathGuideCounts {
   void add(const PathGuideCounts& o) {
     continuations += o.continuations;
     guided += o.guided;
-    for (int i = 0; i < kStatBounces; ++i) { attempts[i] += o.attempts[i]; accepts[i] += o.accepts[i]; }
+    for (int i = 0; i < kStatBounces; ++i) {
+      attempts[i] += o.attempts[i];
+      accepts[i] += o.accepts[i];
+    }
   }
 };
 
@@ -97,8 +100,8 @@ struct GuideStats {
   std::vector<uint64_t> injections_per_pass;
   double build_seconds = 0;
   uint64_t injections = 0;
-  uint64_t primary_injections = 0;  // PATH with primary superpixels: injections of the paper's tables
-  int last_rebuild_pass = -1;            // the pass whose tables were built last
+  uint64_t primary_injections = 0;          // PATH with primary superpixels: injections of the paper's tables
+  int last_rebuild_pass = -1;               // the pass whose tables were built last
   uint64_t injections_at_last_rebuild = 0;  // injections merged when they were built
 };
 
@@ -155,7 +158,14 @@ class Guide {
   // Changes whenever a table that sampling reads is rebuilt (the renderer's Sobol generations).
   int generation() const { return generation_; }
   // Structure dump (tools/dump_guide.py): populated voxels and their data.
-  struct VoxelInfo { int64_t cell; Box box; float E; int cluster; float mean; uint32_t count; };
+  struct VoxelInfo {
+    int64_t cell;
+    Box box;
+    float E;
+    int cluster;
+    float mean;
+    uint32_t count;
+  };
   std::vector<VoxelInfo> voxels() const;
   const VoxelGrid& grid() const { return grid_; }
   std::vector<float> superpixel_table() const;  // (superpixels x clusters) P(c|s)
@@ -216,13 +226,13 @@ class Guide {
   std::unordered_map<int64_t, int> pop_index_;
   std::vector<int32_t> dense_index_;  // cell -> populated index for grids up to 128^3 (8 MB)
   int n_clusters_ = 0;
-  std::vector<float> cluster_I_;                 // I_c
-  std::vector<std::vector<int>> cluster_voxels_; // populated indices per cluster
+  std::vector<float> cluster_I_;                  // I_c
+  std::vector<std::vector<int>> cluster_voxels_;  // populated indices per cluster
   std::vector<std::vector<float>> cluster_cdf_;
   std::vector<float> global_cdf_;
   float global_total_ = 0;
-  std::vector<float> sp_cdf_;                    // n_sp x n_clusters, cumulative
-  std::vector<float> sp_pmf_;                    // n_sp x n_clusters
+  std::vector<float> sp_cdf_;  // n_sp x n_clusters, cumulative
+  std::vector<float> sp_pmf_;  // n_sp x n_clusters
   std::vector<float> sp_total_;
   GuideStats stats_;
   int pass_ = 0;

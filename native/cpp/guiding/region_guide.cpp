@@ -175,7 +175,10 @@ float RegionGuide::choose_fraction(RegionStats* st) const {
       const float ck = kFractionCandidates[k];
       double cost = ck >= 1 ? 1.0 : 1 + kGuideOnCost + kGuideDrawCost * (1 - ck);
       double m = st->moment[k] * cost;
-      if (m < best_m) { best_m = m; best = k; }
+      if (m < best_m) {
+        best_m = m;
+        best = k;
+      }
     }
     c = kFractionCandidates[best];
   } else if (st->moment_records > 0 || st->off_generations > 0) {

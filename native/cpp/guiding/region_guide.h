@@ -27,14 +27,14 @@ namespace vxpg {
 
 using BoxMap = std::unordered_map<int64_t, Box>;
 
-struct PathRecord {  // one continuation: from region `region` it reached voxel `cell` with `value`
-  int32_t region;    // region key (< 2^31: coarse cells x 6)
-  int32_t cell;      // voxel of the hit (< 2^24)
-  int32_t target;    // coarse cell of `cell` (coarse_key of the hit point)
-  float value;       // max RGB of (f·cos/p)·L_i
-  float c;           // BSDF selection probability used (1: no table)
+struct PathRecord {       // one continuation: from region `region` it reached voxel `cell` with `value`
+  int32_t region;         // region key (< 2^31: coarse cells x 6)
+  int32_t cell;           // voxel of the hit (< 2^24)
+  int32_t target;         // coarse cell of `cell` (coarse_key of the hit point)
+  float value;            // max RGB of (f·cos/p)·L_i
+  float c;                // BSDF selection probability used (1: no table)
   float p_bsdf, p_guide;  // the two densities of the drawn direction
-  float weight;      // 1 / probability that this continuation was recorded
+  float weight;           // 1 / probability that this continuation was recorded
 };
 
 // The BSDF selection probability c of a region is learned from its own records (guiding_bsdf_
@@ -78,8 +78,10 @@ class KeyedStore {
   }
   template <class F>
   void for_each(F f) const {  // every key written so far (any order)
-    if (dense_) for (int64_t k : used_) f(k, flat_[size_t(k)]);
-    else for (const auto& kv : map_) f(kv.first, kv.second);
+    if (dense_)
+      for (int64_t k : used_) f(k, flat_[size_t(k)]);
+    else
+      for (const auto& kv : map_) f(kv.first, kv.second);
   }
 
  private:
@@ -174,55 +176,55 @@ class RegionGuide {
   static constexpr float kRecordBudget = 512.0f;
   static constexpr double kClampFactor = 32.0;
 
-  static constexpr int kMinRecords = 16;       // nonzero records a region needs before it guides
+  static constexpr int kMinRecords = 16;         // nonzero records a region needs before it guides
   static constexpr float kTrustRecords = 64.0f;  // unlearned c: 1 - (1 - c0) n / (n + this)
   static constexpr int kMinMomentRecords = 32;   // guided-era records before c is learned
 
  private:
-  struct Table {       // one source region's distribution over coarse targets
+  struct Table {          // one source region's distribution over coarse targets
     uint32_t begin, end;  // range in target_ / target_cdf_ (targets sorted)
     float total;
-    float c;              // BSDF selection probability
-    uint32_t records;     // records it was learned from
+    float c;           // BSDF selection probability
+    uint32_t records;  // records it was learned from
   };
   struct RegionStats {
-    uint32_t records = 0;         // nonzero records, all time
+    uint32_t records = 0;                  // nonzero records, all time
     double value_sum = 0, weight_sum = 0;  // (clamped) values and record weights, all time
-    uint32_t moment_records = 0;  // records drawn while a table was in use, this generation
-    uint32_t off_generations = 0; // consecutive generations with the guide off
+    uint32_t moment_records = 0;           // records drawn while a table was in use, this generation
+    uint32_t off_generations = 0;          // consecutive generations with the guide off
     double moment[kFractions] = {};
     TargetSums targets;  // coarse target -> summed value
   };
-  struct Coarse {      // one coarse target cell's distribution over its voxels
+  struct Coarse {         // one coarse target cell's distribution over its voxels
     uint32_t begin, end;  // range in vox_cell_ / vox_box_ / vox_cdf_
     float total;
   };
   int64_t coarse_of(int64_t cell) const;
   float choose_fraction(RegionStats* st) const;  // resets the region's moments
-  int voxel_slot(int64_t cell) const;  // index into vox_* or -1
+  int voxel_slot(int64_t cell) const;            // index into vox_* or -1
 
   VoxelGrid grid_;
   std::shared_ptr<const BoxMap> boxes_;
   int region_size_ = 4, coarse_n_ = 16;
   // Running sums (never reset: tables of pass k use passes < k).
-  KeyedStore<double> vox_acc_;      // voxel -> summed value over all regions
-  KeyedStore<RegionStats> stats_;   // per source region
+  KeyedStore<double> vox_acc_;     // voxel -> summed value over all regions
+  KeyedStore<RegionStats> stats_;  // per source region
   float default_fraction_ = 0.5f;
   bool learn_fraction_ = true;
   // Tables.
   std::vector<Table> tables_;
   std::unordered_map<int64_t, int> table_index_;
   std::vector<int32_t> dense_table_;  // region key -> table for coarse grids up to 64^3
-  std::vector<int64_t> target_;     // coarse target cells
-  std::vector<int> target_coarse_;  // their Coarse index
+  std::vector<int64_t> target_;       // coarse target cells
+  std::vector<int> target_coarse_;    // their Coarse index
   std::vector<float> target_cdf_;
   std::vector<Coarse> coarse_;
   std::vector<int64_t> vox_cell_;
-  std::vector<int> vox_coarse_;     // Coarse index of each voxel
+  std::vector<int> vox_coarse_;  // Coarse index of each voxel
   std::vector<Box> vox_box_;
   std::vector<float> vox_cdf_;
-  std::vector<int32_t> dense_slot_;              // voxel -> slot for grids up to 128^3
-  std::unordered_map<int64_t, int> sparse_slot_; // larger grids
+  std::vector<int32_t> dense_slot_;               // voxel -> slot for grids up to 128^3
+  std::unordered_map<int64_t, int> sparse_slot_;  // larger grids
 };
 
 }  // namespace vxpg

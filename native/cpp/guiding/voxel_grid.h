@@ -7,9 +7,9 @@
 namespace vxpg {
 
 struct VoxelGrid {
-  Vec3 origin{0};      // min corner
-  float cell = 1;      // cell side
-  int n = 64;          // cells per axis (32..256; flat index fits in 32 bits)
+  Vec3 origin{0};  // min corner
+  float cell = 1;  // cell side
+  int n = 64;      // cells per axis (32..256; flat index fits in 32 bits)
 
   void fit(const Vec3& bmin, const Vec3& bmax, int res) {
     n = res;
@@ -38,8 +38,14 @@ struct VoxelGrid {
 struct Box {
   Vec3 lo{kInf}, hi{-kInf};
   bool empty() const { return !(lo.x <= hi.x && lo.y <= hi.y && lo.z <= hi.z); }
-  void expand(const Vec3& p) { lo = vmin(lo, p); hi = vmax(hi, p); }
-  void merge(const Box& b) { lo = vmin(lo, b.lo); hi = vmax(hi, b.hi); }
+  void expand(const Vec3& p) {
+    lo = vmin(lo, p);
+    hi = vmax(hi, p);
+  }
+  void merge(const Box& b) {
+    lo = vmin(lo, b.lo);
+    hi = vmax(hi, b.hi);
+  }
   Vec3 extent() const { return hi - lo; }
 };
 
