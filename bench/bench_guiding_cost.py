@@ -19,23 +19,22 @@ import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
-sys.path.insert(0, os.path.join(ROOT, "tests"))
 sys.path.insert(0, os.path.join(ROOT, "bench"))
 
 import bpy  # noqa: E402
 
 import addon  # noqa: E402
-import helpers  # noqa: E402
 import vxpg_core  # noqa: E402
 from addon.export import export_depsgraph  # noqa: E402
 from addon.final_render import settings_dict  # noqa: E402
-from common import RESULTS, machine  # noqa: E402
+from common import RESULTS, machine  # noqa: E402  (puts tools/ on sys.path)
+from vxpg_testkit.scenes import open_sample  # noqa: E402
 
 SCENES = ["door_ajar", "interior", "studio", "cornell_box", "glossy_spheres"]
 
 
 def exported(name, width, bounces):
-    scene = helpers.open_sample(name)
+    scene = open_sample(name)
     p = scene.vxpg
     p.max_bounces = p.diffuse_bounces = p.glossy_bounces = bounces
     p.use_guiding = False

@@ -1,5 +1,7 @@
 """Shared benchmark plumbing: run the CLI in a subprocess (one process per render, so process CPU
-time is the render's own), machine description, markdown tables."""
+time is the render's own), machine description, markdown tables. What the benchmarks share with
+the tests (EXR reading, relMSE and FLIP, scene .blends) is tools/vxpg_testkit's, re-exported here
+so that a benchmark and a test measure the same way."""
 import json
 import os
 import platform
@@ -7,6 +9,14 @@ import subprocess
 import sys
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(ROOT, "tools"))
+
+from vxpg_testkit.exr import read_combined  # noqa: E402
+from vxpg_testkit.scenes import MILLION_TRIANGLES, make_blend  # noqa: E402
+from vxpg_testkit.stats import flip_ldr, rel_mse  # noqa: E402
+
+__all__ = ["ROOT", "PY", "CLI", "RESULTS", "run_cli", "machine", "bounce_sets", "write_report", "md_table",
+           "read_combined", "MILLION_TRIANGLES", "make_blend", "flip_ldr", "rel_mse"]
 PY = sys.executable
 CLI = os.path.join(ROOT, "tools", "vxpg_render.py")
 RESULTS = os.path.join(ROOT, "bench", "results")
@@ -63,53 +73,3 @@ def md_table(header, rows):
     for r in rows:
         out.append("| " + " | ".join(str(x) for x in r) + " |")
     return "\n".join(out)
-
-
-def read_combined(path):
-    """Combined RGB of a multilayer EXR written by Blender, (H, W, 3) float32, top row first."""
-    import OpenEXR
-    import numpy as np
-    with OpenEXR.File(path, separate_channels=True) as f:
-        ch = {n: c for p in f.parts for n, c in p.channels.items()}
-    return np.stack([np.asarray(ch[f"ViewLayer.Combined.{c}"].pixels) for c in "RGB"], axis=-1).astype(np.float32)
-
-
-def rel_mse(img, ref, eps=0.01, trim=0.0):
-    import numpy as np
-    err = ((img - ref) ** 2 / (ref ** 2 + eps)).mean(axis=-1).ravel()
-    if trim > 0:
-        k = int(len(err) * (1 - trim))
-        err = np.partition(err, k)[:k]
-    return float(err.mean())
-
-
-def flip_ldr(img, ref):
-    """Mean LDR FLIP after the protocol's tone map sRGB(clip(0.18 / mean(ref) * x))."""
-    import numpy as np
-    import flip_evaluator
-    s = 0.18 / max(float(ref.mean()), 1e-8)
-
-    def tm(x):
-        x = np.clip(x * s, 0, 1)
-        return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1 / 2.4) - 0.055).astype(np.float32)
-    return float(flip_evaluator.evaluate(tm(ref), tm(img), "LDR")[1])
-
-
-# A ~1M-triangle object: Suzanne with Subdivision level 5 in front of the camera, one area light.
-MILLION_TRIANGLES = """
-bpy.ops.mesh.primitive_monkey_add(size=2.0, location=(0, 0, 0))
-ob = bpy.context.active_object
-mod = ob.modifiers.new('Subsurf', 'SUBSURF'); mod.levels = mod.render_levels = 5
-m.light('Light', 'AREA', (0, -2, 3), energy=200.0, size=2.0)
-m.camera((0, -5, 0), (0, 0, 0), lens=50)
-"""
-
-
-def make_blend(path, body):
-    """Save a .blend built by `body` (Python run in a fresh bpy process with `bpy`, the add-on
-    registered, `m` = tools/make_sample_blends.py and `scene` = its reset() scene)."""
-    import subprocess
-    code = (f"import bpy, sys\nsys.path.insert(0, {os.path.join(ROOT, 'tools')!r}); sys.path.insert(0, {ROOT!r})\n"
-            "import addon; addon.register()\nimport make_sample_blends as m\nscene = m.reset()\n" + body +
-            f"\nscene.render.engine = 'VXPG'\nbpy.ops.wm.save_as_mainfile(filepath={path!r})\n")
-    subprocess.run([PY, "-c", code], check=True, capture_output=True)

@@ -97,7 +97,7 @@ def test_zip_has_no_development_files(extension_zip):
 
 INSTALL_SCRIPT = textwrap.dedent(r'''
     import importlib.machinery, json, os, sys, traceback
-    zip_path, user_dir, out_path = sys.argv[1:4]
+    zip_path, user_dir, out_path, tools_dir = sys.argv[1:5]
     assert os.environ["BLENDER_USER_RESOURCES"] == user_dir
     # Hide the development copy of vxpg_core (pip-installed next to bpy in this venv): the add-on
     # must load the wheel the extension installed.
@@ -167,10 +167,10 @@ INSTALL_SCRIPT = textwrap.dedent(r'''
         fr = [m for n, m in sys.modules.items() if n.endswith(".addon.final_render")]
         res["final_render_modules"] = sorted(m.__name__ for m in fr)
         res["stats"] = [{k: s[k] for k in ("spp", "resolution", "cancelled")} for m in fr for s in m.LAST_STATS]
-        import numpy as np, OpenEXR
-        with OpenEXR.File(out_path, separate_channels=True) as f:
-            ch = {n: np.asarray(c.pixels) for p in f.parts for n, c in p.channels.items()}
-        rgb = np.stack([ch["ViewLayer.Combined." + c] for c in "RGB"])
+        import numpy as np
+        sys.path.append(tools_dir)  # the tests' EXR reader (numpy and OpenEXR only, no vxpg_core)
+        from vxpg_testkit.exr import read_combined
+        rgb = read_combined(out_path)
         res["mean"] = float(rgb.mean())
         res["finite"] = bool(np.isfinite(rgb).all())
         # Disabling must unregister cleanly (and lets Blender 4.5 exit, see conftest notes).
@@ -193,8 +193,9 @@ def test_install_zip_in_fresh_blender(extension_zip, tmp_path):
     env["BLENDER_USER_RESOURCES"] = str(user)
     out = tmp_path / "render.exr"
     try:
-        r = subprocess.run([sys.executable, str(script), extension_zip, str(user), str(out)], capture_output=True,
-                           text=True, timeout=180, cwd=str(tmp_path), env=env)
+        args = [extension_zip, str(user), str(out), os.path.join(ROOT, "tools")]
+        r = subprocess.run([sys.executable, str(script), *args], capture_output=True, text=True, timeout=180,
+                           cwd=str(tmp_path), env=env)
     except subprocess.TimeoutExpired as e:
         so = e.stdout.decode(errors="replace") if isinstance(e.stdout, bytes) else (e.stdout or "")
         pytest.fail(f"install/render subprocess did not finish in 180 s; stdout tail: {so[-1500:]!r}")

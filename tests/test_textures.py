@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from addon import final_render
-from helpers import block_means, msb, render_combined, two_sample_block_test
+from helpers import (byte_image, bumped, compare, engine_renders, leaf_cards, lit_room, msb, normal_mapped,
+                     render_combined, scaled_coordinate, textured_principled)
 
 
 def sock(node, identifier, outputs=False):
@@ -48,16 +49,6 @@ def emission_material(name):
     em = nt.nodes.new("ShaderNodeEmission")
     nt.links.new(em.outputs[0], out.inputs["Surface"])
     return m, nt, em
-
-
-def byte_image(name, texels, colorspace='sRGB'):
-    """texels: (h, w, 4) uint8, row 0 = bottom. Packed so the .blend carries it."""
-    h, w = texels.shape[:2]
-    img = bpy.data.images.new(name, w, h, alpha=True)
-    img.colorspace_settings.name = colorspace
-    img.pixels.foreach_set((texels.astype(np.float32) / 255.0).ravel())
-    img.pack()
-    return img
 
 
 def texel_centres(img, tw, th):
@@ -146,13 +137,7 @@ def test_utility_node_chain_exact(empty_scene):
     scene = empty_scene
     ob = flat_view(scene, size=32)
     m, nt, em = emission_material("Chain")
-    coord = nt.nodes.new("ShaderNodeTexCoord")
-    sep = nt.nodes.new("ShaderNodeSeparateXYZ")
-    nt.links.new(coord.outputs["UV"], sep.inputs[0])
-    mul = nt.nodes.new("ShaderNodeMath")
-    mul.operation = 'MULTIPLY'
-    mul.inputs[1].default_value = 0.5
-    nt.links.new(sep.outputs["X"], mul.inputs[0])
+    sep, mul = scaled_coordinate(nt, "UV", "X", 0.5)
     ramp = nt.nodes.new("ShaderNodeValToRGB")  # black -> white
     nt.links.new(sep.outputs["Y"], ramp.inputs["Fac"])
     comb = nt.nodes.new("ShaderNodeCombineXYZ")
@@ -181,132 +166,27 @@ def test_utility_node_chain_exact(empty_scene):
 
 
 # --- against Cycles -----------------------------------------------------------------------------
-
-def lit_room(scene, size=48):
-    scene.render.resolution_x = scene.render.resolution_y = size
-    scene.render.resolution_percentage = 100
-    scene.view_settings.view_transform = 'Standard'
-    p = scene.vxpg
-    p.max_bounces = p.diffuse_bounces = p.glossy_bounces = p.transmission_bounces = 3
-    msb.camera((0, -4.5, 1.6), (0, 0, 0.8), lens=35)
-    msb.light("Area", 'AREA', (0.5, -1.0, 3.0), energy=300.0, size=1.5)
-    return scene
-
-
-def checker_image(name="chk", n=8, colorspace='sRGB'):
-    a = np.zeros((n, n, 4), np.uint8)
-    ys, xs = np.mgrid[0:n, 0:n]
-    on = (xs + ys) % 2 == 0
-    a[on] = [230, 180, 40, 255]
-    a[~on] = [30, 60, 200, 255]
-    return byte_image(name, a, colorspace)
-
+# The scene factories are vxpg_testkit.agreement's: bench/bench_fidelity.py reports the same scenes.
 
 def cycles_agreement(build, seeds=4, spp=16, tol=0.02, block_tol=0.015):
     """Image means within tol of Cycles', and no 8x8 block different beyond both the noise (the
     block test) and block_tol: two renderers' approximations differ by a fraction of a per cent
     (the normal-map floor is 0.7-0.9 % below Cycles in its near-left blocks), which Sobol-
     stratified renders resolve at 4 seeds; the margin keeps that from depending on the noise."""
-    imgs = {"VXPG": [], "CYCLES": []}
-    for engine in imgs:
-        for s in range(seeds):
-            bpy.ops.wm.read_homefile(use_empty=True)
-            scene = bpy.context.scene
-            build(scene)
-            imgs[engine].append(render_combined(scene, engine, samples=spp, seed=s + 1))
-    v = np.mean([x.reshape(-1, 3).mean(0) for x in imgs["VXPG"]], axis=0)
-    c = np.mean([x.reshape(-1, 3).mean(0) for x in imgs["CYCLES"]], axis=0)
+    v, c, t, crit, rel = compare(engine_renders(build, seeds, spp))
     assert np.all(np.abs(v / c - 1) < tol), f"VXPG mean {v} vs Cycles {c}"
-    t, crit, m = two_sample_block_test(imgs["VXPG"], imgs["CYCLES"], b=8, alpha=0.01)
-    bv = np.mean([block_means(x, 8) for x in imgs["VXPG"]], axis=0)
-    bc = np.mean([block_means(x, 8) for x in imgs["CYCLES"]], axis=0)
-    rel = np.abs(bv - bc) / np.maximum(bc, 1e-3 * max(float(bc.mean()), 1e-12))
     bad = (t > crit) & (rel > block_tol)
     assert bad.sum() == 0, (f"{bad.sum()} of {t.size} blocks differ beyond noise and {block_tol:.1%}: worst t "
                             f"{t[bad].max():.1f} > {crit.min():.1f}, rel {rel[bad].max():.3f}")
     return v, c
 
 
-def textured_principled(scene):
-    lit_room(scene)
-    floor_m = msb.material("Floor", "principled", Roughness=0.6)
-    nt = floor_m.node_tree
-    bsdf = nt.nodes["Principled BSDF"]
-    tex = nt.nodes.new("ShaderNodeTexImage")
-    tex.image = checker_image()
-    tex.interpolation = 'Closest'
-    nt.links.new(tex.outputs["Color"], bsdf.inputs["Base Color"])
-    # roughness from the texture's red channel through Math, metallic from a Map Range of it
-    sep = nt.nodes.new("ShaderNodeSeparateColor")
-    nt.links.new(tex.outputs["Color"], sep.inputs[0])
-    mr = nt.nodes.new("ShaderNodeMapRange")
-    mr.inputs["To Min"].default_value = 0.2
-    mr.inputs["To Max"].default_value = 0.9
-    nt.links.new(sep.outputs["Red"], mr.inputs["Value"])
-    nt.links.new(mr.outputs[0], bsdf.inputs["Roughness"])
-    fl = msb.quad("Floor", (-2, -2, 0), (2, -2, 0), (2, 2, 0), (-2, 2, 0), floor_m)
-    msb.add_uvs(fl)
-    wall = msb.material("Wall", "diffuse", color=(0.7, 0.7, 0.7))
-    wn = wall.node_tree
-    grad = wn.nodes.new("ShaderNodeTexGradient")
-    hsv = wn.nodes.new("ShaderNodeHueSaturation")
-    hsv.inputs["Hue"].default_value = 0.3
-    ramp = wn.nodes.new("ShaderNodeValToRGB")
-    ramp.color_ramp.elements[0].color = (0.9, 0.2, 0.1, 1)
-    ramp.color_ramp.elements[1].color = (0.1, 0.8, 0.3, 1)
-    wn.links.new(grad.outputs["Fac"], ramp.inputs["Fac"])
-    wn.links.new(ramp.outputs["Color"], hsv.inputs["Color"])
-    wn.links.new(hsv.outputs["Color"], wn.nodes["Diffuse BSDF"].inputs["Color"])
-    msb.quad("Back", (-2, 2, 0), (2, 2, 0), (2, 2, 3), (-2, 2, 3), wall)
-
-
 def test_textured_principled_and_node_chains_match_cycles():
     cycles_agreement(textured_principled)
 
 
-def normal_mapped(scene):
-    lit_room(scene)
-    m = msb.material("Bumpy", "principled", color=(0.6, 0.6, 0.6), Roughness=0.4)
-    nt = m.node_tree
-    n = 8
-    a = np.zeros((n, n, 4), np.uint8)
-    ys, xs = np.mgrid[0:n, 0:n]
-    # stripes of tilted normals (tangent space, +-0.5 in x)
-    tilt = np.where(xs % 2 == 0, 0.5, -0.5)
-    nz = np.sqrt(1 - tilt ** 2)
-    a[..., 0] = np.rint((tilt * 0.5 + 0.5) * 255)
-    a[..., 1] = 128
-    a[..., 2] = np.rint((nz * 0.5 + 0.5) * 255)
-    a[..., 3] = 255
-    img = byte_image("nrm", a, 'Non-Color')
-    tex = nt.nodes.new("ShaderNodeTexImage")
-    tex.image = img
-    tex.interpolation = 'Closest'
-    nm = nt.nodes.new("ShaderNodeNormalMap")
-    nt.links.new(tex.outputs["Color"], nm.inputs["Color"])
-    nt.links.new(nm.outputs["Normal"], nt.nodes["Principled BSDF"].inputs["Normal"])
-    fl = msb.quad("Floor", (-2, -2, 0), (2, -2, 0), (2, 2, 0), (-2, 2, 0), m)
-    msb.add_uvs(fl)
-
-
 def test_normal_map_matches_cycles():
     cycles_agreement(normal_mapped)
-
-
-def leaf_cards(scene):
-    lit_room(scene)
-    scene.vxpg.max_bounces = 2
-    msb.quad("Floor", (-2, -2, 0), (2, -2, 0), (2, 2, 0), (-2, 2, 0), msb.material("F", color=(0.8, 0.8, 0.8)))
-    leaf = msb.material("Leaf", "principled", color=(0.2, 0.7, 0.1), Roughness=0.5)
-    nt = leaf.node_tree
-    tex = nt.nodes.new("ShaderNodeTexChecker")
-    tex.inputs["Scale"].default_value = 3.0
-    tex.inputs["Color1"].default_value = (1, 1, 1, 1)
-    tex.inputs["Color2"].default_value = (0, 0, 0, 1)
-    nt.links.new(tex.outputs["Fac"], nt.nodes["Principled BSDF"].inputs["Alpha"])
-    # a card between the light and the floor (transparent shadows) and one facing the camera
-    msb.quad("Card", (-0.8, -1.2, 1.5), (0.8, -1.2, 1.5), (0.8, 0.4, 1.5), (-0.8, 0.4, 1.5), leaf)
-    msb.quad("Card2", (-1.5, -0.5, 0.2), (0.0, -0.5, 0.2), (0.0, -0.5, 1.2), (-1.5, -0.5, 1.2), leaf)
 
 
 def test_alpha_transparency_and_shadows_match_cycles():
@@ -394,27 +274,6 @@ def test_missing_image_renders_magenta_with_a_warning(empty_scene):
     warnings = final_render.LAST_STATS[-1]["warnings"]
     assert any("'gone'" in w and "magenta" in w for w in warnings), warnings
     np.testing.assert_allclose(img[8, 8], [1.0, 0.0, 1.0], atol=1e-5)
-
-
-def bumped(scene):
-    lit_room(scene)
-    m = msb.material("Bumped", "diffuse", color=(0.7, 0.7, 0.7))
-    nt = m.node_tree
-    coord = nt.nodes.new("ShaderNodeTexCoord")
-    sep = nt.nodes.new("ShaderNodeSeparateXYZ")
-    nt.links.new(coord.outputs["Object"], sep.inputs[0])
-    scale = nt.nodes.new("ShaderNodeMath")
-    scale.operation = 'MULTIPLY'
-    scale.inputs[1].default_value = 6.0
-    nt.links.new(sep.outputs["X"], scale.inputs[0])
-    sine = nt.nodes.new("ShaderNodeMath")
-    sine.operation = 'SINE'
-    nt.links.new(scale.outputs[0], sine.inputs[0])
-    bump = nt.nodes.new("ShaderNodeBump")
-    bump.inputs["Distance"].default_value = 0.1
-    nt.links.new(sine.outputs[0], bump.inputs["Height"])
-    nt.links.new(bump.outputs["Normal"], nt.nodes["Diffuse BSDF"].inputs["Normal"])
-    msb.quad("Floor", (-2, -2, 0), (2, -2, 0), (2, 2, 0), (-2, 2, 0), m)
 
 
 def test_bump_matches_cycles():
@@ -612,44 +471,3 @@ def test_image_alpha_order_matches_cycles(empty_scene, alpha_mode, alpha_linked,
     spp = 256 if (alpha_mode == 'PREMUL' and alpha_linked) else 64
     v, c = render_both(lambda scene: emissive_image_quad(scene, image, interpolation, alpha_linked), spp)
     assert_blocks_match_cycles(v, c, atol=0.006)
-
-
-def checker_floor_hdri(scene, interpolation='Linear', as_emission=False):
-    """The defect report's scene: a 64x64 8-bit sRGB checker on a floor lit by an HDRI (a sky with
-    a bright sun patch), camera looking down at it (bench/bench_fidelity.py)."""
-    import test_world
-    scene.render.resolution_x = scene.render.resolution_y = 48
-    scene.render.resolution_percentage = 100
-    scene.view_settings.view_transform = 'Standard'
-    p = scene.vxpg
-    p.max_bounces = p.diffuse_bounces = p.glossy_bounces = 3
-    sky = np.zeros((32, 64, 4), np.float32) + np.array([0.4, 0.5, 0.8, 1.0], np.float32)
-    sky[24:27, 20:24, :3] = 60.0  # a sun patch high in the sky (rows bottom-up)
-    if scene.world is None:
-        scene.world = bpy.data.worlds.new("World")
-    scene.world.use_nodes = True
-    test_world.hdri_world(scene, sky)
-    msb.camera((0, -3.0, 2.2), (0, 0, 0), lens=35)
-    a = np.zeros((64, 64, 4), np.uint8)
-    ys, xs = np.mgrid[0:64, 0:64]
-    on = (xs + ys) % 2 == 0
-    a[on], a[~on] = [235, 235, 235, 255], [20, 20, 20, 255]
-    m = msb.material("Checker", "diffuse")
-    nt = m.node_tree
-    tex = nt.nodes.new("ShaderNodeTexImage")
-    tex.image = byte_image("checker64", a)
-    tex.interpolation = interpolation
-    if as_emission:
-        nt.nodes.clear()
-        out = nt.nodes.new("ShaderNodeOutputMaterial")
-        em = nt.nodes.new("ShaderNodeEmission")
-        tex = nt.nodes.new("ShaderNodeTexImage")
-        tex.image = bpy.data.images["checker64"]
-        tex.interpolation = interpolation
-        nt.links.new(em.outputs[0], out.inputs["Surface"])
-        nt.links.new(tex.outputs["Color"], em.inputs["Color"])
-    else:
-        nt.links.new(tex.outputs["Color"], nt.nodes["Diffuse BSDF"].inputs["Color"])
-    ob = msb.quad("Floor", (-2, -2, 0), (2, -2, 0), (2, 2, 0), (-2, 2, 0), m)
-    msb.add_uvs(ob)
-    return scene

@@ -29,7 +29,7 @@ import pytest
 from scipy import stats
 
 import vxpg_core
-from helpers import msb, render_combined, two_sample_block_test
+from helpers import hdri_world, msb, packed_image, render_combined, two_sample_block_test, write_exr
 from vxpg_core import _core as vx
 from addon.export import ExportReport, export_depsgraph
 from addon.export import images as images_mod
@@ -280,42 +280,6 @@ def test_dynamic_scene_switches_world():
 # --------------------------------------------------------------------------------------------
 # 3. Blender worlds: convention, rotation, camera rays
 # --------------------------------------------------------------------------------------------
-
-def packed_image(px, byte=False, name="hdri"):
-    h, w = px.shape[:2]
-    img = bpy.data.images.new(name, w, h, float_buffer=not byte, alpha=True)
-    img.pixels.foreach_set(np.ascontiguousarray(px, np.float32).ravel())
-    img.pack()
-    return img
-
-
-def write_exr(path, px):
-    """RGBA float32 EXR of pixels (h, w, 4) given bottom-up (the file is top-down)."""
-    import OpenEXR
-    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
-    with OpenEXR.File(header, {"RGBA": np.ascontiguousarray(px[::-1], np.float32)}) as f:
-        f.write(path)
-
-
-def hdri_world(scene, px=None, interp="Linear", rotation=None, strength=1.0, byte=False, image=None):
-    """World: Background(Color <- Environment Texture(image, default a packed one of px)
-    [<- Mapping <- Generated])."""
-    img = image if image is not None else packed_image(px, byte)
-    nt = scene.world.node_tree
-    bg = nt.nodes["Background"]
-    env = nt.nodes.new("ShaderNodeTexEnvironment")
-    env.image = img
-    env.interpolation = interp
-    nt.links.new(env.outputs["Color"], bg.inputs["Color"])
-    bg.inputs["Strength"].default_value = strength
-    if rotation is not None:
-        mp = nt.nodes.new("ShaderNodeMapping")
-        tc = nt.nodes.new("ShaderNodeTexCoord")
-        nt.links.new(tc.outputs["Generated"], mp.inputs["Vector"])
-        nt.links.new(mp.outputs["Vector"], env.inputs["Vector"])
-        mp.inputs["Rotation"].default_value = rotation
-    return env
-
 
 def exported_world(scene):
     """The scene's world exported into a bare native scene (no geometry)."""
