@@ -4,11 +4,11 @@ from . import engine, properties, ui
 _modules = (properties, engine, ui)
 
 
-def register():
+def register() -> None:
     for m in _modules:
         m.register()
 
 
-def unregister():
+def unregister() -> None:
     for m in reversed(_modules):
         m.unregister()

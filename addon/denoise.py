@@ -14,13 +14,21 @@ prefiltering follow Cycles' settings of the same names:
 - FAST: OIDN denoises colour and noisy auxiliaries together;
 - ACCURATE: albedo and normal are first denoised on their own, then used as clean auxiliaries.
 """
+from __future__ import annotations
+
 import ctypes
 import ctypes.util
 import os
 import sys
 import threading
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from collections.abc import Mapping
+
+    import numpy.typing as npt
 
 _FORMAT_FLOAT3 = 3
 _DEVICE_CPU = 1
@@ -32,7 +40,7 @@ class DenoiseError(RuntimeError):
     """Denoising could not run; the message says why, for Blender's report."""
 
 
-def _library_names():
+def _library_names() -> list[str]:
     if sys.platform == "win32":
         return ["OpenImageDenoise.dll"]
     if sys.platform == "darwin":
@@ -40,7 +48,7 @@ def _library_names():
     return ["libOpenImageDenoise.so.2", "libOpenImageDenoise.so"]
 
 
-def _blender_lib_dirs():
+def _blender_lib_dirs() -> list[str]:
     """Blender's own library folders: <install>/lib beside the version folder (official builds
     and the bpy wheel) and the binary's folder."""
     dirs = []
@@ -57,7 +65,7 @@ def _blender_lib_dirs():
     return dirs
 
 
-def candidate_paths():
+def candidate_paths() -> list[str]:
     """Where the library is looked for, in order; VXPG_OIDN_LIBRARY, when set, is the only one."""
     explicit = os.environ.get(ENV_LIBRARY)
     if explicit:
@@ -70,7 +78,7 @@ def candidate_paths():
     return paths
 
 
-def _declare(lib):
+def _declare(lib: ctypes.CDLL) -> ctypes.CDLL:
     c_void_p, c_char_p, c_size_t = ctypes.c_void_p, ctypes.c_char_p, ctypes.c_size_t
     sigs = {
         "oidnNewDevice": (c_void_p, [ctypes.c_int]),
@@ -97,12 +105,12 @@ class _Oidn:
     """One loaded library and one CPU device per thread count; calls are serialised (one denoise
     at a time uses every core anyway)."""
 
-    def __init__(self, lib, path):
+    def __init__(self, lib: ctypes.CDLL, path: str) -> None:
         self.lib, self.path = lib, path
-        self._devices = {}
+        self._devices: dict[int, int] = {}  # thread count -> OIDNDevice handle
         self.lock = threading.Lock()
 
-    def device(self, threads):
+    def device(self, threads: int) -> int:
         dev = self._devices.get(threads)
         if dev is None:
             dev = self.lib.oidnNewDevice(_DEVICE_CPU)
@@ -115,7 +123,7 @@ class _Oidn:
             self._devices[threads] = dev
         return dev
 
-    def check(self, dev):
+    def check(self, dev: int) -> None:
         msg = ctypes.c_char_p()
         code = self.lib.oidnGetDeviceError(dev, ctypes.byref(msg))
         if code != 0:
@@ -123,11 +131,11 @@ class _Oidn:
             raise DenoiseError(f"Open Image Denoise failed: {text}")
 
 
-_loaded = None
+_loaded: _Oidn | None = None
 _load_lock = threading.Lock()
 
 
-def load():
+def load() -> _Oidn:
     """The OIDN library (loaded once per process); DenoiseError names where it was looked for."""
     global _loaded
     with _load_lock:
@@ -144,14 +152,15 @@ def load():
                            "; ".join(tried))
 
 
-def _f3(a, h, w):
+def _f3(a: npt.ArrayLike, h: int, w: int) -> np.ndarray:
     a = np.ascontiguousarray(np.asarray(a, dtype=np.float32)[..., :3])
     if a.shape != (h, w, 3):
         raise DenoiseError(f"denoise input has shape {a.shape}, expected {(h, w, 3)}")
     return a
 
 
-def _run_filter(oidn, dev, images, output, h, w, flags, quality):
+def _run_filter(oidn: _Oidn, dev: int, images: dict[str, np.ndarray], output: np.ndarray, h: int, w: int,
+                flags: dict[str, bool], quality: str) -> None:
     lib = oidn.lib
     filt = lib.oidnNewFilter(dev, b"RT")
     if not filt:
@@ -172,7 +181,8 @@ def _run_filter(oidn, dev, images, output, h, w, flags, quality):
         lib.oidnReleaseFilter(filt)
 
 
-def denoise(color, albedo=None, normal=None, prefilter='ACCURATE', quality='HIGH', threads=0):
+def denoise(color: npt.ArrayLike, albedo: npt.ArrayLike | None = None, normal: npt.ArrayLike | None = None,
+            prefilter: str = 'ACCURATE', quality: str = 'HIGH', threads: int = 0) -> np.ndarray:
     """Denoise an (h, w, 3|4) float image; returns a new float32 array of the same shape (alpha,
     if any, copied unchanged). `albedo`/`normal` (h, w, 3) are optional guides (normal needs
     albedo, as in OIDN). Raises DenoiseError; never returns a partly written image."""
@@ -207,7 +217,8 @@ def denoise(color, albedo=None, normal=None, prefilter='ACCURATE', quality='HIGH
     return out
 
 
-def denoise_passes(native_passes, input_passes, prefilter, quality='HIGH', threads=0):
+def denoise_passes(native_passes: Mapping[str, np.ndarray | None], input_passes: str, prefilter: str,
+                   quality: str = 'HIGH', threads: int = 0) -> np.ndarray:
     """Denoised Combined (h, w, 4) from a native pass dict, with the guides `input_passes`
     ('RGB' | 'RGB_ALBEDO' | 'RGB_ALBEDO_NORMAL', Cycles' names) from its denoising data."""
     albedo = native_passes["Denoising Albedo"] if input_passes != 'RGB' else None

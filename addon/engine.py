@@ -1,6 +1,9 @@
 """The RenderEngine: thin, delegates to sessions. Blender creates short-lived instances just to
 collect passes, so __init__ does no work."""
+from __future__ import annotations
+
 import traceback
+from typing import TYPE_CHECKING
 
 import bpy
 
@@ -8,6 +11,9 @@ from . import passes, viewport_redraw
 from .final_render import FinalRender
 from .viewport import ViewportSession
 from .viewport_draw import ViewportDraw
+
+if TYPE_CHECKING:
+    from .persistent import PersistentScene
 
 
 class VXPGRenderEngine(bpy.types.RenderEngine):
@@ -17,22 +23,23 @@ class VXPGRenderEngine(bpy.types.RenderEngine):
     bl_use_shading_nodes_custom = False  # we translate Cycles/EEVEE shader nodes
     bl_use_eevee_viewport = True         # Material Preview shading uses EEVEE
 
-    def __init__(self, *args, **kwargs):  # this signature is required by Blender 5.x
+    def __init__(self, *args: object, **kwargs: object) -> None:  # this signature is required by Blender 5.x
         super().__init__(*args, **kwargs)
-        self._viewport = None  # created at the first view_update (Rendered shading only)
-        self._draw = None
-        self._viewport_error = None
-        self.persistent = None  # final renders with Persistent Data: the kept scene (persistent.py)
+        self._viewport: ViewportSession | None = None  # created at the first view_update (Rendered shading only)
+        self._draw: ViewportDraw | None = None
+        self._viewport_error: str | None = None
+        # final renders with Persistent Data: the kept scene (persistent.py)
+        self.persistent: PersistentScene | None = None
 
-    def __del__(self):
+    def __del__(self) -> None:
         vp = getattr(self, "_viewport", None)
         if vp is not None:
             vp.free()  # joins the native render thread before the scene goes away
 
-    def update(self, data, depsgraph):
+    def update(self, data: bpy.types.BlendData, depsgraph: bpy.types.Depsgraph) -> None:
         pass  # export happens in render(), per view layer
 
-    def render(self, depsgraph):
+    def render(self, depsgraph: bpy.types.Depsgraph) -> None:
         try:
             FinalRender(self, depsgraph).run()
         except Exception as e:  # Blender swallows exceptions from render(): report them instead
@@ -42,7 +49,7 @@ class VXPGRenderEngine(bpy.types.RenderEngine):
             self.error_set(msg)
 
     # -- viewport: thin shims around ViewportSession (sync, thread) and ViewportDraw (gpu) ------
-    def view_update(self, context, depsgraph):
+    def view_update(self, context: bpy.types.Context, depsgraph: bpy.types.Depsgraph) -> None:
         try:
             if self._viewport is None:
                 self._viewport = ViewportSession(depsgraph.scene.vxpg.threads)
@@ -56,7 +63,7 @@ class VXPGRenderEngine(bpy.types.RenderEngine):
             self._viewport_error = f"VXPG: {e}"
             self.report({'ERROR'}, self._viewport_error)
 
-    def view_draw(self, context, depsgraph):
+    def view_draw(self, context: bpy.types.Context, depsgraph: bpy.types.Depsgraph) -> None:
         vp = self._viewport
         if vp is None:
             return
@@ -75,14 +82,15 @@ class VXPGRenderEngine(bpy.types.RenderEngine):
             traceback.print_exc()
             self.update_stats("", f"VXPG: {e}")
 
-    def update_render_passes(self, scene=None, renderlayer=None):
+    def update_render_passes(self, scene: bpy.types.Scene | None = None,
+                             renderlayer: bpy.types.ViewLayer | None = None) -> None:
         passes.register_passes(self, scene, renderlayer)
 
 
-def register():
+def register() -> None:
     bpy.utils.register_class(VXPGRenderEngine)
 
 
-def unregister():
+def unregister() -> None:
     viewport_redraw.unregister()
     bpy.utils.unregister_class(VXPGRenderEngine)

@@ -1,7 +1,10 @@
 """Final (F12 / batch) render session: export, progressive sample passes, passes to Blender."""
+from __future__ import annotations
+
 import os
 import threading
 import time
+from typing import TYPE_CHECKING, Any
 
 from . import denoise, passes
 from .memory import available_memory
@@ -9,10 +12,19 @@ from .export import export_depsgraph
 from .native import core
 from .persistent import PersistentScene
 
+if TYPE_CHECKING:
+    import bpy
+    import numpy as np
+    import vxpg_core
+
+    from .engine import VXPGRenderEngine
+    from .export import ExportResult
+    from .properties import VXPGRenderSettings
+
 _cancel = threading.Event()
 
 
-def request_cancel():
+def request_cancel() -> None:
     """Ask the running final render to stop (like Esc); safe from any thread."""
     _cancel.set()
 
@@ -24,38 +36,38 @@ class CancelWatch:
 
     POLL = 0.05
 
-    def __init__(self, engine):
+    def __init__(self, engine: bpy.types.RenderEngine) -> None:
         self.engine = engine
         self.flag = core().CancelFlag()
         self._done = threading.Event()
         self._thread = threading.Thread(target=self._watch, name="vxpg-cancel-watch", daemon=True)
 
-    def _watch(self):
+    def _watch(self) -> None:
         while not self._done.wait(self.POLL):
             if _cancel.is_set() or self.engine.test_break():
                 self.flag.set()
                 return
 
-    def __enter__(self):
+    def __enter__(self) -> vxpg_core.CancelFlag:
         self._thread.start()
         return self.flag
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> None:
         self._done.set()
         self._thread.join()
 
 
 # Last render's numbers, read by the CLI and the tests (one entry per view layer rendered).
-LAST_STATS = []
+LAST_STATS: list[dict[str, Any]] = []
 
 FILTERS = {'BOX': 0, 'BLACKMAN_HARRIS': 1}
-def resolution(scene):
+def resolution(scene: bpy.types.Scene) -> tuple[int, int]:
     r = scene.render
     return (int(r.resolution_x * r.resolution_percentage / 100),
             int(r.resolution_y * r.resolution_percentage / 100))
 
 
-def border_window(scene, width, height):
+def border_window(scene: bpy.types.Scene, width: int, height: int) -> tuple[int, int, int, int] | None:
     """The render region (Ctrl-B) in pixels from the bottom left, (x, y, w, h), or None for the
     whole frame. Computed as Blender's pipeline does (border * size in float32, truncated), so
     the result is exactly the rectangle Blender expects from the engine."""
@@ -73,7 +85,7 @@ def border_window(scene, width, height):
     return x0, y0, x1 - x0, y1 - y0
 
 
-def check_resolution(width, height, props):
+def check_resolution(width: int, height: int, props: VXPGRenderSettings) -> None:
     if width <= 0 or height <= 0:
         raise RuntimeError(f"Invalid resolution {width}x{height}: both sides must be at least 1 pixel")
 
@@ -86,7 +98,8 @@ _PASS_COPY_FLOATS, _GUIDE_PASS_COPY_FLOATS = 19, 9
 _DENOISE_BYTES_PER_PIXEL = {'ACCURATE': 820, 'FAST': 540, 'NONE': 680}
 
 
-def memory_estimate(width, height, scene, props, view_layer, scn=None):
+def memory_estimate(width: int, height: int, scene: bpy.types.Scene, props: VXPGRenderSettings,
+                    view_layer: bpy.types.ViewLayer, scn: vxpg_core.Scene | None = None) -> int:
     """Bytes a final render of width x height needs: the native film, adaptive sampling and
     guide (Renderer.bytes_per_pixel, from the core's own structures), the binding's averaged pass
     copies, Blender's render result (the engine's layer, the result it is merged into, a byte
@@ -99,7 +112,8 @@ def memory_estimate(width, height, scene, props, view_layer, scn=None):
     return width * height * (native + copies + result + denoise) + (scn.memory_bytes if scn is not None else 0)
 
 
-def check_memory(width, height, scene, props, view_layer, scn=None):
+def check_memory(width: int, height: int, scene: bpy.types.Scene, props: VXPGRenderSettings,
+                 view_layer: bpy.types.ViewLayer, scn: vxpg_core.Scene | None = None) -> int:
     """Refuse (RuntimeError) a render whose memory estimate exceeds Max Film Memory, or whose part
     still to allocate (all but the exported scene, which is in memory already) exceeds 80 % of
     what the process may still take; returns the estimate."""
@@ -115,7 +129,7 @@ def check_memory(width, height, scene, props, view_layer, scn=None):
     return need
 
 
-def settings_dict(scene, props):
+def settings_dict(scene: bpy.types.Scene, props: VXPGRenderSettings) -> dict[str, Any]:
     seed = props.seed + (scene.frame_current if props.use_animated_seed else 0)
     return {"max_bounces": props.max_bounces, "diffuse_bounces": props.diffuse_bounces,
             "glossy_bounces": props.glossy_bounces, "transmission_bounces": props.transmission_bounces,
@@ -137,14 +151,14 @@ def settings_dict(scene, props):
             "adaptive_threshold": float(props.adaptive_threshold), "adaptive_min_samples": props.adaptive_min_samples}
 
 
-def adaptive_summary(sample_count, renderer):
+def adaptive_summary(sample_count: np.ndarray, renderer: vxpg_core.Renderer) -> dict[str, Any]:
     """Samples per pixel of an adaptive render: mean, min, max, and the minimum it started from."""
     c = sample_count.reshape(-1)
     return {"mean": float(c.mean()), "min": int(c.min()), "max": int(c.max()),
             "min_samples": renderer.adaptive_min_samples, "converged": bool(renderer.converged)}
 
 
-def guide_summary(g):
+def guide_summary(g: dict[str, Any]) -> str:
     """' | guiding kept: guided 21 %, accepted 90 %' for the status line; the adaptive trial's
     outcome first ('guiding off: no gain' when it chose unguided passes)."""
     decision = g.get("adaptive_decision", "OFF")
@@ -165,16 +179,16 @@ class FinalRender:
 
     UPDATE_INTERVAL = 1.0  # seconds between intermediate result uploads
 
-    def __init__(self, engine, depsgraph):
+    def __init__(self, engine: VXPGRenderEngine, depsgraph: bpy.types.Depsgraph) -> None:
         self.engine = engine
         self.depsgraph = depsgraph
         self.scene = depsgraph.scene
         self.props = self.scene.vxpg
         self.view_layer = depsgraph.view_layer_eval
-        self.warnings = []  # warnings of the render itself (the export's are in its report)
-        self.memory_estimate = None  # bytes (memory_estimate), set once the scene is exported
+        self.warnings: list[str] = []  # warnings of the render itself (the export's are in its report)
+        self.memory_estimate: int | None = None  # bytes (memory_estimate), set once the scene is exported
 
-    def _denoise(self, native_passes):
+    def _denoise(self, native_passes: dict[str, np.ndarray]) -> float | None:
         """Replace Combined by its denoised image, keeping the raw one as Noisy Image; returns the
         seconds taken, or None (with a warning, the noisy image kept) when denoising failed."""
         props = self.props
@@ -193,7 +207,8 @@ class FinalRender:
             return None
         return time.perf_counter() - t
 
-    def _export(self, width, height, cancel):
+    def _export(self, width: int, height: int,
+                cancel: vxpg_core.CancelFlag) -> tuple[ExportResult, vxpg_core.GuideCache | None]:
         """(ExportResult, GuideCache or None): with Persistent Data the engine's kept scene,
         updated with what changed since its last frame; otherwise a fresh export."""
         engine = self.engine
@@ -205,7 +220,9 @@ class FinalRender:
         store = engine.persistent
         return store.export(self.depsgraph, width, height, engine, cancel=cancel), store.guide_cache
 
-    def _prepare(self, width, height, window, flag):
+    def _prepare(self, width: int, height: int, window: tuple[int, int, int, int] | None,
+                 flag: vxpg_core.CancelFlag
+                 ) -> tuple[ExportResult, vxpg_core.Renderer, vxpg_core.GuideCache | None] | None:
         """(ExportResult, Renderer, GuideCache or None), or None when Esc stopped the export, BVH
         build, world bake or the guide's set-up (the stats then say cancelled; there is no image)."""
         engine, props = self.engine, self.props
@@ -231,7 +248,8 @@ class FinalRender:
                                "denoise_seconds": None})
             return None
 
-    def _render_passes(self, renderer, result, t0, pixels):
+    def _render_passes(self, renderer: vxpg_core.Renderer, result: bpy.types.RenderResult, t0: float,
+                       pixels: int) -> tuple[float | None, bool]:
         """Sample passes until the sample count, the time limit (counted from t0), convergence
         or Esc; uploads the image about once a second. Returns (first-sample seconds, cancelled)."""
         engine, props = self.engine, self.props
@@ -239,7 +257,7 @@ class FinalRender:
         first_sample = None
         last_upload = time.perf_counter()
 
-        def progress(done, total, frac):
+        def progress(done: int, total: int, frac: float) -> bool:
             elapsed = time.perf_counter() - t0
             rate = done * pixels / max(elapsed, 1e-9) / 1e6
             engine.update_stats("", f"Sample {done}/{total} | {elapsed:.1f} s | {rate:.2f} Msamples/s")
@@ -274,7 +292,7 @@ class FinalRender:
                 last_upload = time.perf_counter()
         return first_sample, False
 
-    def run(self):
+    def run(self) -> dict[str, Any] | None:
         engine, props = self.engine, self.props
         _cancel.clear()
         t0 = time.perf_counter()
@@ -289,7 +307,7 @@ class FinalRender:
         with CancelWatch(engine) as flag:
             prepared = self._prepare(width, height, window, flag)
             if prepared is None:
-                return
+                return None
             exported, renderer, cache = prepared
             # Blender's result covers the render region only (it pastes it into the full frame
             # itself unless Crop to Render Region is on), so the engine writes from (0, 0).

@@ -3,7 +3,7 @@ automatic texture memory limit (export/textures.py)."""
 import os
 
 
-def available_memory():
+def available_memory() -> int:
     """Bytes this process may still allocate: the kernel's MemAvailable (the machine's memory if
     that cannot be read), or what is left under an address-space limit (ulimit -v, a farm's
     RLIMIT_AS) if that is less."""

@@ -1,10 +1,13 @@
 """Locate the native core. Inside Blender it comes from the extension's bundled wheel; in
 development and tests from the virtual environment the Makefile builds."""
+from __future__ import annotations
 
-_core = None
+from types import ModuleType
+
+_core: ModuleType | None = None
 
 
-def core():
+def core() -> ModuleType:
     """Return the vxpg_core module or raise RuntimeError with an actionable message."""
     global _core
     if _core is not None:

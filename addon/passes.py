@@ -1,5 +1,12 @@
 """The one table of render passes: used by update_render_passes and by the pixel writer."""
+from __future__ import annotations
+
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import bpy
+    import numpy as np
 
 
 @dataclass(frozen=True)
@@ -31,7 +38,7 @@ PASSES = (
 )
 
 
-def enabled(p, view_layer, scene=None):
+def enabled(p: Pass, view_layer: bpy.types.ViewLayer | None, scene: bpy.types.Scene | None = None) -> bool:
     if not p.enabled_by:
         return True
     owner, prop = p.enabled_by.split(".")
@@ -40,16 +47,17 @@ def enabled(p, view_layer, scene=None):
     return bool(getattr(target, prop, False))
 
 
-def enabled_passes(view_layer, scene=None):
+def enabled_passes(view_layer: bpy.types.ViewLayer | None, scene: bpy.types.Scene | None = None) -> list[Pass]:
     return [p for p in PASSES if enabled(p, view_layer, scene)]
 
 
-def register_passes(engine, scene, view_layer):
+def register_passes(engine: bpy.types.RenderEngine, scene: bpy.types.Scene | None,
+                    view_layer: bpy.types.ViewLayer | None) -> None:
     for p in enabled_passes(view_layer, scene):
         engine.register_pass(scene, view_layer, p.name, p.channels, p.chan_id, p.type)
 
 
-def write_passes(render_layer, native_passes):
+def write_passes(render_layer: bpy.types.RenderLayer, native_passes: dict[str, np.ndarray]) -> None:
     """Fill every pass of a RenderResult layer from the native arrays (rows bottom-up)."""
     by_name = {p.name: p for p in PASSES}
     for rp in render_layer.passes:

@@ -8,21 +8,29 @@ textures stay), plus the guide's geometry cache (reused while no geometry moved)
 
 A different depsgraph or view layer than last time means Blender started over: full export.
 """
+from __future__ import annotations
+
 import time
+from typing import TYPE_CHECKING
 
 from .export import ExportResult, camera, motion_matrices
 from .export.sync import SceneSync
 from .native import core
 
+if TYPE_CHECKING:
+    import bpy
+    import vxpg_core
+
 
 class PersistentScene:
-    def __init__(self):
+    def __init__(self) -> None:
         self.sync = SceneSync(final=True)
         self.guide_cache = core().GuideCache()
-        self._key = None
+        self._key: tuple[int, str] | None = None  # (depsgraph pointer, view layer) of the last frame
         self.frames = 0
 
-    def export(self, depsgraph, width, height, engine, cancel=None):
+    def export(self, depsgraph: bpy.types.Depsgraph, width: int, height: int, engine: bpy.types.RenderEngine,
+               cancel: vxpg_core.CancelFlag | None = None) -> ExportResult:
         """ExportResult for this frame, exporting only what changed since the last one. cancel:
         a CancelFlag for the world bake and the BVH update (they raise Cancelled)."""
         t0 = time.perf_counter()

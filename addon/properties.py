@@ -3,7 +3,7 @@ import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty
 
 
-def _update_passes(self, context):
+def _update_passes(self: "VXPGViewLayerSettings", context: bpy.types.Context) -> None:
     for vl in context.scene.view_layers:
         vl.update_render_passes()
 
@@ -156,14 +156,14 @@ class VXPGViewLayerSettings(bpy.types.PropertyGroup):
 _classes = (VXPGRenderSettings, VXPGViewLayerSettings)
 
 
-def register():
+def register() -> None:
     for c in _classes:
         bpy.utils.register_class(c)
     bpy.types.Scene.vxpg = PointerProperty(type=VXPGRenderSettings)
     bpy.types.ViewLayer.vxpg = PointerProperty(type=VXPGViewLayerSettings)
 
 
-def unregister():
+def unregister() -> None:
     del bpy.types.ViewLayer.vxpg
     del bpy.types.Scene.vxpg
     for c in reversed(_classes):

@@ -1,6 +1,13 @@
 """Render-properties panels, following Cycles' layout. Built-in panels that work for any engine
 (output, format, colour management, ...) are reused by adding VXPG to their COMPAT_ENGINES."""
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
 import bpy
+
+if TYPE_CHECKING:
+    from collections.abc import Iterator
 
 ENGINE = "VXPG"
 
@@ -11,7 +18,7 @@ _EXCLUDE = {
     "RENDER_PT_freestyle", "EEVEE_MATERIAL_PT_context_material", "EEVEE_MATERIAL_PT_surface",
     "EEVEE_MATERIAL_PT_settings", "EEVEE_WORLD_PT_surface",
 }
-_patched = []
+_patched: list[type[bpy.types.Panel]] = []
 
 
 class VXPGPanel:
@@ -21,14 +28,14 @@ class VXPGPanel:
     COMPAT_ENGINES = {ENGINE}
 
     @classmethod
-    def poll(cls, context):
+    def poll(cls, context: bpy.types.Context) -> bool:
         return context.engine in cls.COMPAT_ENGINES
 
 
 class RENDER_PT_vxpg_sampling(VXPGPanel, bpy.types.Panel):
     bl_label = "Sampling"
 
-    def draw(self, context):
+    def draw(self, context: bpy.types.Context) -> None:
         p = context.scene.vxpg
         layout = self.layout
         layout.use_property_split = True
@@ -54,7 +61,7 @@ class RENDER_PT_vxpg_viewport(VXPGPanel, bpy.types.Panel):
     bl_label = "Viewport"
     bl_parent_id = "RENDER_PT_vxpg_sampling"
 
-    def draw(self, context):
+    def draw(self, context: bpy.types.Context) -> None:
         p = context.scene.vxpg
         layout = self.layout
         layout.use_property_split = True
@@ -68,7 +75,7 @@ class RENDER_PT_vxpg_denoising(VXPGPanel, bpy.types.Panel):
     bl_label = "Denoise"
     bl_parent_id = "RENDER_PT_vxpg_sampling"
 
-    def draw(self, context):
+    def draw(self, context: bpy.types.Context) -> None:
         p = context.scene.vxpg
         layout = self.layout
         layout.use_property_split = True
@@ -90,10 +97,10 @@ class RENDER_PT_vxpg_denoising(VXPGPanel, bpy.types.Panel):
 class RENDER_PT_vxpg_guiding(VXPGPanel, bpy.types.Panel):
     bl_label = "Guiding"
 
-    def draw_header(self, context):
+    def draw_header(self, context: bpy.types.Context) -> None:
         self.layout.prop(context.scene.vxpg, "use_guiding", text="")
 
-    def draw(self, context):
+    def draw(self, context: bpy.types.Context) -> None:
         p = context.scene.vxpg
         layout = self.layout
         layout.use_property_split = True
@@ -124,7 +131,7 @@ class RENDER_PT_vxpg_guiding(VXPGPanel, bpy.types.Panel):
 class RENDER_PT_vxpg_light_paths(VXPGPanel, bpy.types.Panel):
     bl_label = "Light Paths"
 
-    def draw(self, context):
+    def draw(self, context: bpy.types.Context) -> None:
         p = context.scene.vxpg
         layout = self.layout
         layout.use_property_split = True
@@ -142,7 +149,7 @@ class RENDER_PT_vxpg_film(VXPGPanel, bpy.types.Panel):
     bl_label = "Film"
     bl_options = {'DEFAULT_CLOSED'}
 
-    def draw(self, context):
+    def draw(self, context: bpy.types.Context) -> None:
         p = context.scene.vxpg
         layout = self.layout
         layout.use_property_split = True
@@ -156,7 +163,7 @@ class RENDER_PT_vxpg_performance(VXPGPanel, bpy.types.Panel):
     bl_label = "Performance"
     bl_options = {'DEFAULT_CLOSED'}
 
-    def draw(self, context):
+    def draw(self, context: bpy.types.Context) -> None:
         p = context.scene.vxpg
         layout = self.layout
         layout.use_property_split = True
@@ -170,7 +177,7 @@ class VIEWLAYER_PT_vxpg_passes(VXPGPanel, bpy.types.Panel):
     bl_label = "Passes"
     bl_context = "view_layer"
 
-    def draw(self, context):
+    def draw(self, context: bpy.types.Context) -> None:
         vl = context.view_layer
         layout = self.layout
         layout.use_property_split = True
@@ -190,14 +197,14 @@ _classes = (RENDER_PT_vxpg_sampling, RENDER_PT_vxpg_viewport, RENDER_PT_vxpg_den
             VIEWLAYER_PT_vxpg_passes)
 
 
-def _builtin_panels():
+def _builtin_panels() -> Iterator[type[bpy.types.Panel]]:
     for p in bpy.types.Panel.__subclasses__():
         engines = getattr(p, "COMPAT_ENGINES", None)
         if engines is not None and 'BLENDER_RENDER' in engines and p.__name__ not in _EXCLUDE:
             yield p
 
 
-def register():
+def register() -> None:
     for c in _classes:
         bpy.utils.register_class(c)
     for p in _builtin_panels():
@@ -206,7 +213,7 @@ def register():
             _patched.append(p)
 
 
-def unregister():
+def unregister() -> None:
     for p in _patched:
         p.COMPAT_ENGINES.discard(ENGINE)
     _patched.clear()

@@ -9,12 +9,20 @@ Denoising a large view takes as long as several passes and uses every core, so w
 the worker rests as long as its last denoise took (at most half the CPU goes to denoising); the
 first image of a new job (after an edit or a view change) is denoised at once.
 """
+from __future__ import annotations
+
 import collections
 import threading
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from . import denoise
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from .viewport import Frame
 
 
 @dataclass(frozen=True)
@@ -26,7 +34,7 @@ class DenoiseOptions:
     threads: int = 0
 
     @property
-    def aux(self):
+    def aux(self) -> bool:
         return self.input_passes != 'RGB'
 
 
@@ -34,39 +42,40 @@ class DenoisedFrame:
     """A Frame whose pixels were denoised (same fields; `denoised` distinguishes it when drawn)."""
     denoised = True
 
-    def __init__(self, frame, pixels):
+    def __init__(self, frame: Frame, pixels: np.ndarray) -> None:
         self.width, self.height = frame.width, frame.height
         self.version, self.samples, self.preview, self.job = frame.version, frame.samples, False, frame.job
         self.pixels = pixels
 
 
 class ViewportDenoiser:
-    def __init__(self):
+    def __init__(self) -> None:
         self._cv = threading.Condition()
-        self._pending = None      # (frame, options): the newest image waiting
-        self._job = None          # only images of this job are denoised or shown
-        self._result = None       # newest DenoisedFrame of the current job
+        self._pending: tuple[Frame, DenoiseOptions] | None = None  # (frame, options): the newest image waiting
+        self._job: int | None = None  # only images of this job are denoised or shown
+        self._result: DenoisedFrame | None = None  # newest DenoisedFrame of the current job
         self._busy = False
         self._stop = False
         self._submitted = 0       # version of the newest image handed over
         self._rest_until = 0.0    # perf_counter() before which the same job's next image waits
-        self._last_job = None     # job of the last image denoised
-        self.error = None         # a DenoiseError's message: denoising stays off until reset()
-        self.denoised_versions = collections.deque(maxlen=256)  # versions denoised, in order (tests)
+        self._last_job: int | None = None  # job of the last image denoised
+        self.error: str | None = None  # a DenoiseError's message: denoising stays off until reset()
+        # versions denoised, in order (tests)
+        self.denoised_versions: collections.deque[int] = collections.deque(maxlen=256)
         self._thread = threading.Thread(target=self._run, name="vxpg-viewport-denoise", daemon=True)
         self._thread.start()
 
-    def set_job(self, job):
+    def set_job(self, job: int) -> None:
         """A new job started: forget waiting and finished images of older jobs."""
         with self._cv:
             if job != self._job:
                 self._job, self._pending, self._result, self._submitted = job, None, None, 0
 
-    def reset_error(self):
+    def reset_error(self) -> None:
         with self._cv:
             self.error = None
 
-    def submit(self, frame, options):
+    def submit(self, frame: Frame | None, options: DenoiseOptions) -> bool:
         """Hand over `frame` if it is newer than the last one; the worker takes the newest."""
         if frame is None or frame.preview or frame.samples < max(1, options.start_sample) or self.error:
             return False
@@ -77,22 +86,22 @@ class ViewportDenoiser:
             self._cv.notify()
         return True
 
-    def result(self):
+    def result(self) -> DenoisedFrame | None:
         with self._cv:
             return self._result
 
-    def busy(self):
+    def busy(self) -> bool:
         with self._cv:
             return self._busy or self._pending is not None
 
-    def free(self):
+    def free(self) -> None:
         with self._cv:
             self._stop = True
             self._pending = None
             self._cv.notify()
         self._thread.join(timeout=30)
 
-    def _run(self):
+    def _run(self) -> None:
         while True:
             with self._cv:
                 while not self._stop:

@@ -6,16 +6,22 @@ window as fast as Blender can (under software OpenGL that takes a core from the 
 `bpy.app.timers` poll (60 Hz) instead tags the Rendered 3D views only when a session has a
 newer image than the one drawn, and unregisters itself when no session is rendering.
 """
+from __future__ import annotations
+
 import traceback
+from typing import TYPE_CHECKING
 
 import bpy
 
 from .viewport import ViewportSession
 
+if TYPE_CHECKING:
+    from collections.abc import Iterator
+
 INTERVAL = 1.0 / 60.0
 
 
-def _rendered_view3d_areas():
+def _rendered_view3d_areas() -> Iterator[bpy.types.Area]:
     wm = bpy.context.window_manager
     for window in (wm.windows if wm is not None else ()):
         for area in window.screen.areas:
@@ -23,7 +29,7 @@ def _rendered_view3d_areas():
                 yield area
 
 
-def _poll():
+def _poll() -> float | None:
     try:
         return _redraw_if_needed()
     except Exception:  # a dropped timer would freeze the viewport until the next interaction
@@ -31,7 +37,7 @@ def _poll():
         return INTERVAL
 
 
-def _redraw_if_needed():
+def _redraw_if_needed() -> float | None:
     sessions = list(ViewportSession.live)
     if any(s.needs_redraw() for s in sessions):
         for area in _rendered_view3d_areas():
@@ -41,12 +47,12 @@ def _redraw_if_needed():
     return None  # nothing can change any more: the next view_update/view_draw re-arms the poll
 
 
-def watch():
+def watch() -> None:
     """Make sure the poll runs (called from view_draw while the image can still change)."""
     if not bpy.app.timers.is_registered(_poll):
         bpy.app.timers.register(_poll, first_interval=INTERVAL)
 
 
-def unregister():
+def unregister() -> None:
     if bpy.app.timers.is_registered(_poll):
         bpy.app.timers.unregister(_poll)

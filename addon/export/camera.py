@@ -1,9 +1,20 @@
 """Scene camera -> Blender's own projection matrix (sensor fit, shift, ortho scale included), plus
 Cycles' panoramic projections and thin-lens depth of field, set up as Cycles' blender/camera.cpp does."""
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
 
+if TYPE_CHECKING:
+    import bpy
+    import vxpg_core
 
-def export_camera(scn, depsgraph, width, height, report):
+    from . import ExportReport
+
+
+def export_camera(scn: vxpg_core.Scene, depsgraph: bpy.types.Depsgraph, width: int, height: int,
+                  report: ExportReport) -> dict[str, Any]:
     d = camera_dict(depsgraph, width, height, report)
     scn.set_camera(d)
     m = np.array(d["cam_to_world"])
@@ -14,7 +25,7 @@ def export_camera(scn, depsgraph, width, height, report):
 PANORAMAS = ("EQUIRECTANGULAR", "FISHEYE_EQUIDISTANT", "FISHEYE_EQUISOLID")
 
 
-def camera_dict(depsgraph, width, height, report):
+def camera_dict(depsgraph: bpy.types.Depsgraph, width: int, height: int, report: ExportReport) -> dict[str, Any]:
     """The scene camera as the native camera dict (final renders, and the viewport's camera view)."""
     scene = depsgraph.scene
     cam_obj = scene.camera
@@ -39,7 +50,7 @@ def camera_dict(depsgraph, width, height, report):
     return d
 
 
-def _panorama_type(data):
+def _panorama_type(data: bpy.types.Camera) -> str | None:
     # Blender 4.x+ keeps the panorama settings on the camera; older files had them in data.cycles.
     t = getattr(data, "panorama_type", None)
     if t is None:
@@ -47,7 +58,7 @@ def _panorama_type(data):
     return t
 
 
-def _panorama(data, scene, report):
+def _panorama(data: bpy.types.Camera, scene: bpy.types.Scene, report: ExportReport) -> dict[str, Any]:
     """Panoramic projection keys, as Cycles' blender/camera.cpp sets them up for its kernel."""
     ptype = _panorama_type(data)
     if ptype not in PANORAMAS:
@@ -69,7 +80,7 @@ def _panorama(data, scene, report):
             "shift_x": float(data.shift_x), "shift_y": float(data.shift_y)}
 
 
-def focus_distance(cam_obj, data, depsgraph):
+def focus_distance(cam_obj: bpy.types.Object, data: bpy.types.Camera, depsgraph: bpy.types.Depsgraph) -> float:
     """Cycles' blender_camera_focal_distance: the focus object's (or bone's) distance along the
     camera's view axis, else the Distance setting."""
     dof = data.dof
@@ -87,7 +98,8 @@ def focus_distance(cam_obj, data, depsgraph):
     return abs(view_dir.dot(cm.col[3].to_3d() - tm.col[3].to_3d()))
 
 
-def _depth_of_field(data, cam_obj, depsgraph, report):
+def _depth_of_field(data: bpy.types.Camera, cam_obj: bpy.types.Object, depsgraph: bpy.types.Depsgraph,
+                    report: ExportReport) -> dict[str, Any]:
     """Thin-lens keys with Cycles' aperture: radius lens[mm] * 1e-3 / (2 f-stop) in scene units
     (orthographic: 1 / (2 f-stop)), blades < 3 meaning a round aperture."""
     dof = data.dof
@@ -101,7 +113,8 @@ def _depth_of_field(data, cam_obj, depsgraph, report):
             "aperture_rotation": float(dof.aperture_rotation), "aperture_ratio": float(dof.aperture_ratio)}
 
 
-def _camera_frame_in_region(region, rv3d, space, scene):
+def _camera_frame_in_region(region: bpy.types.Region, rv3d: bpy.types.RegionView3D, space: bpy.types.SpaceView3D,
+                            scene: bpy.types.Scene) -> tuple[float, float, float, float] | None:
     """(xmin, ymin, xmax, ymax) of the scene camera's frame in region pixels (camera view)."""
     from bpy_extras.view3d_utils import location_3d_to_region_2d
     cam = space.camera
@@ -113,7 +126,8 @@ def _camera_frame_in_region(region, rv3d, space, scene):
     return min(xs), min(ys), max(xs), max(ys)
 
 
-def region_window(region, rv3d, space, scene):
+def region_window(region: bpy.types.Region, rv3d: bpy.types.RegionView3D, space: bpy.types.SpaceView3D,
+                  scene: bpy.types.Scene) -> list[int] | None:
     """The viewport's render region as [x, y, w, h] in region pixels, or None for the whole view:
     looking through the camera, the scene's Render Region (Ctrl-B) inside the camera frame;
     otherwise the viewport's own render border (Ctrl-B in the 3D view), as Cycles uses them."""
@@ -142,7 +156,8 @@ def region_window(region, rv3d, space, scene):
     return [x0, y0, x1 - x0, y1 - y0]
 
 
-def region_camera_dict(region, rv3d, space, scene=None):
+def region_camera_dict(region: bpy.types.Region, rv3d: bpy.types.RegionView3D, space: bpy.types.SpaceView3D,
+                       scene: bpy.types.Scene | None = None) -> dict[str, Any]:
     """A 3D viewport's view (any navigation, or looking through the camera) as a native camera dict:
     rays come from the region's own view and window matrices, so they match what Blender draws."""
     width, height = int(region.width), int(region.height)

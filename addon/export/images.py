@@ -14,9 +14,18 @@ Alpha is returned as stored (straight), 1 for alpha mode None. An image that can
 (missing external file, empty buffer) becomes a 1x1 magenta texel, Cycles' missing-texture
 colour, with a warning.
 """
+from __future__ import annotations
+
 import os
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    import bpy
+    import numpy.typing as npt
+
+    from . import ExportReport
 
 MISSING_RGBA = (1.0, 0.0, 1.0, 1.0)
 
@@ -26,19 +35,19 @@ _LINEAR_EXACT = {"Non-Color", "Linear Rec.709", "Linear", "Raw", "scene_linear",
 _SRGB_EXACT = {"sRGB", "Utility - sRGB - Texture"}
 
 
-def srgb_to_linear(c):
+def srgb_to_linear(c: npt.ArrayLike) -> np.ndarray:
     """The sRGB EOTF (IEC 61966-2-1), vectorised, in float64; returns float32."""
     c = np.asarray(c, dtype=np.float64)
     return np.where(c <= 0.04045, c / 12.92, ((np.maximum(c, 0) + 0.055) / 1.055) ** 2.4).astype(np.float32)
 
 
-def linear_to_srgb(c):
+def linear_to_srgb(c: npt.ArrayLike) -> np.ndarray:
     """The sRGB OETF, vectorised (negative values stay linear, as the EOTF's inverse); float32."""
     c = np.asarray(c, dtype=np.float64)
     return np.where(c <= 0.0031308, c * 12.92, 1.055 * np.maximum(c, 0) ** (1 / 2.4) - 0.055).astype(np.float32)
 
 
-def interpolates_srgb_codes(colorspace_settings):
+def interpolates_srgb_codes(colorspace_settings: bpy.types.ColorManagedInputColorspaceSettings) -> bool:
     """Cycles keeps images in this colour space sRGB-encoded and decodes after interpolating
     (Image and Environment Texture alike)."""
     cs = colorspace_settings
@@ -49,7 +58,7 @@ def interpolates_srgb_codes(colorspace_settings):
 _SRGB_LUT = srgb_to_linear(np.arange(256) / 255.0)
 
 
-def _decode_bytes_srgb(px):
+def _decode_bytes_srgb(px: np.ndarray) -> np.ndarray:
     """RGBA float32 (values k / 255) -> RGB through the sRGB EOTF table, alpha kept."""
     idx = np.multiply(px, 255.0, dtype=np.float32)
     idx += 0.5  # in [0.5, 255.5]: byte pixels are within [0, 1]
@@ -58,17 +67,17 @@ def _decode_bytes_srgb(px):
     return out
 
 
-def _is_linear_name(name):
+def _is_linear_name(name: str) -> bool:
     n = name.lower()
     return n.startswith("linear") or n in {"acescg", "aces2065-1", "raw", "non-color", "scene_linear"}
 
 
-def _missing(report, image, why):
+def _missing(report: ExportReport, image: bpy.types.Image, why: str) -> np.ndarray:
     report.warn(("image", image.name), f"VXPG: image '{image.name}': {why}; using magenta")
     return np.array(MISSING_RGBA, dtype=np.float32).reshape(1, 1, 4)
 
 
-def _describe_source(image):
+def _describe_source(image: bpy.types.Image) -> str:
     if image.packed_file is not None:
         return "packed image"
     path = image.filepath_raw or image.filepath
@@ -84,7 +93,7 @@ def _describe_source(image):
     return f"file '{full}'"
 
 
-def image_pixels(image, report):
+def image_pixels(image: bpy.types.Image, report: ExportReport) -> np.ndarray:
     """Scene-linear float32 RGBA (h, w, 4), rows bottom-up. Never raises for unreadable images."""
     try:
         w, h = (int(x) for x in image.size)
@@ -137,7 +146,7 @@ def image_pixels(image, report):
     return _decode_bytes_srgb(px)
 
 
-def _key(image):
+def _key(image: bpy.types.Image) -> tuple[int, str, str, str, str]:
     orig = getattr(image, "original", None) or image
     return (orig.as_pointer(), image.name, image.filepath_raw, image.source, image.colorspace_settings.name)
 
@@ -146,16 +155,16 @@ class ImageCache:
     """Images converted once per export: key = original data-block pointer, name, path, source and
     colour space (an edit of any of them converts the image again)."""
 
-    def __init__(self, report):
+    def __init__(self, report: ExportReport) -> None:
         self.report = report
-        self._images = {}
+        self._images: dict[tuple[int, str, str, str, str], np.ndarray] = {}
 
-    def get(self, image):
+    def get(self, image: bpy.types.Image) -> np.ndarray:
         k = _key(image)
         px = self._images.get(k)
         if px is None:
             px = self._images[k] = image_pixels(image, self.report)
         return px
 
-    def clear(self):
+    def clear(self) -> None:
         self._images.clear()

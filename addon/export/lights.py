@@ -1,12 +1,22 @@
 """Blender lights -> native lights in Cycles' units (see README "Light units")."""
+from __future__ import annotations
+
 import math
+from typing import TYPE_CHECKING, Any
 
 from mathutils import Vector
 
 from . import transforms
 
+if TYPE_CHECKING:
+    import bpy
+    import vxpg_core
+    from mathutils import Matrix
 
-def _strength(light):
+    from . import ExportReport
+
+
+def _strength(light: bpy.types.Light) -> Vector:
     s = light.energy * 2.0 ** getattr(light, "exposure", 0.0)
     c = Vector(light.color)
     if getattr(light, "use_temperature", False):
@@ -14,7 +24,7 @@ def _strength(light):
     return c * s
 
 
-def _has_custom_nodes(light):
+def _has_custom_nodes(light: bpy.types.Light) -> bool:
     """True if the light's node tree does more than the default Emission(1, 1)."""
     tree = light.node_tree if getattr(light, "use_nodes", False) else None
     if tree is None:
@@ -30,7 +40,7 @@ def _has_custom_nodes(light):
     return False
 
 
-def export_light(scn, obj, matrix_world, report):
+def export_light(scn: vxpg_core.Scene, obj: bpy.types.Object, matrix_world: Matrix, report: ExportReport) -> bool:
     light = obj.data
     m = matrix_world
     if not transforms.usable(m):
@@ -44,7 +54,8 @@ def export_light(scn, obj, matrix_world, report):
     strength = _strength(light)
     if not all(math.isfinite(v) for v in strength) or max(strength) <= 0:
         return False
-    d = {"pos": tuple(pos), "n": tuple(down), "visible_camera": bool(getattr(obj, "visible_camera", True))}
+    d: dict[str, Any] = {"pos": tuple(pos), "n": tuple(down),
+                         "visible_camera": bool(getattr(obj, "visible_camera", True))}
     t = light.type
     if t in ('POINT', 'SPOT'):
         r = max(0.0, light.shadow_soft_size)

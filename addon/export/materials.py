@@ -7,34 +7,50 @@ texture / utility node graphs (shader_graph.py). An unsupported shader node make
 fall back to its viewport colour; approximations (e.g. a Bump node ignored) keep the material.
 Either way one warning per material is reported.
 """
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any, TypeVar
+
 from .shader_graph import GraphBuilder, Ref, Unsupported, is_const
 from .textures import TextureTable
+
+if TYPE_CHECKING:
+    from collections.abc import Callable, Iterable
+
+    import bpy
+    import vxpg_core
+
+    from . import ExportReport
+    from .shader_graph import TextureContext, Value
+
+_T = TypeVar("_T")
 
 _BLACK = (0.0, 0.0, 0.0)
 
 
-def _side(closures=None, emission=_BLACK, transparency=_BLACK, normal=None):
+def _side(closures: Iterable[dict[str, Any]] | None = None, emission: Value = _BLACK, transparency: Value = _BLACK,
+          normal: Value | None = None) -> dict[str, Any]:
     return {"closures": list(closures or []), "emission": emission, "transparency": transparency, "normal": normal}
 
 
 class _Translator:
     """One material's node tree -> front/back sides (closures, emission, transparency, normal)."""
 
-    def __init__(self, g):
+    def __init__(self, g: GraphBuilder) -> None:
         self.g = g
 
-    def scale(self, side, w):
+    def scale(self, side: dict[str, Any], w: Value) -> dict[str, Any]:
         g = self.g
         return {"closures": [dict(c, weight=g.mul(c["weight"], w)) for c in side["closures"]],
                 "emission": g.mul(side["emission"], w), "transparency": g.mul(side["transparency"], w),
                 "normal": side["normal"]}
 
-    def add(self, a, b):
+    def add(self, a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
         g = self.g
         return {"closures": a["closures"] + b["closures"], "emission": g.add(a["emission"], b["emission"]),
                 "transparency": g.add(a["transparency"], b["transparency"]), "normal": a["normal"] or b["normal"]}
 
-    def anisotropy(self, c, node, amount, rotation):
+    def anisotropy(self, c: dict[str, Any], node: bpy.types.Node, amount: str, rotation: str) -> None:
         """Anisotropic roughness along the Tangent input (default: radial around the object's Z,
         which needs the graph's shading context, so a graph is always created)."""
         if amount not in node.inputs:
@@ -52,13 +68,13 @@ class _Translator:
         else:
             self.g.ref(0.0)  # non-empty graph: evaluated with a shading context
 
-    def normal(self, node):
+    def normal(self, node: bpy.types.Node) -> Value | None:
         s = node.inputs.get("Normal")
         if s is not None and s.is_linked:
             return self.g.socket_value(s, 'vector')
         return None
 
-    def shader(self, socket, depth=0):
+    def shader(self, socket: bpy.types.NodeSocket, depth: int = 0) -> tuple[dict[str, Any], dict[str, Any]]:
         """(front side, back side) of the shader linked into socket."""
         g = self.g
         if depth > 64:
@@ -142,7 +158,7 @@ class _Translator:
         raise Unsupported(f"shader node '{node.name}' ({t}) is not supported")
 
 
-def _output_node(tree):
+def _output_node(tree: bpy.types.NodeTree) -> bpy.types.Node | None:
     outs = [n for n in tree.nodes if n.bl_idname == 'ShaderNodeOutputMaterial']
     for n in outs:
         if n.is_active_output and n.target in ('ALL', 'CYCLES'):
@@ -150,7 +166,7 @@ def _output_node(tree):
     return outs[0] if outs else None
 
 
-def _fallback(mat):
+def _fallback(mat: bpy.types.Material | None) -> dict[str, Any]:
     """The material's viewport display settings as a Principled closure."""
     if mat is None:
         return _side([{"kind": "principled", "weight": 1.0, "base": (0.8, 0.8, 0.8), "roughness": 0.5}])
@@ -158,9 +174,9 @@ def _fallback(mat):
                    "metallic": float(mat.metallic), "roughness": float(mat.roughness)}])
 
 
-def _resolve(g, side):
+def _resolve(g: GraphBuilder, side: dict[str, Any]) -> dict[str, Any]:
     """Python values -> what the binding reads: constants, or {"ref": node index}."""
-    def v(x):
+    def v(x: Any) -> Any:
         return {"ref": g.ref(x)} if isinstance(x, Ref) else x
 
     closures = [{k: v(x) for k, x in c.items()} for c in side["closures"]]
@@ -168,7 +184,7 @@ def _resolve(g, side):
         for k in ("base", "specular_tint", "coat_tint"):
             if k in c and not isinstance(c[k], dict):
                 c[k] = tuple(c[k]) if isinstance(c[k], (tuple, list)) else (c[k],) * 3
-    out = {"closures": closures}
+    out: dict[str, Any] = {"closures": closures}
     for k in ("emission", "transparency"):
         x = side[k]
         out[k] = v(x) if isinstance(x, Ref) else (tuple(x) if isinstance(x, (tuple, list)) else (float(x),) * 3)
@@ -177,7 +193,7 @@ def _resolve(g, side):
     return out
 
 
-def _emits(side):
+def _emits(side: dict[str, Any]) -> bool:
     e = side["emission"]
     return isinstance(e, dict) or any(e)
 
@@ -186,11 +202,12 @@ class _NoTextures:
     """Context for translating without a scene (the default material)."""
     images = None
 
-    def uv_layer_id(self, name):
+    def uv_layer_id(self, name: str) -> int:
         return 0
 
 
-def translate(mat, ctx=None):
+def translate(mat: bpy.types.Material | None, ctx: TextureContext | None = None
+              ) -> tuple[dict[str, Any], str | None, tuple[frozenset[str], frozenset[str]]]:
     """Return (material dict, warning or None, (uv layer names, tangent layer names))."""
     ctx = ctx or _NoTextures()
     warning = None
@@ -233,29 +250,30 @@ class MaterialTable:
     """bpy Material -> native material id; id 0 is the default grey for empty slots. Also owns
     the scene's image table and UV-layer ids (materials name UV layers; meshes export them)."""
 
-    def __init__(self, scn, report, texture_limit=None):
+    def __init__(self, scn: vxpg_core.Scene, report: ExportReport, texture_limit: int | None = None) -> None:
         self._scn = scn
         self._report = report
-        self._ids = {}
-        self._needs = {0: (frozenset(), frozenset())}
+        self._ids: dict[int, int] = {}  # material key -> native id
+        self._needs: dict[int, tuple[frozenset[str], frozenset[str]]] = {0: (frozenset(), frozenset())}
         self._uv_ids = {"": 0}
         self.images = TextureTable(scn, report, limit_bytes=texture_limit)
         self.any_emission = False  # textured emitters are not light-sampled: no "no lights" warning
         default, _, _ = translate(None)
         self._scn.add_material(default)
 
-    def uv_layer_id(self, name):
+    def uv_layer_id(self, name: str) -> int:
         """Scene-wide id of a UV layer name ("" = each mesh's active render layer)."""
         if name not in self._uv_ids:
             self._uv_ids[name] = len(self._uv_ids)
         return self._uv_ids[name]
 
-    def uv_layer_names(self):
+    def uv_layer_names(self) -> dict[str, int]:
         return dict(self._uv_ids)
 
-    def needs(self, mids):
+    def needs(self, mids: Iterable[int]) -> tuple[set[str], set[str]]:
         """(UV layer names, tangent layer names) the materials mids read."""
-        uvs, tans = set(), set()
+        uvs: set[str] = set()
+        tans: set[str] = set()
         for m in mids:
             u, t = self._needs.get(m, (frozenset(), frozenset()))
             uvs |= u
@@ -263,17 +281,18 @@ class MaterialTable:
         return uvs, tans
 
     @staticmethod
-    def key(mat):
+    def key(mat: bpy.types.Material) -> int:
         return mat.original.as_pointer() if mat.original else mat.as_pointer()
 
-    def _translate(self, mat):
+    def _translate(self, mat: bpy.types.Material) -> tuple[dict[str, Any], tuple[frozenset[str], frozenset[str]]]:
         d, warning, needs = translate(mat, self)
         self.any_emission |= _emits(d["front"]) or _emits(d["back"])
         if warning:
             self._report.warn(("mat", self.key(mat), warning), warning)
         return d, needs
 
-    def _checked(self, mat, send):
+    def _checked(self, mat: bpy.types.Material,
+                 send: Callable[[dict[str, Any]], _T]) -> tuple[_T, tuple[frozenset[str], frozenset[str]]]:
         """send(d) with the material's dict; if the core refuses it (e.g. a graph over its node
         limit), that material alone falls back to the default grey, with its name in a warning,
         instead of the whole render failing."""
@@ -285,7 +304,7 @@ class MaterialTable:
                               f"VXPG: material '{mat.name}' cannot be rendered ({e}); rendering it grey")
             return send(translate(None)[0]), (frozenset(), frozenset())
 
-    def update(self, mat):
+    def update(self, mat: bpy.types.Material) -> bool:
         """Re-translate an edited material in place (viewport sync); False if it is not in use."""
         mid = self._ids.get(self.key(mat))
         if mid is None:
@@ -294,7 +313,7 @@ class MaterialTable:
         self._needs[mid] = needs
         return True
 
-    def index(self, mat):
+    def index(self, mat: bpy.types.Material | None) -> int:
         if mat is None:
             return 0
         key = self.key(mat)

@@ -2,13 +2,28 @@
 1M-triangle mesh (bpy 5.0) the attributes "position", ".corner_vert", "material_index" and
 loop_triangle_polygons read in 1-8 ms each, the equivalent vertices / loops / loop_triangles
 properties in 0.04-0.11 s, and a Python loop over the triangles takes 0.7 s."""
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
+    from collections.abc import Set as AbstractSet
+
+    import bpy
+    import numpy.typing as npt
+    import vxpg_core
+
+    from . import ExportReport
+    from .materials import MaterialTable
 
 GEOMETRY_TYPES = {'MESH', 'CURVE', 'SURFACE', 'FONT', 'META'}
 UNSUPPORTED_TYPES = {'VOLUME', 'CURVES', 'POINTCLOUD', 'GPENCIL', 'GREASEPENCIL'}
 
 
-def mesh_key(obj):
+def mesh_key(obj: bpy.types.Object) -> tuple[str, int]:
     """Instances of the same evaluated data share one prototype."""
     data = obj.data
     if obj.type == 'MESH' and data is not None:
@@ -16,7 +31,8 @@ def mesh_key(obj):
     return ('obj', obj.as_pointer())
 
 
-def _attr(mesh, name, prop, dtype, count, width=1):
+def _attr(mesh: bpy.types.Mesh, name: str, prop: str, dtype: npt.DTypeLike, count: int,
+          width: int = 1) -> np.ndarray | None:
     a = mesh.attributes.get(name)
     if a is None:
         return None
@@ -25,7 +41,7 @@ def _attr(mesh, name, prop, dtype, count, width=1):
     return buf
 
 
-def mesh_arrays(mesh, need_uvs=False):
+def mesh_arrays(mesh: bpy.types.Mesh, need_uvs: bool = False) -> dict[str, np.ndarray | None] | None:
     """Return dict of arrays for a bpy Mesh (evaluated). UVs cost ~0.06 s per 1M triangles, so
     they are exported only when a material reads them (texture_arrays)."""
     nv = len(mesh.vertices)
@@ -70,18 +86,21 @@ def mesh_arrays(mesh, need_uvs=False):
             "corner_normals": corner_normals, "uvs": uvs, "material_slots": slots, "_tri_loops": tri_loops}
 
 
-def _uv_layer(mesh, name):
+def _uv_layer(mesh: bpy.types.Mesh, name: str) -> bpy.types.MeshUVLoopLayer | None:
     layers = mesh.uv_layers
     if not name:  # Cycles' default UV: the active render layer
         return next((l for l in layers if l.active_render), layers.active)
     return layers.get(name)
 
 
-def texture_arrays(mesh, tri_loops, positions, needs, ids, report, obj_name):
+def texture_arrays(mesh: bpy.types.Mesh, tri_loops: np.ndarray, positions: np.ndarray,
+                   needs: tuple[AbstractSet[str], AbstractSet[str]], ids: Callable[[str], int], report: ExportReport,
+                   obj_name: str) -> dict[str, Any]:
     """UV layers / tangents / texture space that the object's materials read (see MaterialTable)."""
     uv_names, tangent_names = needs
     n_loops = len(mesh.loops)
-    uv_layers, tangents = [], []
+    uv_layers: list[tuple[int, np.ndarray]] = []
+    tangents: list[tuple[int, np.ndarray]] = []
     for name in sorted(uv_names):
         layer = _uv_layer(mesh, name)
         if layer is None:
@@ -118,7 +137,9 @@ def texture_arrays(mesh, tri_loops, positions, needs, ids, report, obj_name):
     return {"uv_layers": uv_layers or None, "tangents": tangents or None, "texspace": texspace}
 
 
-def export_mesh(scn, obj, report, replace=None, texture_inputs=None):
+def export_mesh(scn: vxpg_core.Scene, obj: bpy.types.Object, report: ExportReport, replace: int | None = None,
+                texture_inputs: tuple[tuple[AbstractSet[str], AbstractSet[str]], MaterialTable] | None = None
+                ) -> int:
     """Add obj's evaluated geometry as a native mesh; returns its id or -1 when empty. With
     replace=id the data goes into that existing mesh slot instead (dynamic scenes).
     texture_inputs=((uv names, tangent names), MaterialTable) adds what its materials read."""

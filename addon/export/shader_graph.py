@@ -5,6 +5,17 @@ constants, so untextured materials produce no graph at all. Socket conversions f
 float -> colour/vector broadcast (free natively), colour -> float = luminance, vector -> float =
 average. Modes are sent as names' indices in the native enums' order (listed here).
 """
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any, Protocol
+
+if TYPE_CHECKING:
+    from collections.abc import Callable, Container, Iterable, Sequence
+
+    import bpy
+
+    from . import ExportReport
+    from .textures import TextureTable
 
 MATH_OPS = ["ADD", "SUBTRACT", "MULTIPLY", "DIVIDE", "MULTIPLY_ADD", "POWER", "LOGARITHM", "SQRT", "INVERSE_SQRT",
             "ABSOLUTE", "EXPONENT", "MINIMUM", "MAXIMUM", "LESS_THAN", "GREATER_THAN", "SIGN", "COMPARE", "SMOOTH_MIN",
@@ -36,7 +47,7 @@ WAVE_PROFILES = ["SIN", "SAW", "TRI"]
 DIMENSIONS = {"1D": 1, "2D": 2, "3D": 3, "4D": 4}
 
 
-def _legacy_voronoi_hash():
+def _legacy_voronoi_hash() -> bool:
     """Blender 4's Cycles hashed Voronoi cells by their float corner; Blender 5 uses an integer hash."""
     try:
         import bpy
@@ -45,7 +56,7 @@ def _legacy_voronoi_hash():
         return False
 
 
-def image_alpha_flags(node, img):
+def image_alpha_flags(node: bpy.types.ShaderNodeTexImage, img: bpy.types.Image) -> list[float]:
     """The IMAGE op's alpha flags, Cycles' rules for 8-bit images (measured against Cycles):
     straight texels are associated (colour x alpha) before interpolation; Premultiplied ones are
     not (they are stored as Cycles of this Blender version reads them, textures.PREMUL_BYTES_AS_FILE);
@@ -67,38 +78,51 @@ class Ref:
     """A graph node output; kind is 'float', 'color' or 'vector'."""
     __slots__ = ("i", "kind")
 
-    def __init__(self, i, kind):
+    def __init__(self, i: int, kind: str) -> None:
         self.i, self.kind = i, kind
 
 
-def is_const(v):
+# A value in the graph: a constant (float or RGB / vector tuple) or a graph node output.
+Value = float | tuple[float, ...] | Ref
+
+
+class TextureContext(Protocol):
+    """What the graph needs from its scene: the image table and UV-layer ids (MaterialTable)."""
+    @property
+    def images(self) -> TextureTable | None: ...
+
+    def uv_layer_id(self, name: str) -> int: ...
+
+
+def is_const(v: Value) -> bool:
     return not isinstance(v, Ref)
 
 
-def _broadcast(v):
+def _broadcast(v: float | Sequence[float]) -> tuple[float, ...]:
     return (v, v, v) if isinstance(v, float) else tuple(v)
 
 
 class GraphBuilder:
-    def __init__(self, mat_name, textures, report):
+    def __init__(self, mat_name: str, textures: TextureContext, report: ExportReport | None) -> None:
         self.mat_name = mat_name
         self.textures = textures
         self.report = report
-        self.nodes = []
-        self.luts = []
-        self._cache = {}
+        self.nodes: list[dict[str, object]] = []
+        self.luts: list[list[float]] = []
+        self._cache: dict[tuple, Any] = {}  # node index (int) or output Value of what is in the graph already
         self._depth = 0  # nesting of output() calls (MAX_DEPTH)
-        self.uv_names = set()       # UV layers read ("" = active render layer)
-        self.tangent_names = set()  # UV layers whose tangents normal maps read
-        self.notes = []             # approximations, reported once per material
+        self.uv_names: set[str] = set()  # UV layers read ("" = active render layer)
+        self.tangent_names: set[str] = set()  # UV layers whose tangents normal maps read
+        self.notes: list[str] = []  # approximations, reported once per material
 
     # -- graph primitives ----------------------------------------------------------------------
-    def node(self, op, ins=(), mode=0, p=(), tex=-1, kind='color'):
+    def node(self, op: str, ins: Iterable[Value | None] = (), mode: int = 0, p: Iterable[float] = (), tex: int = -1,
+             kind: str = 'color') -> Ref:
         ins = [self.ref(x) for x in ins]
         self.nodes.append({"op": op, "mode": int(mode), "in": ins, "p": [float(x) for x in p], "tex": int(tex)})
         return Ref(len(self.nodes) - 1, kind)
 
-    def ref(self, v):
+    def ref(self, v: Value | Sequence[float] | None) -> int:
         """Node index of a value (constants become Const nodes); None -> -1 (unconnected)."""
         if v is None:
             return -1
@@ -111,7 +135,7 @@ class GraphBuilder:
             self._cache[key] = len(self.nodes) - 1
         return self._cache[key]
 
-    def to_float(self, v):
+    def to_float(self, v: Value | Sequence[float]) -> float | Ref:
         if is_const(v):
             if isinstance(v, (tuple, list)):
                 return 0.2126 * v[0] + 0.7152 * v[1] + 0.0722 * v[2]
@@ -120,12 +144,12 @@ class GraphBuilder:
             return v
         return self.node("GRAY" if v.kind == 'color' else "AVERAGE", [v], kind='float')
 
-    def to_vec(self, v):
+    def to_vec(self, v: Value | Sequence[float]) -> tuple[float, ...] | Ref:
         if is_const(v):
             return _broadcast(float(v)) if not isinstance(v, (tuple, list)) else tuple(float(x) for x in v[:3])
         return v
 
-    def mul(self, a, b):
+    def mul(self, a: Value, b: Value) -> Value:
         """Float x float, or colour x float (floats broadcast natively)."""
         if is_const(a) and is_const(b):
             if isinstance(a, tuple) or isinstance(b, tuple):
@@ -141,7 +165,7 @@ class GraphBuilder:
             return self.node("VECMATH", [a, b], mode=VECTOR_OPS.index("MULTIPLY"), kind='color')
         return self.node("MATH", [a, b], mode=MATH_OPS.index("MULTIPLY"), kind='float')
 
-    def add(self, a, b):
+    def add(self, a: Value, b: Value) -> Value:
         if is_const(a) and is_const(b):
             if isinstance(a, tuple) or isinstance(b, tuple):
                 return tuple(x + y for x, y in zip(_broadcast(a), _broadcast(b)))
@@ -152,32 +176,33 @@ class GraphBuilder:
             return a
         return self.node("VECMATH", [a, b], mode=VECTOR_OPS.index("ADD"), kind='color')
 
-    def one_minus(self, f):
+    def one_minus(self, f: float | Ref) -> float | Ref:
         if is_const(f):
             return 1.0 - f
         return self.node("MATH", [1.0, f], mode=MATH_OPS.index("SUBTRACT"), kind='float')
 
-    def clamp01(self, f):
+    def clamp01(self, f: float | Ref) -> float | Ref:
         if is_const(f):
             return min(1.0, max(0.0, f))
         return self.node("CLAMP", [f, 0.0, 1.0], kind='float')
 
-    def graph(self):
+    def graph(self) -> dict[str, list] | None:
         return {"nodes": self.nodes, "luts": self.luts} if self.nodes else None
 
-    def note(self, text):
+    def note(self, text: str) -> None:
         if text not in self.notes:
             self.notes.append(text)
 
     # -- sockets -------------------------------------------------------------------------------
     @staticmethod
-    def linked_from(socket):
+    def linked_from(socket: bpy.types.NodeSocket
+                    ) -> tuple[bpy.types.Node, bpy.types.NodeSocket] | tuple[None, None]:
         for link in socket.links:
             if link.is_valid and not link.is_muted:
                 return link.from_node, link.from_socket
         return None, None
 
-    def socket(self, node, *names):
+    def socket(self, node: bpy.types.Node, *names: str) -> bpy.types.NodeSocket:
         for n in names:
             for s in node.inputs:
                 if (s.name == n or s.identifier == n) and s.enabled:
@@ -188,10 +213,11 @@ class GraphBuilder:
                 return s
         raise Unsupported(f"node '{node.name}' has no input {names[0]!r}")
 
-    def value(self, node, *names, kind='float'):
+    def value(self, node: bpy.types.Node, *names: str, kind: str = 'float') -> Value:
         return self.socket_value(self.socket(node, *names), kind)
 
-    def socket_value(self, sock, kind='float', default_vector=None):
+    def socket_value(self, sock: bpy.types.NodeSocket, kind: str = 'float',
+                     default_vector: Callable[[], Value] | None = None) -> Value:
         """The value arriving at an input socket, converted to kind."""
         src, out = self.linked_from(sock)
         if src is None:
@@ -211,20 +237,20 @@ class GraphBuilder:
             return self.to_float(v)
         return self.to_vec(v)
 
-    def vector_input(self, node, name, default):
+    def vector_input(self, node: bpy.types.Node, name: str, default: Callable[[], Value]) -> Value:
         """A texture's Vector input; unconnected -> the node's default coordinates."""
         sock = self.socket(node, name)
         return self.socket_value(sock, 'vector', default_vector=default)
 
     # -- coordinates ---------------------------------------------------------------------------
-    def uv(self, name=""):
+    def uv(self, name: str = "") -> Ref:
         self.uv_names.add(name or "")
         key = ("uv", name or "")
         if key not in self._cache:
             self._cache[key] = self.node("UV", mode=self.textures.uv_layer_id(name or ""), kind='vector').i
         return Ref(self._cache[key], 'vector')
 
-    def generated(self):
+    def generated(self) -> Ref:
         return self.node("GENERATED", kind='vector')
 
     # -- node outputs --------------------------------------------------------------------------
@@ -233,7 +259,7 @@ class GraphBuilder:
     # Blender's Python; a cycle or a chain this long is not a material we can render.
     MAX_DEPTH = 128
 
-    def output(self, node, out):
+    def output(self, node: bpy.types.Node, out: bpy.types.NodeSocket) -> Value:
         key = ("out", node.name, out.identifier)
         if key in self._cache:
             r = self._cache[key]
@@ -248,7 +274,7 @@ class GraphBuilder:
         self._cache[key] = v
         return v
 
-    def _output(self, node, out):
+    def _output(self, node: bpy.types.Node, out: bpy.types.NodeSocket) -> Value:
         t = node.bl_idname
         oname = out.name
         f = self.value
@@ -446,13 +472,13 @@ class GraphBuilder:
         raise Unsupported(f"input node '{node.name}' ({t}) is not supported")
 
     # -- procedural textures (native/cpp/procedural.h) ------------------------------------------
-    def pack3(self, a, b=0.0, c=0.0):
+    def pack3(self, a: Value, b: Value = 0.0, c: Value = 0.0) -> Value:
         """Three floats in one value (x, y, z): a constant stays a constant."""
         if is_const(a) and is_const(b) and is_const(c):
             return (float(a), float(b), float(c))
         return self.node("COMBINE", [a, b, c], kind='vector')
 
-    def _opt(self, node, name, *names):
+    def _opt(self, node: bpy.types.Node, name: str, *names: str) -> Value:
         s = None
         for n in (name,) + names:
             s = node.inputs.get(n)
@@ -462,7 +488,7 @@ class GraphBuilder:
             return 0.0
         return self.socket_value(s, 'float')
 
-    def _check_mapping(self, node):
+    def _check_mapping(self, node: bpy.types.Node) -> None:
         tm = getattr(node, "texture_mapping", None)
         if tm is None:
             return
@@ -472,19 +498,19 @@ class GraphBuilder:
         if not ident:
             self.note(f"{node.bl_label} texture '{node.name}': its texture mapping (node properties) is ignored")
 
-    def _tex_vector(self, node, dims, default):
+    def _tex_vector(self, node: bpy.types.Node, dims: int, default: Callable[[], Value]) -> Value:
         """A procedural texture's Vector input (unused in 1D, where Blender 5 hides the socket)."""
         if dims == 1:
             return (0.0, 0.0, 0.0)
         return self.vector_input(node, 'Vector', default)
 
-    def _proc_outputs(self, node, r, oname, alpha_names):
+    def _proc_outputs(self, node: bpy.types.Node, r: Ref, oname: str, alpha_names: Container[str]) -> Ref:
         """Procedural nodes hold a colour/vector in RGB and a float output in alpha."""
         if oname in alpha_names:
             return self.node("ALPHA", [r], kind='float')
         return r
 
-    def _noise(self, node, oname):
+    def _noise(self, node: bpy.types.Node, oname: str) -> Ref:
         key = ("noise", node.name)
         if key not in self._cache:
             self._check_mapping(node)
@@ -504,7 +530,7 @@ class GraphBuilder:
             self._cache[key] = self.node("NOISE_TEX", ins, mode=mode, kind='color').i
         return self._proc_outputs(node, Ref(self._cache[key], 'color'), oname, ('Fac',))
 
-    def _white_noise(self, node, oname):
+    def _white_noise(self, node: bpy.types.Node, oname: str) -> Ref:
         key = ("white_noise", node.name)
         if key not in self._cache:
             dims = DIMENSIONS.get(getattr(node, "noise_dimensions", "3D"), 3)
@@ -514,7 +540,7 @@ class GraphBuilder:
             self._cache[key] = self.node("WHITE_NOISE", [vec, self._opt(node, 'W')], mode=mode, kind='color').i
         return self._proc_outputs(node, Ref(self._cache[key], 'color'), oname, ('Value',))
 
-    def _voronoi(self, node, oname):
+    def _voronoi(self, node: bpy.types.Node, oname: str) -> Ref:
         pos = oname in ('Position', 'W')
         key = ("voronoi", node.name, pos)
         if key not in self._cache:
@@ -540,7 +566,7 @@ class GraphBuilder:
         return self._proc_outputs(node, Ref(self._cache[key], 'vector' if pos else 'color'), oname,
                                   ('Distance', 'W', 'Radius'))
 
-    def _wave(self, node, oname):
+    def _wave(self, node: bpy.types.Node, oname: str) -> Ref:
         key = ("wave", node.name)
         if key not in self._cache:
             self._check_mapping(node)
@@ -555,13 +581,13 @@ class GraphBuilder:
         r = Ref(self._cache[key], 'color')
         return Ref(r.i, 'float') if oname == 'Fac' else r
 
-    def _normal_input(self, node):
+    def _normal_input(self, node: bpy.types.Node) -> Value | None:
         s = node.inputs.get('Normal')
         if s is not None and s.is_linked:
             return self.socket_value(s, 'vector')
         return None
 
-    def _image(self, node, oname):
+    def _image(self, node: bpy.types.ShaderNodeTexImage, oname: str) -> Value:
         key = ("image", node.name)
         if key not in self._cache:
             img = node.image
@@ -585,7 +611,7 @@ class GraphBuilder:
             return self.node("ALPHA", [Ref(r, 'color')], kind='float')
         return Ref(r, 'color')
 
-    def _curves(self, node, t, oname):
+    def _curves(self, node: bpy.types.Node, t: str, oname: str) -> Ref:
         mapping = node.mapping
         mapping.initialize()
         n = 256

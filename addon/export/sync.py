@@ -11,8 +11,11 @@ Counters in `counts` make this testable (tests/test_viewport.py, tests/test_pers
 For final renders (`final=True`) the world is baked like export_depsgraph does and instances take
 their motion-blur matrices (`motion`) each frame.
 """
+from __future__ import annotations
+
 import time
 from collections import Counter
+from typing import TYPE_CHECKING
 
 import bpy
 
@@ -21,15 +24,25 @@ from . import (ExportReport, add_instance_groups, lights, materials, mesh, scene
                world)
 from .images import ImageCache
 
+if TYPE_CHECKING:
+    from collections.abc import Iterable
+    from collections.abc import Set as AbstractSet
+
+    import numpy as np
+    import vxpg_core
+    from mathutils import Matrix
+
+    from . import InstanceKey
+
 # Data-blocks whose geometry is what an object renders (an update on them is a geometry edit).
 _GEOMETRY_DATA = (bpy.types.Mesh, bpy.types.Curve, bpy.types.MetaBall)
 
 
-def _world_ptr(scene):
+def _world_ptr(scene: bpy.types.Scene) -> int | None:
     return _ptr(scene.world) if scene.world is not None else None
 
 
-def _ptr(idb):
+def _ptr(idb: bpy.types.ID) -> int:
     """Identity of the original data-block (evaluated copies are re-created by the depsgraph)."""
     o = idb.original
     return (o if o is not None else idb).as_pointer()
@@ -38,32 +51,34 @@ def _ptr(idb):
 class SyncChanges:
     """What one sync changed, so the caller knows what must restart."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.geometry = False   # meshes or instance transforms (guide geometry boxes must be rebuilt)
         self.shading = False    # materials, lights, world
         self.settings = False   # scene render settings
         self.full = False
 
     @property
-    def any(self):
+    def any(self) -> bool:
         return self.geometry or self.shading or self.settings or self.full
 
 
 class SceneSync:
-    def __init__(self, final=False):
+    def __init__(self, final: bool = False) -> None:
         self.final = final
-        self.motion = None  # final renders: {instance key: matrices over the shutter} of this frame
+        # final renders: {instance key: matrices over the shutter} of this frame
+        self.motion: dict[InstanceKey, np.ndarray] | None = None
         self.report = ExportReport()
-        self.scn = None
-        self.counts = Counter()  # meshes, materials, lights, worlds, instance_rebuilds, full_syncs
-        self._meshes = {}        # mesh key -> native mesh id
-        self._free = []          # native mesh slots whose data was freed (reused before growing)
+        self.scn: vxpg_core.Scene | None = None
+        self.counts: Counter[str] = Counter()  # meshes, materials, lights, worlds, instance_rebuilds, full_syncs
+        self._meshes: dict[tuple, int] = {}  # mesh key -> native mesh id
+        self._free: list[int] = []  # native mesh slots whose data was freed (reused before growing)
         self.last_seconds = 0.0
-        self._world_ptr = None
-        self.cancel = None  # a CancelFlag for the world bake and BVH builds (final renders)
+        self._world_ptr: int | None = None
+        self.cancel: vxpg_core.CancelFlag | None = None  # for the world bake and BVH builds (final renders)
 
     # -- full export ---------------------------------------------------------------------------
-    def full(self, depsgraph, motion=None):
+    def full(self, depsgraph: bpy.types.Depsgraph,
+             motion: dict[InstanceKey, np.ndarray] | None = None) -> SyncChanges:
         try:
             return self._full(depsgraph, motion)
         except BaseException:
@@ -71,7 +86,7 @@ class SceneSync:
             self._signature = None
             raise
 
-    def _full(self, depsgraph, motion):
+    def _full(self, depsgraph: bpy.types.Depsgraph, motion: dict[InstanceKey, np.ndarray] | None) -> SyncChanges:
         t0 = time.perf_counter()
         self.motion = motion
         self.report = ExportReport()
@@ -93,7 +108,8 @@ class SceneSync:
         return ch
 
     # -- incremental ---------------------------------------------------------------------------
-    def update(self, depsgraph, updates, motion=None):
+    def update(self, depsgraph: bpy.types.Depsgraph, updates: Iterable[bpy.types.DepsgraphUpdate],
+               motion: dict[InstanceKey, np.ndarray] | None = None) -> SyncChanges:
         """Apply depsgraph.updates; returns SyncChanges (nothing changed -> .any is False)."""
         if self.scn is None:
             return self.full(depsgraph, motion)
@@ -107,10 +123,12 @@ class SceneSync:
             self._signature = None
             raise
 
-    def _update(self, depsgraph, updates, motion):
+    def _update(self, depsgraph: bpy.types.Depsgraph, updates: Iterable[bpy.types.DepsgraphUpdate],
+                motion: dict[InstanceKey, np.ndarray] | None) -> SyncChanges:
         t0 = time.perf_counter()
         ch = SyncChanges()
-        dirty_meshes, dirty_mats = set(), []  # original data / object pointers with new geometry
+        dirty_meshes: set[int] = set()  # original data / object pointers with new geometry
+        dirty_mats: list[bpy.types.Material] = []
         # Motion blur: matrices over the shutter move with the frame even when nothing is tagged.
         instances = motion is not None or self.motion is not None
         self.motion = motion
@@ -181,13 +199,13 @@ class SceneSync:
         return ch
 
     # -- parts ---------------------------------------------------------------------------------
-    def _sync_instances(self, depsgraph, dirty):
+    def _sync_instances(self, depsgraph: bpy.types.Depsgraph, dirty: AbstractSet[int]) -> bool:
         """Re-walk the instances; export new or dirty meshes only. Returns True if anything changed."""
         scn, report = self.scn, self.report
-        used = {}
+        used: dict[tuple, int] = {}  # mesh key -> native mesh id (or -1: nothing to render)
         exported = [False]
 
-        def mesh_id_for(obj, slots):
+        def mesh_id_for(obj: bpy.types.Object, slots: tuple[int, ...]) -> int:
             needs = self.mats.needs(slots)
             key = (mesh.mesh_key(obj), frozenset(needs[0]), frozenset(needs[1]))
             mid = used.get(key)
@@ -224,17 +242,17 @@ class SceneSync:
         self.counts["instance_rebuilds"] += 1
         return True
 
-    def _sync_lights(self, depsgraph):
+    def _sync_lights(self, depsgraph: bpy.types.Depsgraph) -> None:
         self.scn.clear_lights()
         self.scn.use_light_tree = bool(depsgraph.scene.vxpg.use_light_tree)
 
-        def on_light(obj, matrix):
+        def on_light(obj: bpy.types.Object, matrix: Matrix) -> None:
             lights.export_light(self.scn, obj, matrix, self.report)
 
         walk_instances(depsgraph, self.report, None, self.mats, on_light, geometry=False)
         self.counts["lights"] += 1
 
-    def _sync_world(self, depsgraph):
+    def _sync_world(self, depsgraph: bpy.types.Depsgraph) -> None:
         self._world_ptr = _world_ptr(depsgraph.scene)
         world.export_world(self.scn, depsgraph.scene, self.report, self.world_images, bake=self.final,
                            cancel=self.cancel)

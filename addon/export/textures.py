@@ -9,7 +9,10 @@ in scene-linear. Two paths:
   - everything else (JPEG, EXR, 16-bit, generated or painted images, and any file the native
     decoder refuses) is read through Image.pixels with one foreach_get.
 """
+from __future__ import annotations
+
 import os
+from typing import TYPE_CHECKING
 
 import bpy
 import numpy as np
@@ -19,9 +22,17 @@ from ..memory import available_memory
 from .images import (_LINEAR_EXACT, _SRGB_EXACT, _SRGB_LUT, MISSING_RGBA, _is_linear_name, interpolates_srgb_codes,
                      linear_to_srgb)
 
+if TYPE_CHECKING:
+    import builtins
+    from collections.abc import Sequence
+
+    import vxpg_core
+
+    from . import ExportReport
 
 
-def decode_table(colorspace):
+
+def decode_table(colorspace: str) -> tuple[np.ndarray, bool, bool]:
     """(256-entry byte -> table, approximated?, sRGB-encoded?) for an 8-bit image in this colour
     space, with the same colour-space rules as images.py (HDRI worlds).
 
@@ -45,12 +56,12 @@ def decode_table(colorspace):
 PREMUL_BYTES_AS_FILE = bpy.app.version < (5, 1, 0)
 
 
-def default_texture_limit():
+def default_texture_limit() -> int:
     """Half of the memory this process may still take: the limit when the scene sets none."""
     return available_memory() // 2
 
 
-def texture_limit(scene):
+def texture_limit(scene: bpy.types.Scene) -> int:
     """The scene's texture memory limit in bytes (Max Texture Memory, 0 = automatic)."""
     gib = float(getattr(scene.vxpg, "max_texture_memory", 0.0))
     return int(gib * 2 ** 30) if gib > 0 else default_texture_limit()
@@ -62,24 +73,26 @@ class TextureTable:
 
     NATIVE_FORMATS = ('.png', '.bmp', '.tga')
 
-    def __init__(self, scn, report, threads=0, limit_bytes=None):
+    def __init__(self, scn: vxpg_core.Scene, report: ExportReport, threads: int = 0,
+                 limit_bytes: int | None = None) -> None:
         self._scn = scn
         self._report = report
         self._limit = limit_bytes if limit_bytes is not None else default_texture_limit()
-        self._ids = {}
-        self._pending = []  # (id, image, owner, source) decoded natively by finish()
+        self._ids: dict[int, int] = {}  # image key -> native image id
+        # (id, image, owner, source) decoded natively by finish()
+        self._pending: list[tuple[int, bpy.types.Image, str, str | builtins.bytes]] = []
         self._threads = threads
         self.native_decoded = 0  # images decoded by the native loader (statistics, tests)
 
     @staticmethod
-    def _key(image):
+    def _key(image: bpy.types.Image) -> int:
         return image.original.as_pointer() if image.original else image.as_pointer()
 
-    def forget(self, image):
+    def forget(self, image: bpy.types.Image) -> None:
         """The next use of this image exports it again (its pixels changed)."""
         self._ids.pop(self._key(image), None)
 
-    def index(self, image, owner):
+    def index(self, image: bpy.types.Image, owner: str) -> int:
         key = self._key(image)
         tid = self._ids.get(key)
         if tid is None:
@@ -92,7 +105,7 @@ class TextureTable:
             self._ids[key] = tid
         return tid
 
-    def _native_source(self, image):
+    def _native_source(self, image: bpy.types.Image) -> str | builtins.bytes | None:
         """A file path or the packed file's bytes if the native decoder may load this image."""
         try:
             # (is_float would load the image: only ask it of images Blender has loaded anyway)
@@ -109,12 +122,14 @@ class TextureTable:
             pass
         return None
 
-    def finish(self):
+    def finish(self) -> None:
         """Decode the reserved images in parallel; refused ones go through Blender instead."""
         if not self._pending:
             return
         pending, self._pending = self._pending, []
-        luts, opaque, encoded = [], [], []
+        luts: list[list[float]] = []
+        opaque: list[bool] = []
+        encoded: list[bool] = []
         for tid, image, owner, source in pending:
             lut, approx, srgb = decode_table(image.colorspace_settings.name)
             encoded.append(srgb)
@@ -136,28 +151,29 @@ class TextureTable:
                                       "loading it through Blender instead")
                 self._export(image, owner, into=tid)
 
-    def _remaining(self):
+    def _remaining(self) -> int:
         return max(0, self._limit - self._scn.image_bytes)
 
     @property
-    def bytes(self):
+    def bytes(self) -> int:
         """Native texel memory (export statistics)."""
         return self._scn.image_bytes
 
-    def _add(self, px, lut=None, quantize=False, into=None, srgb_encoded=False):
+    def _add(self, px: np.ndarray, lut: Sequence[float] | None = None, quantize: bool = False,
+             into: int | None = None, srgb_encoded: bool = False) -> int:
         args = (px, lut if lut is not None else [], quantize, srgb_encoded)
         if into is not None:
             self._scn.set_image(into, *args)
             return into
         return self._scn.add_image(*args)
 
-    def _missing(self, image, owner, why, into=None):
+    def _missing(self, image: bpy.types.Image, owner: str, why: str, into: int | None = None) -> int:
         self._report.warn(("image", image.name), f"VXPG: image '{image.name}' (used by '{owner}') {why}; "
                           "rendering it magenta")
         px = np.array(MISSING_RGBA, dtype=np.float32).reshape(1, 1, 4)
         return self._add(px, into=into)
 
-    def _export(self, image, owner, into=None):
+    def _export(self, image: bpy.types.Image, owner: str, into: int | None = None) -> int:
         loaded = image.has_data  # Blender keeps what we load: free it again after the copy
         try:
             w, h = image.size[0], image.size[1]  # loads the image if it is not loaded yet
@@ -169,7 +185,7 @@ class TextureTable:
             if not loaded and image.has_data:
                 image.buffers_free()
 
-    def _copy(self, image, owner, w, h, into):
+    def _copy(self, image: bpy.types.Image, owner: str, w: int, h: int, into: int | None) -> int:
         if w == 0 or h == 0 or not image.has_data:
             return self._missing(image, owner, "has no pixels (missing file?)", into)
         texel = 4 if not image.is_float else 16  # stored as 8-bit or float32 RGBA

@@ -13,15 +13,24 @@ Translated node set-ups (anything else keeps a warning and a constant colour):
   export running inside a render cannot start).
   Environment Texture, Mirror Ball projection: approximated by the image's average colour.
 """
+from __future__ import annotations
+
 import math
 import subprocess
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .images import ImageCache, interpolates_srgb_codes, linear_to_srgb
 
+if TYPE_CHECKING:
+    import bpy
+    import vxpg_core
 
-def _link_source(socket):
+    from . import ExportReport
+
+
+def _link_source(socket: bpy.types.NodeSocket) -> tuple[bpy.types.Node, bpy.types.NodeSocket] | None:
     """(node, output socket) feeding an input socket through reroutes, or None when unconnected
     (a muted link counts as no link, as in Blender)."""
     while socket.is_linked:
@@ -36,7 +45,7 @@ def _link_source(socket):
     return None
 
 
-def euler_xyz_matrix(rx, ry, rz):
+def euler_xyz_matrix(rx: float, ry: float, rz: float) -> np.ndarray:
     """Blender's Euler XYZ rotation matrix: X applied first, then Y, then Z (R = Rz Ry Rx)."""
     cx, sx, cy, sy, cz, sz = math.cos(rx), math.sin(rx), math.cos(ry), math.sin(ry), math.cos(rz), math.sin(rz)
     Rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
@@ -45,7 +54,7 @@ def euler_xyz_matrix(rx, ry, rz):
     return Rz @ Ry @ Rx
 
 
-def _socket_value(node, name, report, wname):
+def _socket_value(node: bpy.types.Node, name: str, report: ExportReport, wname: str) -> float | tuple[float, ...]:
     """The unconnected value of an input (a warning if something is connected to it)."""
     sock = node.inputs[name]
     if _link_source(sock) is not None:
@@ -56,7 +65,7 @@ def _socket_value(node, name, report, wname):
     return tuple(v) if hasattr(v, "__len__") else v
 
 
-def _mapping_rotation(node, report, wname):
+def _mapping_rotation(node: bpy.types.Node, report: ExportReport, wname: str) -> np.ndarray:
     """world -> map rotation of a Mapping node applied to the lookup direction."""
     vtype = node.vector_type
     rot = _socket_value(node, "Rotation", report, wname)
@@ -78,7 +87,7 @@ def _mapping_rotation(node, report, wname):
     return sign * M
 
 
-def _vector_rotation(env, report, wname):
+def _vector_rotation(env: bpy.types.ShaderNodeTexEnvironment, report: ExportReport, wname: str) -> np.ndarray:
     """world -> map rotation for the Environment Texture's Vector input."""
     src = _link_source(env.inputs["Vector"])
     if src is None:
@@ -103,7 +112,8 @@ def _vector_rotation(env, report, wname):
     return np.eye(3)
 
 
-def _export_environment(scn, env, strength, report, images, wname):
+def _export_environment(scn: vxpg_core.Scene, env: bpy.types.ShaderNodeTexEnvironment, strength: float,
+                        report: ExportReport, images: ImageCache, wname: str) -> None:
     image = env.image
     if image is None:
         report.warn(("world_noimage", wname), f"VXPG: world '{wname}': Environment Texture '{env.name}' has no "
@@ -129,7 +139,8 @@ def _export_environment(scn, env, strength, report, images, wname):
     scn.set_world_texture(np.ascontiguousarray(px, dtype=np.float32), R.tolist(), float(strength), interp)
 
 
-def _bake(scn, w, report, what, cancel=None):
+def _bake(scn: vxpg_core.Scene, w: bpy.types.World, report: ExportReport, what: str,
+          cancel: vxpg_core.CancelFlag | None = None) -> bool:
     """Bake the whole world through Cycles (world_bake.py); False if that failed."""
     from .world_bake import BAKE_SIZE, bake_world
     try:
@@ -143,7 +154,8 @@ def _bake(scn, w, report, what, cancel=None):
     return True
 
 
-def export_world(scn, scene, report, images=None, bake=False, cancel=None):
+def export_world(scn: vxpg_core.Scene, scene: bpy.types.Scene, report: ExportReport, images: ImageCache | None = None,
+                 bake: bool = False, cancel: vxpg_core.CancelFlag | None = None) -> None:
     """images: the export's ImageCache (a private one when not given). bake: world shaders that
     are not translated (Sky Texture, other nodes) are baked through Cycles (final renders; the
     viewport approximates them instead, a bake takes seconds). cancel: a CancelFlag that stops

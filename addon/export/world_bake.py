@@ -8,6 +8,8 @@ own binary (`bpy.app.binary_path`), with the PyPI bpy module it is this Python. 
 the pixels as a .npy file, so the render thread never loads an image into bpy.data (Blender's
 data may only change on its main thread); Esc (a CancelFlag) kills the child within 0.1 s.
 """
+from __future__ import annotations
+
 import hashlib
 import os
 import shutil
@@ -15,8 +17,13 @@ import subprocess
 import sys
 import tempfile
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    import bpy
+    import vxpg_core
 
 BAKE_SIZE = (1024, 512)
 BAKE_SAMPLES = 16
@@ -67,7 +74,7 @@ np.save(out, px.reshape(int(h), int(w), 4))
 '''
 
 
-def _interpreter():
+def _interpreter() -> list[str]:
     import bpy
     exe = bpy.app.binary_path
     if exe and os.path.basename(exe).lower().startswith("blender"):
@@ -75,11 +82,12 @@ def _interpreter():
     return [sys.executable, "-c", _SCRIPT, "--"]
 
 
-_CACHE = {}  # sha1 of the written world (+ bake settings) -> pixels; frames of an animation reuse it
+# sha1 of the written world (+ bake settings) -> pixels; frames of an animation reuse it
+_CACHE: dict[str, np.ndarray] = {}
 _CACHE_SIZE = 4
 
 
-def _run(cmd, timeout, cancel):
+def _run(cmd: list[str], timeout: float, cancel: vxpg_core.CancelFlag | None) -> None:
     """Run the bake process; RuntimeError if it fails or times out, Cancelled on Esc."""
     with tempfile.TemporaryFile("w+b") as log:
         p = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
@@ -102,7 +110,8 @@ def _run(cmd, timeout, cancel):
             raise RuntimeError(f"the bake process failed ({p.returncode}): {' | '.join(tail)}")
 
 
-def bake_world(world, size=BAKE_SIZE, samples=BAKE_SAMPLES, timeout=None, cancel=None):
+def bake_world(world: bpy.types.World, size: tuple[int, int] = BAKE_SIZE, samples: int = BAKE_SAMPLES,
+               timeout: float | None = None, cancel: vxpg_core.CancelFlag | None = None) -> np.ndarray:
     """Scene-linear float32 (h, w, 4), rows bottom-up; raises RuntimeError on failure, Cancelled
     when `cancel` (a CancelFlag) is set. Changes nothing in bpy.data."""
     import bpy
