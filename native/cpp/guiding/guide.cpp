@@ -39,13 +39,6 @@ inline float cdf_pmf(const float* cdf, int n, int i) {
   return (cdf[i] - (i > 0 ? cdf[i - 1] : 0)) / cdf[n - 1];
 }
 
-struct Sig {
-  uint64_t b[2] = {0, 0};
-};
-inline int popdiff(const Sig& a, const Sig& b) {
-  return __builtin_popcountll(a.b[0] ^ b.b[0]) + __builtin_popcountll(a.b[1] ^ b.b[1]);
-}
-
 }  // namespace
 
 bool rebuild_scheduled(int pass) { return pass == 1 || pass == 2 || pass == 4 || (pass >= 8 && pass % 8 == 0); }
@@ -421,12 +414,49 @@ void Guide::rebuild_regions() {
   stats_.build_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
+// The paper's tables from the accumulated voxels, in its steps: (a) populated voxels and their
+// importance, (b, c) visibility signatures against representative shading points, (d) supervoxel
+// clusters, (e) per-cluster voxel CDFs, (f) the superpixel x supervoxel matrix. global_only stops
+// after one cluster of all voxels (the global tables).
 void Guide::rebuild_voxels() {
   auto t0 = std::chrono::steady_clock::now();
   ++generation_;
-  const Scene& sc = *scene_;
   const uint64_t rb = uint64_t(stats_.rebuilds + 1);
-  // (a) populated voxels, sorted by cell for determinism; importance E = mean * largest box face.
+  const int n = collect_populated();
+  cluster_voxels_.clear();
+  cluster_cdf_.clear();
+  cluster_I_.clear();
+  sp_cdf_.clear();
+  sp_pmf_.clear();
+  sp_total_.assign(n_sp_, 0.0f);
+  n_clusters_ = 0;
+  if (n == 0) {
+    ready_ = false;
+    return;
+  }
+  if (!set_.global_only) {
+    cluster_supervoxels(visibility_signatures(rb));
+  } else {
+    n_clusters_ = 1;
+    for (auto& p : pop_) p.cluster = 0;
+  }
+  build_cluster_cdfs();
+  if (!set_.global_only) build_superpixel_tables(rb);
+  // A rebuild abandoned on Esc leaves its tables half filled: the guide is not used again (the
+  // render stops at its next tile; the renderer is discarded).
+  ready_ = !(stop_ && stop_->load());
+  stats_.populated = n;
+  stats_.clusters = n_clusters_;
+  stats_.build_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (path_mode()) return;  // PATH counts and schedules its region rebuilds
+  ++stats_.rebuilds;
+  stats_.last_rebuild_pass = pass_;
+  stats_.injections_at_last_rebuild = stats_.injections;
+}
+
+// (a) Populated voxels with geometry, sorted by cell for determinism; importance E = mean radiance
+// x the two largest box extents (the largest face). Also the global CDF over them. Returns their count.
+int Guide::collect_populated() {
   std::vector<int64_t> cells;
   cells.reserve(acc_.size());
   for (auto& kv : acc_)
@@ -465,106 +495,107 @@ void Guide::rebuild_voxels() {
     global_cdf_[i] = float(acc);
   }
   global_total_ = float(acc);
-  cluster_voxels_.clear();
-  cluster_cdf_.clear();
-  cluster_I_.clear();
-  sp_cdf_.clear();
-  sp_pmf_.clear();
-  sp_total_.assign(n_sp_, 0.0f);
-  n_clusters_ = 0;
-  if (n == 0) {
-    ready_ = false;
-    return;
+  return n;
+}
+
+// (b) 128 stratified representative shading points (16 x 8 cells of the film, jittered per
+// rebuild `rb`), then (c) per populated voxel a 128-bit signature: which of them it sees.
+std::vector<Guide::VisibilitySig> Guide::visibility_signatures(uint64_t rb) const {
+  const Scene& sc = *scene_;
+  const int n = int(pop_.size());
+  struct Rep {
+    bool valid = false;
+    Vec3 p, n;
+  };
+  std::vector<Rep> reps(128);
+  for (int k = 0; k < 128; ++k) {
+    int cx = k % 16, cy = k / 16;
+    Rng rng(seed_ ^ 0x2545f4914f6cdd1dULL, uint64_t(k), rb);
+    for (int tries = 0; tries < 8 && !reps[k].valid; ++tries) {
+      int x = std::min(width_ - 1, int((cx + rng.uniform()) * width_ / 16));
+      int y = std::min(height_ - 1, int((cy + rng.uniform()) * height_ / 8));
+      const GuidePixel& gp = pixels_[size_t(y) * width_ + x];
+      if (gp.valid) {
+        reps[k].valid = true;
+        reps[k].p = gp.p;
+        reps[k].n = gp.ns;
+      }
+    }
   }
-  if (!set_.global_only) {
-    // (b) 128 stratified representative shading points (16 x 8 cells), jittered per rebuild.
-    struct Rep {
-      bool valid = false;
-      Vec3 p, n;
-    };
-    std::vector<Rep> reps(128);
+  // (c) 128-bit visibility signature per populated voxel.
+  std::vector<VisibilitySig> sig(n);
+  parallel_for(threads_, size_t(n), [&](size_t i) {
+    if (stop_ && stop_->load()) return;  // Esc: the tables are left unusable (ready_ false)
+    const Populated& v = pop_[i];
     for (int k = 0; k < 128; ++k) {
-      int cx = k % 16, cy = k / 16;
-      Rng rng(seed_ ^ 0x2545f4914f6cdd1dULL, uint64_t(k), rb);
-      for (int tries = 0; tries < 8 && !reps[k].valid; ++tries) {
-        int x = std::min(width_ - 1, int((cx + rng.uniform()) * width_ / 16));
-        int y = std::min(height_ - 1, int((cy + rng.uniform()) * height_ / 8));
-        const GuidePixel& gp = pixels_[size_t(y) * width_ + x];
-        if (gp.valid) {
-          reps[k].valid = true;
-          reps[k].p = gp.p;
-          reps[k].n = gp.ns;
-        }
-      }
+      const Rep& r = reps[k];
+      if (!r.valid) continue;
+      Vec3 d = r.p - v.y;
+      float dist = length(d);
+      if (!(dist > 0)) continue;
+      d = d / dist;
+      if (dot(v.ny, d) < 0 || dot(r.n, -d) < 0) continue;
+      Vec3 o = offset_ray_origin(v.y, v.ny, d);
+      if (!sc.occluded(o, d, 0, dist * (1 - 1e-3f))) sig[i].b[k >> 6] |= 1ULL << (k & 63);
     }
-    // (c) 128-bit visibility signature per populated voxel.
-    std::vector<Sig> sig(n);
-    parallel_for(threads_, size_t(n), [&](size_t i) {
-      if (stop_ && stop_->load()) return;  // Esc: the tables are left unusable (ready_ false)
-      const Populated& v = pop_[i];
-      for (int k = 0; k < 128; ++k) {
-        const Rep& r = reps[k];
-        if (!r.valid) continue;
-        Vec3 d = r.p - v.y;
-        float dist = length(d);
-        if (!(dist > 0)) continue;
-        d = d / dist;
-        if (dot(v.ny, d) < 0 || dot(r.n, -d) < 0) continue;
-        Vec3 o = offset_ray_origin(v.y, v.ny, d);
-        if (!sc.occluded(o, d, 0, dist * (1 - 1e-3f))) sig[i].b[k >> 6] |= 1ULL << (k & 63);
-      }
-    });
-    // (d) k-means++ seeding with a fixed cluster count, then one assignment pass (Eq. 4).
-    float meanE = float(global_total_ / n);
-    auto dist = [&](int a, int b) {
-      return float(popdiff(sig[a], sig[b])) + set_.w_e * std::fabs(pop_[a].E - pop_[b].E) / meanE;
-    };
-    Rng krng(seed_ ^ 0x12345678ULL, 77, 0);  // fixed seed: stable clusters across rebuilds
-    std::vector<int> cand;
-    if (n <= 1024) {
-      for (int i = 0; i < n; ++i) cand.push_back(i);
-    } else {
-      for (int i = 0; i < 1024; ++i) cand.push_back(int(krng.next() % uint32_t(n)));
-    }
-    int C = std::min<int>(set_.supervoxels, int(cand.size()));
-    std::vector<int> seeds{cand[0]};
-    std::vector<float> D(cand.size(), kInf);
-    while (int(seeds.size()) < C) {
-      double tot = 0;
-      for (size_t j = 0; j < cand.size(); ++j) {
-        D[j] = std::min(D[j], dist(cand[j], seeds.back()));
-        tot += double(D[j]) * D[j];
-      }
-      if (!(tot > 0)) break;  // every candidate coincides with a seed
-      double u = krng.uniform() * tot, a = 0;
-      size_t pick = cand.size() - 1;
-      for (size_t j = 0; j < cand.size(); ++j) {
-        a += double(D[j]) * D[j];
-        if (a > u) {
-          pick = j;
-          break;
-        }
-      }
-      seeds.push_back(cand[pick]);
-    }
-    n_clusters_ = int(seeds.size());
-    parallel_for(threads_, size_t(n), [&](size_t i) {
-      int best = 0;
-      float bd = kInf;
-      for (int c = 0; c < n_clusters_; ++c) {
-        float dd = dist(int(i), seeds[c]);
-        if (dd < bd) {
-          bd = dd;
-          best = c;
-        }
-      }
-      pop_[i].cluster = best;
-    });
+  });
+  return sig;
+}
+
+// (d) k-means++ seeding with a fixed cluster count, then one assignment pass (the paper's Eq. 4:
+// signature Hamming distance + w_e x importance difference).
+void Guide::cluster_supervoxels(const std::vector<VisibilitySig>& sig) {
+  const int n = int(pop_.size());
+  float meanE = float(global_total_ / n);
+  auto dist = [&](int a, int b) {
+    return float(sig[a].distance(sig[b])) + set_.w_e * std::fabs(pop_[a].E - pop_[b].E) / meanE;
+  };
+  Rng krng(seed_ ^ 0x12345678ULL, 77, 0);  // fixed seed: stable clusters across rebuilds
+  std::vector<int> cand;
+  if (n <= 1024) {
+    for (int i = 0; i < n; ++i) cand.push_back(i);
   } else {
-    n_clusters_ = 1;
-    for (auto& p : pop_) p.cluster = 0;
+    for (int i = 0; i < 1024; ++i) cand.push_back(int(krng.next() % uint32_t(n)));
   }
-  // (e) per-cluster voxel CDFs by importance.
+  int C = std::min<int>(set_.supervoxels, int(cand.size()));
+  std::vector<int> seeds{cand[0]};
+  std::vector<float> D(cand.size(), kInf);
+  while (int(seeds.size()) < C) {
+    double tot = 0;
+    for (size_t j = 0; j < cand.size(); ++j) {
+      D[j] = std::min(D[j], dist(cand[j], seeds.back()));
+      tot += double(D[j]) * D[j];
+    }
+    if (!(tot > 0)) break;  // every candidate coincides with a seed
+    double u = krng.uniform() * tot, a = 0;
+    size_t pick = cand.size() - 1;
+    for (size_t j = 0; j < cand.size(); ++j) {
+      a += double(D[j]) * D[j];
+      if (a > u) {
+        pick = j;
+        break;
+      }
+    }
+    seeds.push_back(cand[pick]);
+  }
+  n_clusters_ = int(seeds.size());
+  parallel_for(threads_, size_t(n), [&](size_t i) {
+    int best = 0;
+    float bd = kInf;
+    for (int c = 0; c < n_clusters_; ++c) {
+      float dd = dist(int(i), seeds[c]);
+      if (dd < bd) {
+        bd = dd;
+        best = c;
+      }
+    }
+    pop_[i].cluster = best;
+  });
+}
+
+// (e) Per-cluster voxel CDFs by importance.
+void Guide::build_cluster_cdfs() {
+  const int n = int(pop_.size());
   cluster_voxels_.assign(n_clusters_, {});
   for (int i = 0; i < n; ++i) cluster_voxels_[pop_[i].cluster].push_back(i);
   cluster_cdf_.assign(n_clusters_, {});
@@ -577,69 +608,63 @@ void Guide::rebuild_voxels() {
     }
     cluster_I_[c] = float(s);
   }
-  if (!set_.global_only) {
-    // (f) superpixel x supervoxel matrix: 32 visibility x BSDF trials per pair.
-    sp_pmf_.assign(size_t(n_sp_) * n_clusters_, 0.0f);
-    sp_cdf_.assign(size_t(n_sp_) * n_clusters_, 0.0f);
-    parallel_for(threads_, size_t(n_sp_), [&](size_t s) {
-      const auto& members = sp_members_[s];
-      if (members.empty() || (stop_ && stop_->load())) return;
-      float* pm = &sp_pmf_[s * n_clusters_];
-      for (int c = 0; c < n_clusters_; ++c) {
-        const auto& vox = cluster_voxels_[c];
-        if (vox.empty()) continue;
-        Rng rng(seed_ ^ 0xabcdef12345ULL, s * 1024 + c, rb);
-        float M = 0;
-        for (int t = 0; t < 32; ++t) {
-          const GuidePixel& q = pixels_[members[rng.next() % members.size()]];
-          const Populated& v = pop_[vox[rng.next() % vox.size()]];
-          const VoxelAcc& a = acc_.at(v.cell);
-          uint32_t nrep = std::min<uint32_t>(4, a.seen);
-          uint32_t r = rng.next() % std::max<uint32_t>(1, nrep);
-          Vec3 y = a.rep[r], ny = a.rep_n[r];
-          Vec3 d = y - q.p;
-          float dl = length(d);
-          if (!(dl > 0)) continue;
-          d = d / dl;
-          if (dot(ny, -d) <= 1e-4f || dot(q.ng, d) <= 1e-4f) continue;
-          if (sc.occluded(offset_ray_origin(q.p, q.ng, d), d, 0, dl * (1 - 1e-3f))) continue;
-          SurfacePoint sp;
-          sp.p = q.p;
-          sp.ng = q.ng;
-          sp.ns = q.ns;
-          sp.material = q.material;
-          sp.inst = q.inst;
-          sp.prim = q.prim;
-          sp.b1 = q.b1;
-          sp.b2 = q.b2;
-          Bsdf b;
-          surface_bsdf(sc, sp, q.wo, &b);
-          float pdf;
-          M += max_comp(b.eval(q.wo, d, &pdf));
-        }
-        pm[c] = cluster_I_[c] * M / 32;
+}
+
+// (f) The superpixel x supervoxel matrix: 32 visibility x BSDF trials per pair, normalised per
+// superpixel into its pmf and CDF. Esc leaves rows unfilled (ready_ stays false).
+void Guide::build_superpixel_tables(uint64_t rb) {
+  const Scene& sc = *scene_;
+  // (f) superpixel x supervoxel matrix: 32 visibility x BSDF trials per pair.
+  sp_pmf_.assign(size_t(n_sp_) * n_clusters_, 0.0f);
+  sp_cdf_.assign(size_t(n_sp_) * n_clusters_, 0.0f);
+  parallel_for(threads_, size_t(n_sp_), [&](size_t s) {
+    const auto& members = sp_members_[s];
+    if (members.empty() || (stop_ && stop_->load())) return;
+    float* pm = &sp_pmf_[s * n_clusters_];
+    for (int c = 0; c < n_clusters_; ++c) {
+      const auto& vox = cluster_voxels_[c];
+      if (vox.empty()) continue;
+      Rng rng(seed_ ^ 0xabcdef12345ULL, s * 1024 + c, rb);
+      float M = 0;
+      for (int t = 0; t < 32; ++t) {
+        const GuidePixel& q = pixels_[members[rng.next() % members.size()]];
+        const Populated& v = pop_[vox[rng.next() % vox.size()]];
+        const VoxelAcc& a = acc_.at(v.cell);
+        uint32_t nrep = std::min<uint32_t>(4, a.seen);
+        uint32_t r = rng.next() % std::max<uint32_t>(1, nrep);
+        Vec3 y = a.rep[r], ny = a.rep_n[r];
+        Vec3 d = y - q.p;
+        float dl = length(d);
+        if (!(dl > 0)) continue;
+        d = d / dl;
+        if (dot(ny, -d) <= 1e-4f || dot(q.ng, d) <= 1e-4f) continue;
+        if (sc.occluded(offset_ray_origin(q.p, q.ng, d), d, 0, dl * (1 - 1e-3f))) continue;
+        SurfacePoint sp;
+        sp.p = q.p;
+        sp.ng = q.ng;
+        sp.ns = q.ns;
+        sp.material = q.material;
+        sp.inst = q.inst;
+        sp.prim = q.prim;
+        sp.b1 = q.b1;
+        sp.b2 = q.b2;
+        Bsdf b;
+        surface_bsdf(sc, sp, q.wo, &b);
+        float pdf;
+        M += max_comp(b.eval(q.wo, d, &pdf));
       }
-      float* cd = &sp_cdf_[s * n_clusters_];
-      float acc2 = 0;
-      for (int c = 0; c < n_clusters_; ++c) {
-        acc2 += pm[c];
-        cd[c] = acc2;
-      }
-      sp_total_[s] = acc2;
-      if (acc2 > 0)
-        for (int c = 0; c < n_clusters_; ++c) pm[c] /= acc2;
-    });
-  }
-  // A rebuild abandoned on Esc leaves its tables half filled: the guide is not used again (the
-  // render stops at its next tile; the renderer is discarded).
-  ready_ = !(stop_ && stop_->load());
-  stats_.populated = n;
-  stats_.clusters = n_clusters_;
-  stats_.build_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  if (path_mode()) return;  // PATH counts and schedules its region rebuilds
-  ++stats_.rebuilds;
-  stats_.last_rebuild_pass = pass_;
-  stats_.injections_at_last_rebuild = stats_.injections;
+      pm[c] = cluster_I_[c] * M / 32;
+    }
+    float* cd = &sp_cdf_[s * n_clusters_];
+    float acc2 = 0;
+    for (int c = 0; c < n_clusters_; ++c) {
+      acc2 += pm[c];
+      cd[c] = acc2;
+    }
+    sp_total_[s] = acc2;
+    if (acc2 > 0)
+      for (int c = 0; c < n_clusters_; ++c) pm[c] /= acc2;
+  });
 }
 
 int Guide::choose_superpixel(size_t pixel, float u) const {

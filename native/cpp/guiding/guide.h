@@ -180,6 +180,18 @@ class Guide {
  private:
   void rebuild_voxels();   // the paper's tables (voxels, supervoxels, superpixels) from acc_
   void rebuild_regions();  // PATH's region tables
+  // rebuild_voxels' steps (guide.cpp).
+  struct VisibilitySig {  // which of 128 representative shading points a voxel sees
+    uint64_t b[2] = {0, 0};
+    int distance(const VisibilitySig& o) const {
+      return __builtin_popcountll(b[0] ^ o.b[0]) + __builtin_popcountll(b[1] ^ o.b[1]);
+    }
+  };
+  int collect_populated();
+  std::vector<VisibilitySig> visibility_signatures(uint64_t rebuild) const;
+  void cluster_supervoxels(const std::vector<VisibilitySig>& sig);
+  void build_cluster_cdfs();
+  void build_superpixel_tables(uint64_t rebuild);
   struct VoxelAcc {
     double sum = 0;
     uint32_t count = 0;
