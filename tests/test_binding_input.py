@@ -18,10 +18,7 @@ CLOSURE_KEYS = ["kind", "weight", "base", "metallic", "roughness", "ior", "trans
                 "specular_tint", "coat_weight", "coat_roughness", "coat_ior", "coat_tint", "anisotropic",
                 "aniso_rotation", "tangent"]
 KINDS = ["principled", "diffuse", "glossy", "glass"]
-OPS = ["CONST", "UV", "GENERATED", "OBJECT", "POSITION", "NORMAL", "TRUE_NORMAL", "INCOMING", "OBJ_NORMAL", "BACKFACING",
-       "GRAY", "AVERAGE", "ALPHA", "CHANNEL", "COMBINE", "IMAGE", "MAPPING", "MATH", "VECMATH", "MIX", "INVERT", "HSV",
-       "GAMMA", "BRIGHT_CONTRAST", "LUT", "COLOR_CONVERT", "FRESNEL", "LAYER_WEIGHT", "CHECKER", "GRADIENT",
-       "NORMAL_MAP", "CLAMP", "MAP_RANGE", "BUMP", "NOISE_TEX", "WHITE_NOISE", "VORONOI", "WAVE", "TANGENT"]
+OPS = list(vxpg_core._core.graph_modes()["ops"])
 LIGHT_KEYS = ["type", "L", "pos", "axis_u", "axis_v", "n", "radius", "cos_spread", "spot_cos", "spot_smooth",
               "visible_camera"]
 LIGHT_TYPES = ["POINT", "SPOT", "SUN", "RECT", "ELLIPSE", "AREA"]
@@ -59,7 +56,7 @@ def graph(rng):
         if rng.random() < 0.7:
             n["p"] = value(rng, lambda: [float(x) for x in rng.standard_normal(rng.integers(0, 13))])
         if rng.random() < 0.5:
-            n["mode"] = value(rng, lambda: int(rng.integers(-3, 70000)))
+            n["mode"] = value(rng, lambda: int(rng.integers(-3, 70000) if rng.random() < 0.3 else rng.integers(0, 8)))
         n["tex"] = value(rng, lambda: 0)
         nodes.append(n)
     return {"nodes": nodes, "luts": value(rng, lambda: [[float(x) for x in rng.random(4 * rng.integers(2, 6))]])}

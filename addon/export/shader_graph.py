@@ -3,48 +3,65 @@
 A value is a Python constant (float or RGB tuple) or a Ref to a graph node; constants stay
 constants, so untextured materials produce no graph at all. Socket conversions follow Blender:
 float -> colour/vector broadcast (free natively), colour -> float = luminance, vector -> float =
-average. Modes are sent as names' indices in the native enums' order (listed here).
+average. A node's mode is packed from named fields by the core's own table
+(vxpg_core._core.graph_modes(), native/cpp/graph_modes.h): no enumeration or bit position is
+written down here.
 """
 from __future__ import annotations
 
+import functools
 from typing import TYPE_CHECKING, Any, Protocol
 
+from ..native import core
+
 if TYPE_CHECKING:
-    from collections.abc import Callable, Container, Iterable, Sequence
+    from collections.abc import Callable, Container, Iterable, Mapping, Sequence
 
     import bpy
 
     from . import ExportReport
     from .textures import TextureTable
 
-MATH_OPS = ["ADD", "SUBTRACT", "MULTIPLY", "DIVIDE", "MULTIPLY_ADD", "POWER", "LOGARITHM", "SQRT", "INVERSE_SQRT",
-            "ABSOLUTE", "EXPONENT", "MINIMUM", "MAXIMUM", "LESS_THAN", "GREATER_THAN", "SIGN", "COMPARE", "SMOOTH_MIN",
-            "SMOOTH_MAX", "ROUND", "FLOOR", "CEIL", "TRUNC", "FRACT", "MODULO", "FLOORED_MODULO", "WRAP", "SNAP",
-            "PINGPONG", "SINE", "COSINE", "TANGENT", "ARCSINE", "ARCCOSINE", "ARCTANGENT", "ARCTAN2", "SINH", "COSH",
-            "TANH", "RADIANS", "DEGREES"]
-VECTOR_OPS = ["ADD", "SUBTRACT", "MULTIPLY", "DIVIDE", "MULTIPLY_ADD", "CROSS_PRODUCT", "PROJECT", "REFLECT",
-              "REFRACT", "FACEFORWARD", "DOT_PRODUCT", "DISTANCE", "LENGTH", "SCALE", "NORMALIZE", "SNAP", "FLOOR",
-              "CEIL", "MODULO", "WRAP", "FRACTION", "ABSOLUTE", "MINIMUM", "MAXIMUM", "SINE", "COSINE", "TANGENT",
-              "POWER", "SIGN"]
-BLEND_TYPES = ["MIX", "DARKEN", "MULTIPLY", "BURN", "LIGHTEN", "SCREEN", "DODGE", "ADD", "OVERLAY", "SOFT_LIGHT",
-               "LINEAR_LIGHT", "DIFFERENCE", "EXCLUSION", "SUBTRACT", "DIVIDE", "HUE", "SATURATION", "COLOR", "VALUE"]
-GRADIENTS = ["LINEAR", "QUADRATIC", "EASING", "DIAGONAL", "SPHERICAL", "QUADRATIC_SPHERE", "RADIAL"]
-MAPPING_TYPES = ["POINT", "TEXTURE", "VECTOR", "NORMAL"]
-EXTENSIONS = {"REPEAT": 0, "EXTEND": 1, "CLIP": 2, "MIRROR": 3}
-MAP_RANGE = ["LINEAR", "STEPPED", "SMOOTHSTEP", "SMOOTHERSTEP"]
 RAMP_SIZE = 1024
 
 # Procedural textures not evaluated natively yet: replaced by their mean value (with a warning).
 APPROXIMATED_TEXTURES = {"ShaderNodeTexMagic", "ShaderNodeTexMusgrave", "ShaderNodeTexBrick",
                          "ShaderNodeTexGabor", "ShaderNodeTexPointDensity", "ShaderNodeTexIES", "ShaderNodeTexSky"}
-# Native procedural textures (native/cpp/procedural.h): option names in the native enums' order.
-NOISE_TYPES = ["FBM", "MULTIFRACTAL", "HYBRID_MULTIFRACTAL", "RIDGED_MULTIFRACTAL", "HETERO_TERRAIN"]
-VORONOI_FEATURES = ["F1", "F2", "SMOOTH_F1", "DISTANCE_TO_EDGE", "N_SPHERE_RADIUS"]
-VORONOI_METRICS = ["EUCLIDEAN", "MANHATTAN", "CHEBYCHEV", "MINKOWSKI"]
-WAVE_BANDS = ["X", "Y", "Z", "DIAGONAL"]
-WAVE_RINGS = ["X", "Y", "Z", "SPHERICAL"]
-WAVE_PROFILES = ["SIN", "SAW", "TRI"]
 DIMENSIONS = {"1D": 1, "2D": 2, "3D": 3, "4D": 4}
+
+
+@functools.cache
+def _mode_table() -> dict:
+    return core().graph_modes()
+
+
+def mode_values(enum: str) -> list[str]:
+    """The value names of one of the core's mode enumerations (e.g. 'MATH_OPS'), in value order."""
+    return _mode_table()["enums"][enum]
+
+
+def pack_mode(op: str, **fields: object) -> int:
+    """An op's mode from its fields by the core's layout: enumerations by value name, flags as
+    bools, integers as ints. Every field of the op must be given (ops without fields take none);
+    ValueError names what is unknown, missing or out of range."""
+    layout = _mode_table()["ops"][op]
+    names = [f["name"] for f in layout]
+    if set(fields) != set(names):
+        missing, extra = sorted(set(names) - set(fields)), sorted(set(fields) - set(names))
+        raise ValueError(f"{op} mode: missing fields {missing}, extra fields {extra}")
+    mode = 0
+    for f in layout:
+        v = fields[f["name"]]
+        if f["values"] is not None:
+            values = mode_values(f["values"])
+            if v not in values:
+                raise ValueError(f"{op} mode: {f['name']} {v!r} is not one of {f['values']}")
+            v = values.index(v)
+        v = int(v)
+        if not 0 <= v < 1 << f["bits"]:
+            raise ValueError(f"{op} mode: {f['name']} {v} does not fit {f['bits']} bits")
+        mode |= v << f["shift"]
+    return mode
 
 
 def _legacy_voronoi_hash() -> bool:
@@ -116,10 +133,12 @@ class GraphBuilder:
         self.notes: list[str] = []  # approximations, reported once per material
 
     # -- graph primitives ----------------------------------------------------------------------
-    def node(self, op: str, ins: Iterable[Value | None] = (), mode: int = 0, p: Iterable[float] = (), tex: int = -1,
-             kind: str = 'color') -> Ref:
+    def node(self, op: str, ins: Iterable[Value | None] = (), mode: Mapping[str, object] | None = None,
+             p: Iterable[float] = (), tex: int = -1, kind: str = 'color') -> Ref:
+        """Append a node; `mode` holds its mode's fields by name (pack_mode)."""
         ins = [self.ref(x) for x in ins]
-        self.nodes.append({"op": op, "mode": int(mode), "in": ins, "p": [float(x) for x in p], "tex": int(tex)})
+        m = pack_mode(op, **(mode or {}))
+        self.nodes.append({"op": op, "mode": m, "in": ins, "p": [float(x) for x in p], "tex": int(tex)})
         return Ref(len(self.nodes) - 1, kind)
 
     def ref(self, v: Value | Sequence[float] | None) -> int:
@@ -162,8 +181,8 @@ class GraphBuilder:
         color = (isinstance(a, tuple) or (isinstance(a, Ref) and a.kind != 'float') or
                  isinstance(b, tuple) or (isinstance(b, Ref) and b.kind != 'float'))
         if color:
-            return self.node("VECMATH", [a, b], mode=VECTOR_OPS.index("MULTIPLY"), kind='color')
-        return self.node("MATH", [a, b], mode=MATH_OPS.index("MULTIPLY"), kind='float')
+            return self.node("VECMATH", [a, b], mode={"operation": "MULTIPLY"}, kind='color')
+        return self.node("MATH", [a, b], mode={"operation": "MULTIPLY"}, kind='float')
 
     def add(self, a: Value, b: Value) -> Value:
         if is_const(a) and is_const(b):
@@ -174,17 +193,17 @@ class GraphBuilder:
             return b
         if is_const(b) and not any(_broadcast(b)):
             return a
-        return self.node("VECMATH", [a, b], mode=VECTOR_OPS.index("ADD"), kind='color')
+        return self.node("VECMATH", [a, b], mode={"operation": "ADD"}, kind='color')
 
     def one_minus(self, f: float | Ref) -> float | Ref:
         if is_const(f):
             return 1.0 - f
-        return self.node("MATH", [1.0, f], mode=MATH_OPS.index("SUBTRACT"), kind='float')
+        return self.node("MATH", [1.0, f], mode={"operation": "SUBTRACT"}, kind='float')
 
     def clamp01(self, f: float | Ref) -> float | Ref:
         if is_const(f):
             return min(1.0, max(0.0, f))
-        return self.node("CLAMP", [f, 0.0, 1.0], kind='float')
+        return self.node("CLAMP", [f, 0.0, 1.0], mode={"clamp_type": "MINMAX"}, kind='float')
 
     def graph(self) -> dict[str, list] | None:
         return {"nodes": self.nodes, "luts": self.luts} if self.nodes else None
@@ -247,7 +266,7 @@ class GraphBuilder:
         self.uv_names.add(name or "")
         key = ("uv", name or "")
         if key not in self._cache:
-            self._cache[key] = self.node("UV", mode=self.textures.uv_layer_id(name or ""), kind='vector').i
+            self._cache[key] = self.node("UV", mode={"layer": self.textures.uv_layer_id(name or "")}, kind='vector').i
         return Ref(self._cache[key], 'vector')
 
     def generated(self) -> Ref:
@@ -322,10 +341,10 @@ class GraphBuilder:
                 if s.is_linked:
                     raise Unsupported(f"Mapping '{node.name}': a linked {name} is not supported")
                 p += [float(x) for x in s.default_value]
-            return self.node("MAPPING", [vec], mode=MAPPING_TYPES.index(node.vector_type), p=p, kind='vector')
+            return self.node("MAPPING", [vec], mode={"vector_type": node.vector_type}, p=p, kind='vector')
         if t == 'ShaderNodeMath':
             ins = [self.socket_value(s, 'float') for s in node.inputs[:3]]
-            return self.node("MATH", ins, mode=MATH_OPS.index(node.operation), p=[1.0 if node.use_clamp else 0.0],
+            return self.node("MATH", ins, mode={"operation": node.operation}, p=[1.0 if node.use_clamp else 0.0],
                              kind='float')
         if t == 'ShaderNodeVectorMath':
             vs = [s for s in node.inputs if s.type == 'VECTOR']
@@ -337,7 +356,7 @@ class GraphBuilder:
             if node.operation == 'REFRACT':
                 scale = self.socket_value(node.inputs['IOR'], 'float') if 'IOR' in node.inputs else scale
             float_op = node.operation in ('DOT_PRODUCT', 'DISTANCE', 'LENGTH')
-            return self.node("VECMATH", ins + [scale], mode=VECTOR_OPS.index(node.operation),
+            return self.node("VECMATH", ins + [scale], mode={"operation": node.operation},
                              kind='float' if float_op else 'vector')
         if t == 'ShaderNodeMix':
             dt = node.data_type
@@ -353,13 +372,13 @@ class GraphBuilder:
             b = self.socket_value(self.socket(node, 'B_' + suffix), 'float' if dt == 'FLOAT' else 'vector')
             blend = node.blend_type if dt == 'RGBA' else 'MIX'
             clamp_res = dt == 'RGBA' and node.clamp_result
-            return self.node("MIX", [fac, a, b], mode=BLEND_TYPES.index(blend),
+            return self.node("MIX", [fac, a, b], mode={"blend_type": blend},
                              p=[1.0 if clamp_res else 0.0, 1.0 if node.clamp_factor else 0.0], kind=kind)
         if t == 'ShaderNodeMixRGB':
             fac = f(node, 'Fac')
             a = self.value(node, 'Color1', kind='color')
             b = self.value(node, 'Color2', kind='color')
-            return self.node("MIX", [fac, a, b], mode=BLEND_TYPES.index(node.blend_type),
+            return self.node("MIX", [fac, a, b], mode={"blend_type": node.blend_type},
                              p=[1.0 if node.use_clamp else 0.0, 1.0], kind='color')
         if t == 'ShaderNodeInvert':
             return self.node("INVERT", [f(node, 'Fac'), self.value(node, 'Color', kind='color')], kind='color')
@@ -379,7 +398,7 @@ class GraphBuilder:
                 for i in range(RAMP_SIZE):
                     lut += [float(x) for x in ramp.evaluate(i / (RAMP_SIZE - 1))]
                 self.luts.append(lut)
-                self._cache[key] = self.node("LUT", [f(node, 'Fac')], mode=0, tex=len(self.luts) - 1).i
+                self._cache[key] = self.node("LUT", [f(node, 'Fac')], mode={"kind": "COLOR_RAMP"}, tex=len(self.luts) - 1).i
             r = Ref(self._cache[key], 'color')
             if oname == 'Alpha':
                 return self.node("ALPHA", [r], kind='float')
@@ -390,27 +409,27 @@ class GraphBuilder:
             src = self.value(node, 'Color', 'Image', 'Vector', kind='vector')
             mode = getattr(node, "mode", 'HSV' if t == 'ShaderNodeSeparateHSV' else 'RGB')
             if mode == 'HSV':
-                src = self.node("COLOR_CONVERT", [src], mode=0)
+                src = self.node("COLOR_CONVERT", [src], mode={"conversion": "RGB_TO_HSV"})
             elif mode == 'HSL':
-                src = self.node("COLOR_CONVERT", [src], mode=2)
+                src = self.node("COLOR_CONVERT", [src], mode={"conversion": "RGB_TO_HSL"})
             idx = {'Red': 0, 'R': 0, 'X': 0, 'Hue': 0, 'H': 0, 'Green': 1, 'G': 1, 'Y': 1, 'Saturation': 1, 'S': 1,
                    'Blue': 2, 'B': 2, 'Z': 2, 'Value': 2, 'V': 2, 'Lightness': 2, 'L': 2}[oname]
-            return self.node("CHANNEL", [src], mode=idx, kind='float')
+            return self.node("CHANNEL", [src], mode={"channel": idx}, kind='float')
         if t in ('ShaderNodeCombineColor', 'ShaderNodeCombineRGB', 'ShaderNodeCombineHSV', 'ShaderNodeCombineXYZ'):
             ins = [self.socket_value(s, 'float') for s in node.inputs if s.enabled][:3]
             v = self.node("COMBINE", ins, kind='vector' if t == 'ShaderNodeCombineXYZ' else 'color')
             mode = getattr(node, "mode", 'HSV' if t == 'ShaderNodeCombineHSV' else 'RGB')
             if mode == 'HSV':
-                v = self.node("COLOR_CONVERT", [v], mode=1)
+                v = self.node("COLOR_CONVERT", [v], mode={"conversion": "HSV_TO_RGB"})
             elif mode == 'HSL':
-                v = self.node("COLOR_CONVERT", [v], mode=3)
+                v = self.node("COLOR_CONVERT", [v], mode={"conversion": "HSL_TO_RGB"})
             return v
         if t == 'ShaderNodeFresnel':
             n = self._normal_input(node)
             return self.node("FRESNEL", [f(node, 'IOR'), n], kind='float')
         if t == 'ShaderNodeLayerWeight':
             n = self._normal_input(node)
-            return self.node("LAYER_WEIGHT", [f(node, 'Blend'), n], mode=0 if oname == 'Fresnel' else 1, kind='float')
+            return self.node("LAYER_WEIGHT", [f(node, 'Blend'), n], mode={"output": "FRESNEL" if oname == 'Fresnel' else "FACING"}, kind='float')
         if t == 'ShaderNodeTexChecker':
             vec = self.vector_input(node, 'Vector', self.generated)
             r = self.node("CHECKER", [vec, self.value(node, 'Color1', kind='color'),
@@ -418,24 +437,25 @@ class GraphBuilder:
             return self.node("ALPHA", [r], kind='float') if oname == 'Fac' else r
         if t == 'ShaderNodeTexGradient':
             vec = self.vector_input(node, 'Vector', self.generated)
-            return self.node("GRADIENT", [vec], mode=GRADIENTS.index(node.gradient_type),
+            return self.node("GRADIENT", [vec], mode={"gradient_type": node.gradient_type},
                              kind='float' if oname == 'Fac' else 'color')
         if t == 'ShaderNodeNormalMap':
-            space = {'TANGENT': 0, 'OBJECT': 1, 'WORLD': 2, 'BLENDER_OBJECT': 1, 'BLENDER_WORLD': 2}[node.space]
+            # Blender's BLENDER_OBJECT / BLENDER_WORLD spaces are the same maps in its Z-up convention.
+            space = {'BLENDER_OBJECT': 'OBJECT', 'BLENDER_WORLD': 'WORLD'}.get(node.space, node.space)
             p = [0.0]
-            if space == 0:
+            if space == 'TANGENT':
                 self.tangent_names.add(node.uv_map or "")
                 self.uv_names.add(node.uv_map or "")
                 p = [float(self.textures.uv_layer_id(node.uv_map or ""))]
             return self.node("NORMAL_MAP", [f(node, 'Strength'), self.value(node, 'Color', kind='color')],
-                             mode=space, p=p, kind='vector')
+                             mode={"space": space}, p=p, kind='vector')
         if t == 'ShaderNodeTangent':
             if node.direction_type == 'UV_MAP':
                 self.tangent_names.add(node.uv_map or "")
                 self.uv_names.add(node.uv_map or "")
-                return self.node("TANGENT", mode=1, p=[float(self.textures.uv_layer_id(node.uv_map or ""))],
+                return self.node("TANGENT", mode={"direction_type": "UV_MAP"}, p=[float(self.textures.uv_layer_id(node.uv_map or ""))],
                                  kind='vector')
-            return self.node("TANGENT", mode=0, p=[float("XYZ".index(node.axis))], kind='vector')
+            return self.node("TANGENT", mode={"direction_type": "RADIAL"}, p=[float("XYZ".index(node.axis))], kind='vector')
         if t == 'ShaderNodeBump':
             n = self.socket(node, 'Normal')
             normal = self.socket_value(n, 'vector') if n.is_linked else None
@@ -446,17 +466,17 @@ class GraphBuilder:
             if is_const(h):
                 return normal if normal is not None else self.node("NORMAL", kind='vector')
             return self.node("BUMP", [h, f(node, 'Strength'), f(node, 'Distance'), normal],
-                             mode=1 if node.invert else 0, kind='vector')
+                             mode={"invert": node.invert}, kind='vector')
         if t == 'ShaderNodeClamp':
             return self.node("CLAMP", [f(node, 'Value'), f(node, 'Min'), f(node, 'Max')],
-                             mode=0 if node.clamp_type == 'MINMAX' else 1, kind='float')
+                             mode={"clamp_type": node.clamp_type}, kind='float')
         if t == 'ShaderNodeMapRange':
             if node.data_type != 'FLOAT':
                 raise Unsupported(f"Map Range '{node.name}': vector mode is not supported")
             ins = [f(node, n) for n in ('Value', 'From Min', 'From Max', 'To Min', 'To Max')]
             steps = node.inputs.get('Steps')
             st = float(steps.default_value) if steps is not None else 4.0
-            return self.node("MAP_RANGE", ins, mode=MAP_RANGE.index(node.interpolation_type),
+            return self.node("MAP_RANGE", ins, mode={"interpolation_type": node.interpolation_type},
                              p=[1.0 if node.clamp else 0.0, st], kind='float')
         if t == 'ShaderNodeTexNoise':
             return self._noise(node, oname)
@@ -516,7 +536,7 @@ class GraphBuilder:
             self._check_mapping(node)
             dims = DIMENSIONS.get(getattr(node, "noise_dimensions", "3D"), 3)
             ntype = getattr(node, "noise_type", "FBM")
-            if ntype not in NOISE_TYPES:
+            if ntype not in mode_values("NOISE_TYPES"):
                 self.note(f"Noise texture '{node.name}': type {ntype} is rendered as fBM")
                 ntype = "FBM"
             normalize = bool(getattr(node, "normalize", True))
@@ -526,7 +546,7 @@ class GraphBuilder:
             ins = [vec, self.pack3(f(node, 'W'), f(node, 'Scale'), f(node, 'Detail')),
                    self.pack3(f(node, 'Roughness'), f(node, 'Lacunarity'), f(node, 'Distortion')),
                    self.pack3(f(node, 'Offset'), f(node, 'Gain'))]
-            mode = dims | (NOISE_TYPES.index(ntype) << 4) | (int(normalize) << 8) | (int(color) << 9)
+            mode = {"dimensions": dims, "noise_type": ntype, "normalize": normalize, "color": color}
             self._cache[key] = self.node("NOISE_TEX", ins, mode=mode, kind='color').i
         return self._proc_outputs(node, Ref(self._cache[key], 'color'), oname, ('Fac',))
 
@@ -536,7 +556,7 @@ class GraphBuilder:
             dims = DIMENSIONS.get(getattr(node, "noise_dimensions", "3D"), 3)
             color = node.outputs["Color"].is_linked
             vec = self._tex_vector(node, dims, lambda: (0.0, 0.0, 0.0))
-            mode = dims | (int(color) << 3)
+            mode = {"dimensions": dims, "color": color}
             self._cache[key] = self.node("WHITE_NOISE", [vec, self._opt(node, 'W')], mode=mode, kind='color').i
         return self._proc_outputs(node, Ref(self._cache[key], 'color'), oname, ('Value',))
 
@@ -548,10 +568,10 @@ class GraphBuilder:
             dims = DIMENSIONS.get(getattr(node, "voronoi_dimensions", "3D"), 3)
             feature = getattr(node, "feature", "F1")
             metric = getattr(node, "distance", "EUCLIDEAN")
-            if feature not in VORONOI_FEATURES:
+            if feature not in mode_values("VORONOI_FEATURES"):
                 self.note(f"Voronoi texture '{node.name}': feature {feature} is rendered as F1")
                 feature = "F1"
-            if metric not in VORONOI_METRICS:
+            if metric not in mode_values("VORONOI_METRICS"):
                 self.note(f"Voronoi texture '{node.name}': metric {metric} is rendered Euclidean")
                 metric = "EUCLIDEAN"
             normalize = bool(getattr(node, "normalize", False))
@@ -560,8 +580,8 @@ class GraphBuilder:
             ins = [vec, self.pack3(f(node, 'W'), f(node, 'Scale'), f(node, 'Detail')),
                    self.pack3(f(node, 'Roughness'), f(node, 'Lacunarity'), f(node, 'Smoothness')),
                    self.pack3(f(node, 'Exponent'), f(node, 'Randomness'))]
-            mode = (dims | (VORONOI_FEATURES.index(feature) << 3) | (VORONOI_METRICS.index(metric) << 6) |
-                    (int(normalize) << 8) | (int(pos) << 9) | (int(_legacy_voronoi_hash()) << 10))
+            mode = {"dimensions": dims, "feature": feature, "distance": metric, "normalize": normalize,
+                    "position": pos, "legacy_hash": _legacy_voronoi_hash()}
             self._cache[key] = self.node("VORONOI", ins, mode=mode, kind='vector' if pos else 'color').i
         return self._proc_outputs(node, Ref(self._cache[key], 'vector' if pos else 'color'), oname,
                                   ('Distance', 'W', 'Radius'))
@@ -570,9 +590,8 @@ class GraphBuilder:
         key = ("wave", node.name)
         if key not in self._cache:
             self._check_mapping(node)
-            wtype = 0 if node.wave_type == 'BANDS' else 1
-            mode = (wtype | (WAVE_BANDS.index(node.bands_direction) << 2) |
-                    (WAVE_RINGS.index(node.rings_direction) << 4) | (WAVE_PROFILES.index(node.wave_profile) << 6))
+            mode = {"wave_type": node.wave_type, "bands_direction": node.bands_direction,
+                    "rings_direction": node.rings_direction, "wave_profile": node.wave_profile}
             vec = self.vector_input(node, 'Vector', self.generated)
             f = self._opt
             ins = [vec, self.pack3(f(node, 'Scale'), f(node, 'Distortion'), f(node, 'Detail')),
@@ -597,12 +616,12 @@ class GraphBuilder:
                 if node.projection != 'FLAT':
                     self.note(f"Image Texture '{node.name}': {node.projection.lower()} projection is rendered flat")
                 # Smart is Cubic, as in Cycles' CPU kernel (no mip-maps to choose between).
-                interp = {'Closest': 0, 'Linear': 1, 'Cubic': 2, 'Smart': 2}.get(node.interpolation, 1)
+                interp = {'Smart': 'Cubic'}.get(node.interpolation, node.interpolation)
                 if img.source in ('SEQUENCE', 'MOVIE', 'TILED'):
                     self.note(f"Image Texture '{node.name}': {img.source.lower()} images use their first frame/tile")
                 vec = self.vector_input(node, 'Vector', lambda: self.uv(""))
                 tid = self.textures.images.index(img, self.mat_name)
-                mode = interp | (EXTENSIONS.get(node.extension, 0) << 4)
+                mode = {"interpolation": interp, "extension": node.extension}
                 self._cache[key] = self.node("IMAGE", [vec], mode=mode, tex=tid, p=image_alpha_flags(node, img)).i
         r = self._cache[key]
         if oname == 'Alpha':
@@ -637,6 +656,6 @@ class GraphBuilder:
             src = self.value(node, 'Color', 'Vector', kind='vector')
         self.luts.append([float(v) for v in lut])
         fac = self.value(node, 'Fac', kind='float') if 'Fac' in node.inputs else 1.0
-        r = self.node("LUT", [fac, src], mode=1, tex=len(self.luts) - 1, p=[lo, hi],
+        r = self.node("LUT", [fac, src], mode={"kind": "CURVES"}, tex=len(self.luts) - 1, p=[lo, hi],
                       kind='float' if t == 'ShaderNodeFloatCurve' else 'color')
         return r

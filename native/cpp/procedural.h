@@ -2,13 +2,16 @@
 // does: Perlin gradient noise over Bob Jenkins' lookup3 integer hash, the same fractal sums,
 // seeds and float precision guards, so values agree with Cycles to float rounding.
 #pragma once
+#include "graph_modes.h"
 #include "math.h"
 
 namespace vxpg {
 namespace proc {
 
-// Fractal types of the Noise texture (shader_graph.py NOISE_TYPES, same order).
-enum NoiseType { NT_FBM, NT_MULTIFRACTAL, NT_HYBRID_MULTIFRACTAL, NT_RIDGED_MULTIFRACTAL, NT_HETERO_TERRAIN };
+// Fractal types of the Noise texture (the NOISE_TYPES of graph_modes.h).
+#define VXPG_NT(n) NT_##n,
+enum NoiseType { VXPG_NOISE_TYPES(VXPG_NT) };
+#undef VXPG_NT
 
 struct NoiseParams {
   int dims = 3;  // 1 (W only), 2 (x, y), 3, 4 (x, y, z, W)
@@ -23,8 +26,12 @@ float noise_texture(const NoiseParams& p, const Vec3& co, float w, Vec3* color);
 // White Noise Texture: returns Value; *color gets Color.
 float white_noise(int dims, const Vec3& co, float w, Vec3* color);
 
-enum VoronoiFeature { VF_F1, VF_F2, VF_SMOOTH_F1, VF_DISTANCE_TO_EDGE, VF_N_SPHERE_RADIUS };
-enum VoronoiMetric { VM_EUCLIDEAN, VM_MANHATTAN, VM_CHEBYCHEV, VM_MINKOWSKI };
+#define VXPG_VF(n) VF_##n,
+enum VoronoiFeature { VXPG_VORONOI_FEATURES(VXPG_VF) };
+#undef VXPG_VF
+#define VXPG_VM(n) VM_##n,
+enum VoronoiMetric { VXPG_VORONOI_METRICS(VXPG_VM) };
+#undef VXPG_VM
 
 struct VoronoiParams {
   int dims = 3, feature = VF_F1, metric = VM_EUCLIDEAN;

@@ -10,104 +10,6 @@
 namespace vxpg {
 namespace {
 
-// Modes mirrored by addon/export/shader_graph.py (same order).
-enum MathOp {
-  M_ADD,
-  M_SUBTRACT,
-  M_MULTIPLY,
-  M_DIVIDE,
-  M_MULTIPLY_ADD,
-  M_POWER,
-  M_LOGARITHM,
-  M_SQRT,
-  M_INVERSE_SQRT,
-  M_ABSOLUTE,
-  M_EXPONENT,
-  M_MINIMUM,
-  M_MAXIMUM,
-  M_LESS_THAN,
-  M_GREATER_THAN,
-  M_SIGN,
-  M_COMPARE,
-  M_SMOOTH_MIN,
-  M_SMOOTH_MAX,
-  M_ROUND,
-  M_FLOOR,
-  M_CEIL,
-  M_TRUNC,
-  M_FRACT,
-  M_MODULO,
-  M_FLOORED_MODULO,
-  M_WRAP,
-  M_SNAP,
-  M_PINGPONG,
-  M_SINE,
-  M_COSINE,
-  M_TANGENT,
-  M_ARCSINE,
-  M_ARCCOSINE,
-  M_ARCTANGENT,
-  M_ARCTAN2,
-  M_SINH,
-  M_COSH,
-  M_TANH,
-  M_RADIANS,
-  M_DEGREES
-};
-enum VecOp {
-  V_ADD,
-  V_SUBTRACT,
-  V_MULTIPLY,
-  V_DIVIDE,
-  V_MULTIPLY_ADD,
-  V_CROSS_PRODUCT,
-  V_PROJECT,
-  V_REFLECT,
-  V_REFRACT,
-  V_FACEFORWARD,
-  V_DOT_PRODUCT,
-  V_DISTANCE,
-  V_LENGTH,
-  V_SCALE,
-  V_NORMALIZE,
-  V_SNAP,
-  V_FLOOR,
-  V_CEIL,
-  V_MODULO,
-  V_WRAP,
-  V_FRACTION,
-  V_ABSOLUTE,
-  V_MINIMUM,
-  V_MAXIMUM,
-  V_SINE,
-  V_COSINE,
-  V_TANGENT,
-  V_POWER,
-  V_SIGN
-};
-enum Blend {
-  B_MIX,
-  B_DARKEN,
-  B_MULTIPLY,
-  B_BURN,
-  B_LIGHTEN,
-  B_SCREEN,
-  B_DODGE,
-  B_ADD,
-  B_OVERLAY,
-  B_SOFT_LIGHT,
-  B_LINEAR_LIGHT,
-  B_DIFFERENCE,
-  B_EXCLUSION,
-  B_SUBTRACT,
-  B_DIVIDE,
-  B_HUE,
-  B_SATURATION,
-  B_COLOR,
-  B_VALUE
-};
-enum Gradient { G_LINEAR, G_QUADRATIC, G_EASING, G_DIAGONAL, G_SPHERICAL, G_QUADRATIC_SPHERE, G_RADIAL };
-
 inline float safe_div(float a, float b) { return b != 0 ? a / b : 0; }
 inline float fractf(float a) { return a - std::floor(a); }
 inline float wrapf(float v, float mx, float mn) {
@@ -415,6 +317,8 @@ void ShaderGraph::validate(size_t num_images) const {
   for (size_t i = 0; i < nodes.size(); ++i) {
     const GraphNode& n = nodes[i];
     if (n.op >= GOp::Count) throw std::invalid_argument("shader graph: unknown op");
+    std::string bad_mode = check_mode(n.op, n.mode);
+    if (!bad_mode.empty()) throw std::invalid_argument("shader graph: " + bad_mode);
     for (int k : n.in)
       if (k >= int(i))
         throw std::invalid_argument("shader graph: input of node " + std::to_string(i) + " is not earlier");
@@ -459,7 +363,7 @@ Rgba ShaderGraph::eval_node(size_t i, const ShadeContext& ctx, const std::vector
   Rgba r{Vec3(0), 1};
   switch (n.op) {
     case GOp::Const: r = {Vec3(n.p[0], n.p[1], n.p[2]), n.p[3]}; break;
-    case GOp::UV: r.rgb = ctx.uv(n.mode); break;
+    case GOp::UV: r.rgb = ctx.uv(mode::kUvLayer.of(n.mode)); break;
     case GOp::Generated: r.rgb = ctx.gen; break;
     case GOp::Object: r.rgb = ctx.Pobj; break;
     case GOp::Position: r.rgb = ctx.P; break;
@@ -471,7 +375,7 @@ Rgba ShaderGraph::eval_node(size_t i, const ShadeContext& ctx, const std::vector
     case GOp::Gray: r.rgb = Vec3(luminance(v(0))); break;
     case GOp::Average: r.rgb = Vec3((v(0).x + v(0).y + v(0).z) * (1.0f / 3)); break;
     case GOp::Alpha: r.rgb = Vec3(in(0).a); break;
-    case GOp::Channel: r.rgb = Vec3(v(0)[std::min(2, std::max(0, n.mode))]); break;
+    case GOp::Channel: r.rgb = Vec3(v(0)[std::min(2, mode::kChannel.of(n.mode))]); break;
     case GOp::Combine: r.rgb = Vec3(f(0), f(1), f(2)); break;
     case GOp::Image: {
       Vec3 uv = v(0);
@@ -481,25 +385,27 @@ Rgba ShaderGraph::eval_node(size_t i, const ShadeContext& ctx, const std::vector
       const ImageTexture& im = *images[n.tex];
       bool associate = !im.is_float && n.p[1] != 0;
       bool unassociate = im.is_float ? n.p[2] != 0 : n.p[0] != 0;
-      r = im.lookup_raw(uv.x, uv.y, TexInterp(n.mode & 15), TexExtend(n.mode >> 4), associate);
+      r = im.lookup_raw(uv.x, uv.y, TexInterp(mode::kImageInterp.of(n.mode)),
+                        TexExtend(mode::kImageExtension.of(n.mode)), associate);
       if (unassociate && r.a > 0 && r.a != 1) r.rgb = r.rgb / r.a;
       r.rgb = im.decode(r.rgb);
       break;
     }
-    case GOp::Mapping: r.rgb = mapping(n.mode, v(0), n.p); break;
+    case GOp::Mapping: r.rgb = mapping(mode::kMapping.of(n.mode), v(0), n.p); break;
     case GOp::Math: {
-      float m = math_op(n.mode, f(0), f(1), f(2));
+      float m = math_op(mode::kMath.of(n.mode), f(0), f(1), f(2));
       if (n.p[0] != 0) m = clampf(m, 0, 1);
       r.rgb = Vec3(m);
       break;
     }
-    case GOp::VecMath: r = vec_math(n.mode, v(0), v(1), v(2), f(3)); break;
+    case GOp::VecMath: r = vec_math(mode::kVecMath.of(n.mode), v(0), v(1), v(2), f(3)); break;
     case GOp::Mix: {
       Vec3 t = v(0);
       if (n.p[1] != 0) t = vmin(vmax(t, Vec3(0)), Vec3(1));
       Vec3 c;
-      if (n.mode == B_MIX) c = v(1) * (Vec3(1) - t) + v(2) * t;  // per component: non-uniform vector mix
-      else c = blend(n.mode, t.x, v(1), v(2));
+      if (mode::kBlend.of(n.mode) == B_MIX)
+        c = v(1) * (Vec3(1) - t) + v(2) * t;  // per component: non-uniform vector mix
+      else c = blend(mode::kBlend.of(n.mode), t.x, v(1), v(2));
       if (n.p[0] != 0) c = vmin(vmax(c, Vec3(0)), Vec3(1));
       r.rgb = c;
       break;
@@ -528,7 +434,7 @@ Rgba ShaderGraph::eval_node(size_t i, const ShadeContext& ctx, const std::vector
     }
     case GOp::Lut: {
       const std::vector<float>& lut = luts[n.tex];
-      if (n.mode == 0) {  // ColorRamp: float in [0, 1] -> RGBA
+      if (mode::kLut.of(n.mode) == 0) {  // ColorRamp: float in [0, 1] -> RGBA
         float x = f(0);
         r.rgb = Vec3(lut_fetch(lut, 4, 0, x, 0, 1), lut_fetch(lut, 4, 1, x, 0, 1), lut_fetch(lut, 4, 2, x, 0, 1));
         r.a = lut_fetch(lut, 4, 3, x, 0, 1);
@@ -541,7 +447,8 @@ Rgba ShaderGraph::eval_node(size_t i, const ShadeContext& ctx, const std::vector
     }
     case GOp::ColorConvert: {
       Vec3 c = v(0);
-      r.rgb = n.mode == 0 ? rgb_to_hsv(c) : n.mode == 1 ? hsv_to_rgb(c) : n.mode == 2 ? rgb_to_hsl(c) : hsl_to_rgb(c);
+      const int conv = mode::kColorConvert.of(n.mode);  // RGB_TO_HSV, HSV_TO_RGB, RGB_TO_HSL, HSL_TO_RGB
+      r.rgb = conv == 0 ? rgb_to_hsv(c) : conv == 1 ? hsv_to_rgb(c) : conv == 2 ? rgb_to_hsl(c) : hsl_to_rgb(c);
       break;
     }
     case GOp::Fresnel: {
@@ -554,7 +461,7 @@ Rgba ShaderGraph::eval_node(size_t i, const ShadeContext& ctx, const std::vector
     case GOp::LayerWeight: {
       Vec3 N = n.in[1] >= 0 ? normalize(v(1)) : ctx.N;
       float b = f(0), res;
-      if (n.mode == 0) {
+      if (mode::kLayerWeight.of(n.mode) == 0) {  // FRESNEL
         float eta = std::max(1 - b, 1e-5f);
         eta = ctx.backfacing ? eta : 1 / eta;
         res = fresnel_dielectric_cos(dot(ctx.I, N), eta);
@@ -580,10 +487,11 @@ Rgba ShaderGraph::eval_node(size_t i, const ShadeContext& ctx, const std::vector
       r.a = first ? 1.0f : 0.0f;  // the Fac output
       break;
     }
-    case GOp::Gradient: r.rgb = Vec3(clampf(gradient(n.mode, v(0)), 0, 1)); break;
+    case GOp::Gradient: r.rgb = Vec3(clampf(gradient(mode::kGradient.of(n.mode), v(0)), 0, 1)); break;
     case GOp::NormalMap: {
       Vec3 c = v(1) * 2 - Vec3(1), N;
-      if (n.mode == 0) {  // tangent space (MikkTSpace tangent of UV layer p[0])
+      const int space = mode::kNormalMap.of(n.mode);
+      if (space == 0) {  // tangent space (MikkTSpace tangent of UV layer p[0])
         Vec3 T;
         float sign;
         if (!ctx.tangent(floor_int(n.p[0]), &T, &sign)) {
@@ -593,7 +501,7 @@ Rgba ShaderGraph::eval_node(size_t i, const ShadeContext& ctx, const std::vector
         Vec3 nrm = ctx.N;
         Vec3 B = cross(nrm, T) * sign;
         N = c.x * T + c.y * B + c.z * nrm;
-      } else if (n.mode == 1) {  // object space
+      } else if (space == 1) {  // object space
         N = ctx.object_normal_to_world(c);
       } else {
         N = c;
@@ -610,24 +518,25 @@ Rgba ShaderGraph::eval_node(size_t i, const ShadeContext& ctx, const std::vector
     }
     case GOp::Clamp: {
       float x = f(0), a = f(1), b = f(2);
-      r.rgb = Vec3(n.mode == 1 && a > b ? clampf(x, b, a) : clampf(x, a, b));
+      r.rgb = Vec3(mode::kClamp.of(n.mode) == 1 && a > b ? clampf(x, b, a) : clampf(x, a, b));  // RANGE
       break;
     }
     case GOp::MapRange: {
       float x = f(0), fmin = f(1), fmax = f(2), tmin = f(3), tmax = f(4), t = 0;
+      const int interp = mode::kMapRange.of(n.mode);
       if (fmax != fmin) {
         t = (x - fmin) / (fmax - fmin);
-        if (n.mode == 1) t = n.p[1] > 0 ? std::floor(t * (n.p[1] + 1)) / n.p[1] : 0;  // STEPPED
-        else if (n.mode == 2) {
+        if (interp == 1) t = n.p[1] > 0 ? std::floor(t * (n.p[1] + 1)) / n.p[1] : 0;  // STEPPED
+        else if (interp == 2) {
           t = clampf(t, 0, 1);
           t = (3 - 2 * t) * t * t;
-        } else if (n.mode == 3) {
+        } else if (interp == 3) {
           t = clampf(t, 0, 1);
           t = t * t * t * (t * (t * 6 - 15) + 10);
         }
       }
       float res = tmin + t * (tmax - tmin);
-      if (n.p[0] != 0 && n.mode < 2) res = tmax > tmin ? clampf(res, tmin, tmax) : clampf(res, tmax, tmin);
+      if (n.p[0] != 0 && interp < 2) res = tmax > tmin ? clampf(res, tmin, tmax) : clampf(res, tmax, tmin);
       r.rgb = Vec3(res);
       break;
     }
@@ -650,7 +559,7 @@ Rgba ShaderGraph::eval_node(size_t i, const ShadeContext& ctx, const std::vector
       Vec3 Rx = cross(dPdy, N), Ry = cross(N, dPdx);
       float det = dot(dPdx, Rx);
       Vec3 surfgrad = Rx * (hx - hc) + Ry * (hy - hc);
-      float dist = f(2) * (n.mode & 1 ? -1.0f : 1.0f), strength = std::max(f(1), 0.0f);
+      float dist = f(2) * (mode::kBumpInvert.of(n.mode) ? -1.0f : 1.0f), strength = std::max(f(1), 0.0f);
       Vec3 No = std::fabs(det) * N - surfgrad * (dist * (det < 0 ? -1.0f : 1.0f));
       No = dot(No, No) > 0 ? normalize(No) : N;
       No = No * strength + N * (1 - strength);
@@ -660,10 +569,10 @@ Rgba ShaderGraph::eval_node(size_t i, const ShadeContext& ctx, const std::vector
     case GOp::NoiseTex: {
       // in: vector, (W, Scale, Detail), (Roughness, Lacunarity, Distortion), (Offset, Gain, -)
       proc::NoiseParams np;
-      np.dims = n.mode & 7;
-      np.type = (n.mode >> 4) & 7;
-      np.normalize = (n.mode >> 8) & 1;
-      bool want_color = (n.mode >> 9) & 1;
+      np.dims = mode::kNoiseDims.of(n.mode);
+      np.type = mode::kNoiseType.of(n.mode);
+      np.normalize = mode::kNoiseNormalize.of(n.mode);
+      bool want_color = mode::kNoiseColor.of(n.mode);
       Vec3 a = v(1), b = v(2), c = v(3);
       np.scale = a.y, np.detail = a.z, np.roughness = b.x, np.lacunarity = b.y, np.distortion = b.z;
       np.offset = c.x, np.gain = c.y;
@@ -674,9 +583,9 @@ Rgba ShaderGraph::eval_node(size_t i, const ShadeContext& ctx, const std::vector
       break;
     }
     case GOp::WhiteNoise: {
-      bool want_color = (n.mode >> 3) & 1;
+      bool want_color = mode::kWhiteColor.of(n.mode);
       Vec3 col;
-      float val = proc::white_noise(n.mode & 7, v(0), f(1), want_color ? &col : nullptr);
+      float val = proc::white_noise(mode::kWhiteDims.of(n.mode), v(0), f(1), want_color ? &col : nullptr);
       r.rgb = want_color ? col : Vec3(val);
       r.a = val;  // the Value output
       break;
@@ -684,16 +593,16 @@ Rgba ShaderGraph::eval_node(size_t i, const ShadeContext& ctx, const std::vector
     case GOp::Voronoi: {
       // in: vector, (W, Scale, Detail), (Roughness, Lacunarity, Smoothness), (Exponent, Randomness, -)
       proc::VoronoiParams vp;
-      vp.dims = n.mode & 7;
-      vp.feature = (n.mode >> 3) & 7;
-      vp.metric = (n.mode >> 6) & 3;
-      vp.normalize = (n.mode >> 8) & 1;
-      vp.int_hash = !((n.mode >> 10) & 1);
+      vp.dims = mode::kVoronoiDims.of(n.mode);
+      vp.feature = mode::kVoronoiFeature.of(n.mode);
+      vp.metric = mode::kVoronoiMetric.of(n.mode);
+      vp.normalize = mode::kVoronoiNormalize.of(n.mode);
+      vp.int_hash = !mode::kVoronoiLegacyHash.of(n.mode);
       Vec3 a = v(1), b = v(2), c = v(3);
       vp.scale = a.y, vp.detail = a.z, vp.roughness = b.x, vp.lacunarity = b.y, vp.smoothness = b.z;
       vp.exponent = c.x, vp.randomness = c.y;
       proc::VoronoiResult res = proc::voronoi_texture(vp, v(0), a.x);
-      if ((n.mode >> 9) & 1) {  // Position (rgb) and W (alpha)
+      if (mode::kVoronoiPosition.of(n.mode)) {  // Position (rgb) and W (alpha)
         r.rgb = res.position;
         r.a = res.w;
       } else {  // Color (rgb) and Distance or Radius (alpha)
@@ -705,10 +614,10 @@ Rgba ShaderGraph::eval_node(size_t i, const ShadeContext& ctx, const std::vector
     case GOp::Wave: {
       // in: vector, (Scale, Distortion, Detail), (Detail Scale, Detail Roughness, Phase Offset)
       proc::WaveParams wp;
-      wp.type = n.mode & 3;
-      wp.bands_dir = (n.mode >> 2) & 3;
-      wp.rings_dir = (n.mode >> 4) & 3;
-      wp.profile = (n.mode >> 6) & 3;
+      wp.type = mode::kWaveType.of(n.mode);
+      wp.bands_dir = mode::kWaveBands.of(n.mode);
+      wp.rings_dir = mode::kWaveRings.of(n.mode);
+      wp.profile = mode::kWaveProfile.of(n.mode);
       Vec3 a = v(1), b = v(2);
       wp.scale = a.x, wp.distortion = a.y, wp.detail = a.z;
       wp.detail_scale = b.x, wp.detail_roughness = b.y, wp.phase = b.z;
@@ -720,7 +629,7 @@ Rgba ShaderGraph::eval_node(size_t i, const ShadeContext& ctx, const std::vector
     case GOp::Tangent: {  // Tangent node: radial (axis p0) or a UV map's tangent (layer p0)
       Vec3 T;
       float sign;
-      if (n.mode == 1) {
+      if (mode::kTangent.of(n.mode) == 1) {  // UV_MAP
         if (!ctx.tangent(floor_int(n.p[0]), &T, &sign)) T = Vec3(0);
       } else {
         T = ctx.radial_tangent(floor_int(n.p[0]));

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <memory>
 #include <vector>
+#include "graph_modes.h"
 #include "texture.h"
 
 namespace vxpg {
@@ -35,52 +36,9 @@ struct ShadeContext {
   float bump_eps = 1e-4f;
 };
 
-enum class GOp : uint8_t {
-  Const,
-  UV,
-  Generated,
-  Object,
-  Position,
-  Normal,
-  TrueNormal,
-  Incoming,
-  ObjNormal,
-  Backfacing,
-  Gray,
-  Average,
-  Alpha,
-  Channel,
-  Combine,
-  Image,
-  Mapping,
-  Math,
-  VecMath,
-  Mix,
-  Invert,
-  HSV,
-  Gamma,
-  BrightContrast,
-  Lut,
-  ColorConvert,
-  Fresnel,
-  LayerWeight,
-  Checker,
-  Gradient,
-  NormalMap,
-  Clamp,
-  MapRange,
-  Bump,
-  NoiseTex,
-  WhiteNoise,
-  Voronoi,
-  Wave,
-  Tangent,
-  Count
-};
-
 struct GraphNode {
   GOp op = GOp::Const;
-  int mode = 0;  // operation / blend type / sub-mode
+  int mode = 0;  // fields by op: graph_modes.h
   int in[5] = {-1, -1, -1, -1, -1};
   float p[12] = {0};  // constants (Const value, Mapping transform, flags)
   int tex = -1;       // image id (Image) or LUT id (Lut)
@@ -97,7 +55,8 @@ struct ShaderGraph {
   // Nodes [0, end) only.
   void eval_upto(const ShadeContext& ctx, const std::vector<std::unique_ptr<ImageTexture>>& images, Rgba* out,
                  size_t end) const;
-  // Throws std::invalid_argument on an out-of-order input, unknown op or missing image/LUT.
+  // Throws std::invalid_argument on an out-of-order input, unknown op, invalid mode or missing
+  // image/LUT.
   void validate(size_t num_images) const;
 
  private:

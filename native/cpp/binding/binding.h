@@ -1,5 +1,6 @@
 // The Python binding (nanobind), split by concern: parse.cpp and settings.cpp turn the add-on's
 // dicts into core structs; scene.cpp, renderer.cpp and interactive.cpp bind the three classes;
+// graph_modes.cpp reports the shader graph's mode table;
 // hooks_*.cpp expose samplers to the tests; module.cpp puts them together. Arrays come in through
 // the buffer protocol and dicts describe materials, lights and the camera, so the Python exporter
 // stays free of native types.
@@ -100,5 +101,6 @@ nb::class_<Renderer> bind_renderer(nb::module_& m);
 void bind_guide_hooks(nb::module_& m, nb::class_<Renderer>& renderer);
 void bind_interactive(nb::module_& m);
 void bind_sampling_hooks(nb::module_& m);
+void bind_graph_modes(nb::module_& m);
 
 }  // namespace vxpg::binding

@@ -51,6 +51,7 @@ NB_MODULE(_core, m) {
   bind_guide_hooks(m, renderer);
   bind_interactive(m);
   bind_sampling_hooks(m);
+  bind_graph_modes(m);
   m.def(
       "default_settings",
       [] {

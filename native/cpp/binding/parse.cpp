@@ -78,30 +78,9 @@ MaterialSide parse_side(const nb::dict& d) {
 namespace {
 
 GOp graph_op(const std::string& s) {
-  static const char* names[] = {"CONST",       "UV",
-                                "GENERATED",   "OBJECT",
-                                "POSITION",    "NORMAL",
-                                "TRUE_NORMAL", "INCOMING",
-                                "OBJ_NORMAL",  "BACKFACING",
-                                "GRAY",        "AVERAGE",
-                                "ALPHA",       "CHANNEL",
-                                "COMBINE",     "IMAGE",
-                                "MAPPING",     "MATH",
-                                "VECMATH",     "MIX",
-                                "INVERT",      "HSV",
-                                "GAMMA",       "BRIGHT_CONTRAST",
-                                "LUT",         "COLOR_CONVERT",
-                                "FRESNEL",     "LAYER_WEIGHT",
-                                "CHECKER",     "GRADIENT",
-                                "NORMAL_MAP",  "CLAMP",
-                                "MAP_RANGE",   "BUMP",
-                                "NOISE_TEX",   "WHITE_NOISE",
-                                "VORONOI",     "WAVE",
-                                "TANGENT"};
-  static_assert(sizeof(names) / sizeof(names[0]) == size_t(GOp::Count), "op names out of sync");
-  for (size_t i = 0; i < size_t(GOp::Count); ++i)
-    if (s == names[i]) return GOp(i);
-  throw std::invalid_argument("unknown shader graph op '" + s + "'");
+  GOp op;
+  if (!graph_op_from_name(s, &op)) throw std::invalid_argument("unknown shader graph op '" + s + "'");
+  return op;
 }
 
 }  // namespace

@@ -5,7 +5,7 @@ symbols, so a layout mismatch must refuse to load instead of corrupting memory.
 """
 from . import _core
 from ._core import (CancelFlag, Cancelled, GuideCache, InteractiveRenderer, Renderer, Scene, bsdf_eval, bsdf_sample,
-                    process_cpu_seconds)
+                    graph_modes, process_cpu_seconds)
 
 _check = _core.abi_selfcheck()
 if not _check["ok"]:
@@ -17,4 +17,5 @@ def runtime_info():
     return dict(_check)
 
 
-__all__ = ["CancelFlag", "Cancelled", "Scene", "Renderer", "InteractiveRenderer", "GuideCache", "bsdf_sample", "bsdf_eval", "process_cpu_seconds", "runtime_info"]
+__all__ = ["CancelFlag", "Cancelled", "Scene", "Renderer", "InteractiveRenderer", "GuideCache", "bsdf_sample", "bsdf_eval", "graph_modes",
+           "process_cpu_seconds", "runtime_info"]

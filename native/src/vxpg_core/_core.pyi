@@ -394,6 +394,11 @@ def bsdf_eval(side: dict, wo: Sequence[float], wi: Annotated[NDArray[numpy.float
     Test hook: f cos and pdf of a material side's BSDF for each wi (local frame).
     """
 
+def graph_modes() -> dict:
+    """
+    The shader graph's op names and mode layouts: {'ops': {op: [field dicts (name, shift, bits, values)]}, 'enums': {name: [value names, in value order]}}; values names the enumeration a field indexes, None for an integer or a flag. The exporter packs modes from this table.
+    """
+
 def default_settings() -> dict:
     """
     The render settings dict's keys with the defaults the core uses for absent keys (the add-on's property defaults are tested against these).
