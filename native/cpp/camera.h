@@ -4,6 +4,7 @@
 // follow Cycles (intern/cycles/kernel/camera/camera.h and projection.h) so renders line up with it.
 #pragma once
 #include "math.h"
+#include "ray.h"
 #include "sampling.h"
 
 namespace vxpg {
@@ -66,12 +67,10 @@ struct Camera {
   // Ray through the lens centre for film position (fx, fy) in pixels, y up (row 0 = bottom,
   // Blender's convention). Returns false where the projection has no ray (outside a fisheye's
   // circle); the ray is then empty (tmax < tmin) so that an intersection finds nothing.
-  bool generate_ray(float fx, float fy, Vec3* o, Vec3* d, float* tmin, float* tmax) const {
-    return generate(fx, fy, nullptr, o, d, tmin, tmax);
-  }
+  bool generate_ray(float fx, float fy, Ray* r) const { return generate(fx, fy, nullptr, r); }
   // Same with a point on the lens from two uniform numbers (ignored without depth of field).
-  bool generate_ray(float fx, float fy, Vec2 lens_u, Vec3* o, Vec3* d, float* tmin, float* tmax) const {
-    return generate(fx, fy, has_dof() ? &lens_u : nullptr, o, d, tmin, tmax);
+  bool generate_ray(float fx, float fy, Vec2 lens_u, Ray* r) const {
+    return generate(fx, fy, has_dof() ? &lens_u : nullptr, r);
   }
 
   // Point on the lens in camera units (Cycles' camera_sample_aperture): uniform over the disk by the
@@ -143,17 +142,17 @@ struct Camera {
 
   // Shared tail: camera-local ray (origin ol, unit direction dl) to world space; the segment
   // [t0, t1] is in camera-local distances along dl and scales with the camera transform.
-  void to_world(const Vec3& ol, const Vec3& dl, float t0, float t1, Vec3* o, Vec3* d, float* tmin, float* tmax) const {
-    *o = cam_to_world.point(ol);
+  void to_world(const Vec3& ol, const Vec3& dl, float t0, float t1, Ray* r) const {
+    r->o = cam_to_world.point(ol);
     Vec3 dw = cam_to_world.vector(dl);
     float s = length(dw);
-    *d = dw / s;
-    *tmin = t0 * s;
-    *tmax = t1 * s;
+    r->d = dw / s;
+    r->tmin = t0 * s;
+    r->tmax = t1 * s;
   }
 
-  bool generate(float fx, float fy, const Vec2* lens_u, Vec3* o, Vec3* d, float* tmin, float* tmax) const {
-    if (panorama != Panorama::None) return generate_panorama(fx, fy, lens_u, o, d, tmin, tmax);
+  bool generate(float fx, float fy, const Vec2* lens_u, Ray* r) const {
+    if (panorama != Panorama::None) return generate_panorama(fx, fy, lens_u, r);
     fx += window_x;
     fy += window_y;
     float nx = 2 * fx / frame_width() - 1, ny = 2 * fy / frame_height() - 1;
@@ -173,14 +172,14 @@ struct Camera {
         Vec2 l = sample_aperture(*lens_u);
         Vec3 dl = normalize(Vec3(-l.x, -l.y, -focal_distance));
         float t0 = clip_start / -dl.z;  // Cycles starts the ray where it crosses the near plane again
-        to_world(Vec3(pn.x + l.x, pn.y + l.y, -clip_start), dl, t0, t0 + (clip_end - clip_start), o, d, tmin, tmax);
+        to_world(Vec3(pn.x + l.x, pn.y + l.y, -clip_start), dl, t0, t0 + (clip_end - clip_start), r);
         return true;
       }
       Vec3 local(pn.x, pn.y, 0);
-      *o = cam_to_world.point(local);
-      *d = normalize(cam_to_world.vector(Vec3(0, 0, -1)));
-      *tmin = clip_start;
-      *tmax = clip_end;
+      r->o = cam_to_world.point(local);
+      r->d = normalize(cam_to_world.vector(Vec3(0, 0, -1)));
+      r->tmin = clip_start;
+      r->tmax = clip_end;
       return true;
     }
     Vec3 dl = normalize(pn);
@@ -193,27 +192,24 @@ struct Camera {
       Vec2 l = sample_aperture(*lens_u);
       Vec3 focus = dl * (std::max(focal_distance, 1e-6f) / cz);
       Vec3 lens(l.x, l.y, 0);
-      to_world(lens, normalize(focus - lens), clip_start / cz, clip_end / cz, o, d, tmin, tmax);
+      to_world(lens, normalize(focus - lens), clip_start / cz, clip_end / cz, r);
       return true;
     }
-    *o = cam_to_world.point(Vec3(0, 0, 0));
+    r->o = cam_to_world.point(Vec3(0, 0, 0));
     Vec3 dw = cam_to_world.vector(dl);
     float s = length(dw);
-    *d = dw / s;
-    *tmin = clip_start / cz * s;
-    *tmax = clip_end / cz * s;
+    r->d = dw / s;
+    r->tmin = clip_start / cz * s;
+    r->tmax = clip_end / cz * s;
     return true;
   }
 
-  bool generate_panorama(float fx, float fy, const Vec2* lens_u, Vec3* o, Vec3* d, float* tmin, float* tmax) const {
+  bool generate_panorama(float fx, float fy, const Vec2* lens_u, Ray* r) const {
     // Cycles maps the raster onto the view plane [0,1]^2 offset by the camera shift.
     float u = (fx + window_x) / frame_width() + shift_x, v = (fy + window_y) / frame_height() + shift_y;
     Vec3 D;
     if (!panorama_direction(u, v, &D)) {
-      *o = position();
-      *d = forward();
-      *tmin = 0;
-      *tmax = -1;  // empty segment: nothing is hit
+      *r = Ray{position(), forward(), 0, -1};  // empty segment: nothing is hit
       return false;
     }
     D = normalize(D);
@@ -232,7 +228,7 @@ struct Camera {
     // Cycles' panorama frame to Blender's camera frame: +X forward -> -Z, +Y -> -X, +Z -> +Y.
     auto to_blender = [](const Vec3& c) { return Vec3(-c.y, c.z, -c.x); };
     // Panoramic clipping is a distance along the ray (Cycles' camera_sample_to_ray).
-    to_world(to_blender(P), to_blender(D), clip_start, clip_end, o, d, tmin, tmax);
+    to_world(to_blender(P), to_blender(D), clip_start, clip_end, r);
     return true;
   }
 };

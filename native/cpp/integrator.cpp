@@ -1,4 +1,4 @@
-#include "integrator.h"
+#include "path_state.h"
 
 namespace vxpg {
 
@@ -8,149 +8,154 @@ namespace vxpg {
 // estimator at y (light sample + BSDF sample's emission); H by the BSDF path continuation alone.
 // On the BSDF side that estimator is the path's own NEE at y and the emission one vertex later,
 // both scaled by the BSDF sample's guiding MIS weight.
-PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 d, float tmin, float tmax, Rng& rng,
-                      PathAux* aux, const GuideContext& gc) {
-  if (gc.guide && gc.guide->path_mode()) return trace_path_guided(scene, s, o, d, tmin, tmax, rng, aux, gc);
+namespace {
+
+// The paper estimator's guided vertex: x1 (superpixel guide) and, with second_bounce, x2 (global
+// guide). Its guided sample estimates D(y) by MIS against the BSDF sample, whose estimate of D is
+// the next vertex's NEE plus the emission its ray then finds (both weighted at that vertex).
+struct GuidedVertex {
+  int level = -1;       // 0: superpixel guide at x1, 1: global guide at x2, -1: none yet
+  int sp = -1;          // fuzzy superpixel of this pixel sample (drawn once, at x1)
+  Vec3 x;               // position
+  int64_t own = -1;     // its voxel
+  bool record = false;  // the vertex after it records its NEE for learning (x1)
+};
+
+// The BSDF sample's side of that MIS, carried to the vertex after a guided one.
+struct AfterGuided {
+  bool active = false;
+  float p_bsdf = 0;                 // BSDF pdf of the continuation direction
+  bool singular = false;            // a delta lobe drew it: the guide could not have
+  bool passed_transparent = false;  // the ray passed a transparent surface (a guided ray cannot)
+  float emit_scale = 1;             // weight of the emission the next BSDF ray finds (completes D)
+};
+
+// Guided vertices: x1, and x2 after a guided x1 with second_bounce; only where every lobe's next
+// bounce is within the limits, so that D(y) is the same quantity for both techniques; never for
+// delta or transmissive BSDFs.
+bool is_guided_vertex(const RenderSettings& s, const PathState& ps, const GuidedVertex& gv, const Bsdf& bsdf) {
+  return (ps.bounce == 0 || (ps.bounce == 1 && s.guide.second_bounce && gv.level == 0)) && bsdf.has_non_singular() &&
+         !bsdf.has_transmission() && ps.bounce + 1 <= s.max_bounces && ps.n_diffuse + 1 <= s.diffuse_bounces &&
+         ps.n_glossy + 1 <= s.glossy_bounces;
+}
+
+// The BSDF sample's MIS weight for D(y) at its hit y. The guided technique rejects transparent y
+// (and cannot see past them), so its pdf is 0 there.
+float bsdf_side_weight(const Scene& scene, const Guide& guide, const GuidedVertex& gv, const AfterGuided& ag,
+                       const SurfacePoint& y, const Vec3& d, bool balance, PathAux* aux) {
+  float pg = 0;
+  if (!ag.singular && guide.ready() && !ag.passed_transparent && !scene.material(y.material).transparent()) {
+    if (aux) ++aux->work.guide_evals;
+    pg = gv.level == 0 ? guide.pdf(gv.sp, gv.x, gv.own, d, y.p) : guide.pdf_global(gv.x, gv.own, d, y.p);
+  }
+  if (aux && gv.level == 0) {
+    aux->guide_pdf = pg;
+    aux->bounce_voxel = guide.voxel(y.p);
+  }
+  return ag.singular ? 1.0f : mis_weight(ag.p_bsdf, pg, balance);
+}
+
+// The guided sample at gv, accepted only if its first hit lies in the voxel it aimed at: its
+// MIS-weighted estimate of D, f D w / p_guide (times the path throughput by the caller).
+Color guided_direct(const Scene& scene, const Guide& guide, const GuidedVertex& gv, int bounce, const SurfacePoint& sp,
+                    const Bsdf& bsdf, const Vec3& wo, Rng& rng, bool balance, PathAux* aux) {
+  float u_c = rng.uniform(), u_v = rng.uniform(), u_f = rng.uniform();
+  Vec2 ug = rng.uniform2();
+  Vec3 wg;
+  int64_t target;
+  float pg;
+  bool ok = guide.ready() &&
+            (bounce == 0 ? (gv.sp >= 0 && guide.sample(gv.sp, gv.x, gv.own, u_c, u_v, u_f, ug, &wg, &target, &pg))
+                         : guide.sample_global(gv.x, gv.own, u_v, u_f, ug, &wg, &target, &pg));
+  if (aux && guide.ready()) ++aux->work.guide_evals;
+  if (!ok) return Color(0);
+  if (aux && bounce == 0) ++aux->guided_attempts;
+  float pb;
+  Color f = bsdf.eval(wo, wg, &pb);
+  if (is_black(f)) return Color(0);
+  if (aux) ++aux->work.rays;
+  Hit hg;
+  if (!scene.intersect(Ray{offset_ray_origin(gv.x, sp.ng, wg), wg}, &hg)) return Color(0);
+  SurfacePoint sy = scene.surface(hg, wg);
+  if (guide.voxel(sy.p) != target || scene.material(sy.material).transparent()) return Color(0);
+  if (aux && bounce == 0) ++aux->guided_accepts;
+  Bsdf by;
+  surface_bsdf(scene, sy, -wg, &by);
+  return f * direct_light_mis(scene, sy, by, -wg, rng) * (mis_weight(pg, pb, balance) / pg);
+}
+
+}  // namespace
+
+PathResult trace_path(const Scene& scene, const RenderSettings& s, const Ray& camera_ray, Rng& rng, PathAux* aux,
+                      const GuideContext& gc) {
+  if (gc.guide && gc.guide->path_mode()) return trace_path_guided(scene, s, camera_ray, rng, aux, gc);
   PathResult res;
-  Color beta(1);
-  bool prev_singular = true;  // camera rays count as singular: no MIS against NEE
-  float prev_pdf = 0;
-  Vec3 prev_p = o, prev_n(0);  // last real vertex and its shading normal (light-tree pmf)
-  int bounce = 0, n_diffuse = 0, n_glossy = 0, n_transmission = 0;
-  bool terminal = false;  // a bounce limit was reached: only emission at the next vertex
+  PathState ps(camera_ray);
   Guide* guide = gc.guide;
   const bool balance = s.guide.balance_heuristic;
-  // Guiding state carried from a guided vertex to the next one.
-  bool from_guided = false;  // previous vertex was guided: NEE here estimates D, weight w_b
-  float emit_scale = 1;      // guiding MIS weight of the emission reached at this vertex
-  int sp = -1;               // fuzzy superpixel of this pixel sample (drawn once)
-  int guided_level = -1;     // 0: superpixel guide at x1, 1: global guide at x2
-  Vec3 gx;                   // guided vertex position
-  int64_t gown = -1;         // its voxel
-  float g_pb = 0;            // BSDF pdf of the continuation direction (non-singular)
-  bool g_singular = false;
-  bool record = false;
-  // Transparent surfaces are passed straight through without a bounce; light-pdf distances for
-  // MIS stay measured from the last real vertex.
-  float t_acc = 0;
-  bool passed_transparent = false;
-  int transparent_hits = 0;
-
-  auto mis_emitter = [&](int li, const Vec3& dir, float t) -> float {
-    return emit_scale * emitter_mis(scene, li, prev_p, prev_n, dir, t + t_acc, prev_pdf, prev_singular);
-  };
+  GuidedVertex gv;
+  AfterGuided ag;
+  auto mis_emitter = [&](int li, float t) { return ag.emit_scale * ps.emitter_weight(scene, li, t); };
 
   for (;;) {
     Hit h;
-    bool hit = scene.intersect(o, d, tmin, tmax, &h);
+    bool hit = scene.intersect(ps.ray, &h);
     if (aux) ++aux->work.rays;
-    const bool camera_ray = bounce == 0;
-    const bool transparent_bg = camera_ray && s.film_transparent;
-    res.L += beta * emission_along_ray(scene, o, d, tmin, hit ? h.t : kInf, camera_ray, !transparent_bg,
-                                       [&](int li, float t) { return mis_emitter(li, d, t); });
+    const bool transparent_bg = ps.camera_ray() && s.film_transparent;
+    res.L +=
+        ps.beta * emission_along_ray(scene, ps.ray, hit ? h.t : kInf, ps.camera_ray(), !transparent_bg, mis_emitter);
     if (!hit) {
       if (transparent_bg) res.alpha = 0;
       break;
     }
+    const Vec3 d = ps.ray.d, wo = -d;
     SurfacePoint sp_hit = scene.surface(h, d);
-    Vec3 wo = -d;
     Bsdf bsdf;
     Shaded sh;
     shade_surface(scene, sp_hit, wo, &bsdf, &sh);
-    const bool front = sh.front;
-    if (!is_black(sh.emission)) res.L += beta * sh.emission * mis_emitter(sp_hit.light, d, h.t);
+    if (!is_black(sh.emission)) res.L += ps.beta * sh.emission * mis_emitter(sp_hit.light, h.t);
 
-    if (pass_through(sh.transparency, rng, &beta)) {
-      if (++transparent_hits > kMaxTransparentHits) break;
-      t_acc += h.t;
-      continue_past(sp_hit, h.t, d, &o, &tmin, &tmax);
-      passed_transparent = true;
+    if (pass_through(sh.transparency, rng, &ps.beta)) {
+      if (!ps.pass(sp_hit, h.t)) break;
+      ag.passed_transparent = true;
       continue;
     }
 
-    // Arriving from a guided vertex: the BSDF sample's MIS weight for D(y). The guided technique
-    // rejects transparent y (and cannot see past them), so its pdf is 0 there.
-    float w_direct = 1;
-    if (from_guided) {
-      float pg = 0;
-      if (!g_singular && guide->ready() && !passed_transparent && !scene.material(sp_hit.material).transparent()) {
-        if (aux) ++aux->work.guide_evals;
-        pg = guided_level == 0 ? guide->pdf(sp, gx, gown, d, sp_hit.p) : guide->pdf_global(gx, gown, d, sp_hit.p);
-      }
-      w_direct = g_singular ? 1.0f : mis_weight(g_pb, pg, balance);
-      if (aux && guided_level == 0) {
-        aux->guide_pdf = pg;
-        aux->bounce_voxel = guide->voxel(sp_hit.p);
-      }
-    }
-    emit_scale = 1;
-    if (terminal) break;
-    if (bounce == 0 && aux) {
+    const float w_direct = ag.active ? bsdf_side_weight(scene, *guide, gv, ag, sp_hit, d, balance, aux) : 1.0f;
+    ag.emit_scale = 1;
+    if (ps.terminal) break;
+    if (ps.bounce == 0 && aux) {
       aux->hit = true;
-      aux->normal = front ? sp_hit.ns : -sp_hit.ns;
+      aux->normal = sh.front ? sp_hit.ns : -sp_hit.ns;
       aux->albedo = bsdf.albedo();
       if (guide) aux->importance = guide->importance_of(guide->voxel(sp_hit.p));
     }
     if (bsdf.empty()) break;
 
-    if (!roulette_survives(s, bounce, beta, rng)) break;
+    if (!roulette_survives(s, ps.bounce, ps.beta, rng)) break;
 
     // Next-event estimation (at the vertex after a guided one it is part of D, weighted by w_b).
     Color nee = direct_light_nee(scene, sp_hit, bsdf, wo, rng);
-    if (from_guided) {
-      res.L += beta * nee * w_direct;
-      emit_scale = w_direct;  // the emission the next BSDF ray finds completes D(y)
-      if (record) {
+    res.L += ps.beta * nee * w_direct;
+    if (ag.active) {
+      ag.emit_scale = w_direct;  // the emission the next BSDF ray finds completes D(y)
+      if (gv.record) {
         if (aux) ++aux->work.records;
-        Vec3 ny = front ? sp_hit.ng : -sp_hit.ng;
+        Vec3 ny = sh.front ? sp_hit.ng : -sp_hit.ng;
         guide->record(gc.tile, Injection{guide->voxel(sp_hit.p), max_comp(nee), sp_hit.p, ny});
       }
-    } else {
-      res.L += beta * nee;
     }
-    from_guided = false;
-    record = false;
+    ag.active = false;
+    gv.record = false;
 
-    // Is this a guided vertex? Only where every lobe's next bounce is within the limits, so that
-    // D(y) is the same quantity for both techniques; never for delta or transmissive BSDFs.
-    bool guide_here = false;
-    if (guide && (bounce == 0 || (bounce == 1 && s.guide.second_bounce && guided_level == 0)) &&
-        bsdf.has_non_singular() && !bsdf.has_transmission() && bounce + 1 <= s.max_bounces &&
-        n_diffuse + 1 <= s.diffuse_bounces && n_glossy + 1 <= s.glossy_bounces) {
-      guide_here = true;
-      guided_level = bounce;
-      gx = sp_hit.p;
-      gown = guide->voxel(gx);
-      record = bounce == 0 && guide->records_injections();
-      if (bounce == 0) sp = guide->ready() ? guide->choose_superpixel(gc.pixel, rng.uniform()) : -1;
-      // The guided sample: accepted only if its first hit lies in the voxel it aimed at.
-      float u_c = rng.uniform(), u_v = rng.uniform(), u_f = rng.uniform();
-      Vec2 ug = rng.uniform2();
-      Vec3 wg;
-      int64_t target;
-      float pg;
-      bool ok = guide->ready() &&
-                (bounce == 0 ? (sp >= 0 && guide->sample(sp, gx, gown, u_c, u_v, u_f, ug, &wg, &target, &pg))
-                             : guide->sample_global(gx, gown, u_v, u_f, ug, &wg, &target, &pg));
-      if (aux && guide->ready()) ++aux->work.guide_evals;
-      if (ok) {
-        if (aux && bounce == 0) ++aux->guided_attempts;
-        float pb;
-        Color f = bsdf.eval(wo, wg, &pb);
-        Hit hg;
-        Vec3 og = offset_ray_origin(gx, sp_hit.ng, wg);
-        if (aux && !is_black(f)) ++aux->work.rays;
-        if (!is_black(f) && scene.intersect(og, wg, 0, kInf, &hg)) {
-          SurfacePoint sy = scene.surface(hg, wg);
-          if (guide->voxel(sy.p) == target && !scene.material(sy.material).transparent()) {
-            if (aux && bounce == 0) ++aux->guided_accepts;
-            Bsdf by;
-            surface_bsdf(scene, sy, -wg, &by);
-            Color D = direct_light_mis(scene, sy, by, -wg, rng);
-            res.L += beta * f * D * (mis_weight(pg, pb, balance) / pg);
-          }
-        }
-      }
+    const bool guided_here = guide && is_guided_vertex(s, ps, gv, bsdf);
+    if (guided_here) {
+      gv.level = ps.bounce;
+      gv.x = sp_hit.p;
+      gv.own = guide->voxel(gv.x);
+      gv.record = ps.bounce == 0 && guide->records_injections();
+      if (ps.bounce == 0) gv.sp = guide->ready() ? guide->choose_superpixel(gc.pixel, rng.uniform()) : -1;
+      res.L += ps.beta * guided_direct(scene, *guide, gv, ps.bounce, sp_hit, bsdf, wo, rng, balance, aux);
     }
 
     // Continue the path by sampling the BSDF.
@@ -158,30 +163,15 @@ PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 
     float u_lobe = rng.uniform();
     Vec2 u2 = rng.uniform2();
     if (!bsdf.sample(wo, u_lobe, u2, &bs)) break;
-    beta *= bs.weight;
-    if (!is_finite(beta) || is_black(beta)) break;
-    if (bs.flags & kLobeDiffuse) ++n_diffuse;
-    if (bs.flags & kLobeGlossy) ++n_glossy;
-    if (bs.flags & kLobeTransmission) ++n_transmission;
-    ++bounce;
-    if (bounce > s.max_bounces || n_diffuse > s.diffuse_bounces || n_glossy > s.glossy_bounces ||
-        n_transmission > s.transmission_bounces)
-      terminal = true;
-    prev_singular = (bs.flags & kLobeSingular) != 0;
-    prev_pdf = bs.pdf;
-    prev_p = sp_hit.p;
-    prev_n = sp_hit.ns;
-    t_acc = 0;
-    passed_transparent = false;
-    if (guide_here) {
-      from_guided = true;
-      g_pb = bs.pdf;
-      g_singular = prev_singular;
+    ps.beta *= bs.weight;
+    if (!is_finite(ps.beta) || is_black(ps.beta)) break;
+    ps.scatter(s, sp_hit, bs.wi, bs.flags, bs.pdf);
+    ag.passed_transparent = false;
+    if (guided_here) {
+      ag.active = true;
+      ag.p_bsdf = bs.pdf;
+      ag.singular = ps.prev_singular;
     }
-    o = offset_ray_origin(sp_hit.p, sp_hit.ng, bs.wi);
-    d = bs.wi;
-    tmin = 0;
-    tmax = kInf;
   }
   return res;
 }

@@ -58,11 +58,11 @@ struct GuideContext {
 };
 
 // Dispatches to trace_path_guided for the PATH estimator.
-PathResult trace_path(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 d, float tmin, float tmax, Rng& rng,
-                      PathAux* aux, const GuideContext& gc = GuideContext());
+PathResult trace_path(const Scene& scene, const RenderSettings& s, const Ray& camera_ray, Rng& rng, PathAux* aux,
+                      const GuideContext& gc = GuideContext());
 // The PATH estimator (integrator_guided.cpp): BSDF / region-guide mixture at every vertex.
-PathResult trace_path_guided(const Scene& scene, const RenderSettings& s, Vec3 o, Vec3 d, float tmin, float tmax,
-                             Rng& rng, PathAux* aux, const GuideContext& gc);
+PathResult trace_path_guided(const Scene& scene, const RenderSettings& s, const Ray& camera_ray, Rng& rng, PathAux* aux,
+                             const GuideContext& gc);
 
 // Russian roulette at a vertex of bounce `bounce`: false ends the path; a surviving path's
 // throughput is divided by its survival probability, so the estimate stays unbiased.

@@ -212,15 +212,13 @@ void Renderer::render_tile(int pass, int tile, bool guided, ThreadTally* tally) 
       const Vec2 uf = rng.uniform2();
       float fx = x + 0.5f + filter_.sample(uf.x);
       float fy = y + 0.5f + filter_.sample(uf.y);
-      Vec3 o, d;
-      float tmin, tmax;
+      Ray ray;
       // The lens sample is drawn only with depth of field, so pinhole renders keep their streams.
-      bool has_ray = cam.has_dof() ? cam.generate_ray(fx, fy, rng.uniform2(), &o, &d, &tmin, &tmax)
-                                   : cam.generate_ray(fx, fy, &o, &d, &tmin, &tmax);
+      bool has_ray = cam.has_dof() ? cam.generate_ray(fx, fy, rng.uniform2(), &ray) : cam.generate_ray(fx, fy, &ray);
       PathAux aux;
       GuideContext gc{guided ? guide_.get() : nullptr, pix, tile};
       // No ray (outside a fisheye's circle): opaque black like Cycles, which skips the path.
-      PathResult r = has_ray ? trace_path(*scene_, settings_, o, d, tmin, tmax, rng, &aux, gc) : PathResult{};
+      PathResult r = has_ray ? trace_path(*scene_, settings_, ray, rng, &aux, gc) : PathResult{};
       if (!is_finite(r.L) || !std::isfinite(r.alpha)) {  // never let a NaN reach the film
         r.L = Color(0);
         ++tally->invalid;
@@ -263,10 +261,10 @@ void Renderer::render_tile(int pass, int tile, bool guided, ThreadTally* tally) 
         film_.accepts[pix] += float(aux.guided_accepts);
       }
       if (pass == 0) {  // data passes from the pixel-centre ray, like Cycles' sample 0
-        cam.generate_ray(x + 0.5f, y + 0.5f, &o, &d, &tmin, &tmax);
+        cam.generate_ray(x + 0.5f, y + 0.5f, &ray);
         Hit h;
-        if (scene_->intersect(o, d, tmin, tmax, &h)) {
-          SurfacePoint sp = scene_->surface(h, d);
+        if (scene_->intersect(ray, &h)) {
+          SurfacePoint sp = scene_->surface(h, ray.d);
           film_.depth[pix] = dot(sp.p - cam_pos, cam_fwd);
           film_.position[3 * pix] = sp.p.x;
           film_.position[3 * pix + 1] = sp.p.y;

@@ -575,16 +575,16 @@ void Scene::build_lights() {
   sampler_.build(lights_, light_tree_);
 }
 
-bool Scene::intersect(const Vec3& o, const Vec3& d, float tmin, float tmax, Hit* h) const {
+bool Scene::intersect(const Ray& r, Hit* h) const {
   RTCRayHit rh;
-  rh.ray.org_x = o.x;
-  rh.ray.org_y = o.y;
-  rh.ray.org_z = o.z;
-  rh.ray.dir_x = d.x;
-  rh.ray.dir_y = d.y;
-  rh.ray.dir_z = d.z;
-  rh.ray.tnear = tmin;
-  rh.ray.tfar = tmax;
+  rh.ray.org_x = r.o.x;
+  rh.ray.org_y = r.o.y;
+  rh.ray.org_z = r.o.z;
+  rh.ray.dir_x = r.d.x;
+  rh.ray.dir_y = r.d.y;
+  rh.ray.dir_z = r.d.z;
+  rh.ray.tnear = r.tmin;
+  rh.ray.tfar = r.tmax;
   rh.ray.mask = 0xFFFFFFFFu;
   rh.ray.flags = 0;
   rh.ray.time = has_motion_ ? tls_ray_time : 0.0f;  // TLS reads cost: only scenes with motion
@@ -601,21 +601,21 @@ bool Scene::intersect(const Vec3& o, const Vec3& d, float tmin, float tmax, Hit*
   return h->inst >= 0;
 }
 
-bool Scene::occluded(const Vec3& o, const Vec3& d, float tmin, float tmax) const {
-  RTCRay r;
-  r.org_x = o.x;
-  r.org_y = o.y;
-  r.org_z = o.z;
-  r.dir_x = d.x;
-  r.dir_y = d.y;
-  r.dir_z = d.z;
-  r.tnear = tmin;
-  r.tfar = tmax;
-  r.mask = 0xFFFFFFFFu;
-  r.flags = 0;
-  r.time = has_motion_ ? tls_ray_time : 0.0f;
-  rtcOccluded1(top_, &r, nullptr);
-  return r.tfar < 0;
+bool Scene::occluded(const Ray& r) const {
+  RTCRay er;
+  er.org_x = r.o.x;
+  er.org_y = r.o.y;
+  er.org_z = r.o.z;
+  er.dir_x = r.d.x;
+  er.dir_y = r.d.y;
+  er.dir_z = r.d.z;
+  er.tnear = r.tmin;
+  er.tfar = r.tmax;
+  er.mask = 0xFFFFFFFFu;
+  er.flags = 0;
+  er.time = has_motion_ ? tls_ray_time : 0.0f;
+  rtcOccluded1(top_, &er, nullptr);
+  return er.tfar < 0;
 }
 
 void Scene::triangle(int i, size_t t, Vec3* p0, Vec3* p1, Vec3* p2) const {

@@ -131,8 +131,9 @@ class Scene {
   int64_t embree_bytes() const { return embree_bytes_.load(); }
   size_t memory_bytes() const;  // meshes, instances, images, lights and embree_bytes()
 
-  bool intersect(const Vec3& o, const Vec3& d, float tmin, float tmax, Hit* h) const;
-  bool occluded(const Vec3& o, const Vec3& d, float tmin, float tmax) const;
+  // The first hit on r's segment [tmin, tmax] / whether anything is on it (at the thread's ray time).
+  bool intersect(const Ray& r, Hit* h) const;
+  bool occluded(const Ray& r) const;
   SurfacePoint surface(const Hit& h, const Vec3& ray_d) const;
 
   const Camera& camera() const { return camera_; }

@@ -87,18 +87,19 @@ inline float emitter_mis(const Scene& scene, int li, const Vec3& p, const Vec3& 
   return power_heuristic(bsdf_pdf, lp);
 }
 
-// Emission a ray (o, d) collects before its geometry hit at t_geo: analytic lights it crosses
-// (lights are not in the BVH and do not occlude) and, if it escapes, the infinite lights; each
-// weighted by weight(light index, distance).
+// Emission a ray collects from ray.tmin up to its geometry hit at t_geo: analytic lights it
+// crosses (lights are not in the BVH and do not occlude) and, if it escapes, the infinite lights;
+// each weighted by weight(light index, distance).
 template <class Weight>
-inline Color emission_along_ray(const Scene& scene, const Vec3& o, const Vec3& d, float tmin, float t_geo,
-                                bool camera_ray, bool infinite, Weight weight) {
+inline Color emission_along_ray(const Scene& scene, const Ray& ray, float t_geo, bool camera_ray, bool infinite,
+                                Weight weight) {
+  const Vec3 &o = ray.o, &d = ray.d;
   Color L(0);
   const auto& lights = scene.lights();
   for (int li : scene.analytic_lights()) {
     if (camera_ray && !lights[li].visible_camera) continue;
     float t = intersect_light(lights[li], o, d);
-    if (t < t_geo && t >= tmin) {
+    if (t < t_geo && t >= ray.tmin) {
       Color e = light_emitted(lights[li], o, d, t);
       if (!is_black(e)) L += e * weight(li, t);
     }
@@ -146,28 +147,27 @@ inline bool pass_through(const Color& transparency, Rng& rng, Color* beta) {
   return false;
 }
 
-// Continue a ray (o, d, [tmin, tmax]) past the surface sp it hit at distance t.
-inline void continue_past(const SurfacePoint& sp, float t, const Vec3& d, Vec3* o, float* tmin, float* tmax) {
-  *o = offset_ray_origin(sp.p, sp.ng, d);
-  *tmin = 0;
-  *tmax = *tmax >= kInf ? kInf : *tmax - t;
+// Continue a ray past the surface sp it hit at distance t (what is left of its segment).
+inline void continue_past(const SurfacePoint& sp, float t, Ray* ray) {
+  ray->o = offset_ray_origin(sp.p, sp.ng, ray->d);
+  ray->tmin = 0;
+  ray->tmax = ray->tmax >= kInf ? kInf : ray->tmax - t;
 }
 
 // Visibility of a shadow ray: 0 or 1, or the product of the transparencies it passes through
 // (leaf cards) when the scene has transparent materials (Cycles' transparent shadows).
 constexpr int kMaxTransparentHits = 32;
-inline Color shadow_transmittance(const Scene& scene, Vec3 o, const Vec3& d, float tfar) {
-  if (!scene.has_transparency()) return scene.occluded(o, d, 0, tfar) ? Color(0) : Color(1);
+inline Color shadow_transmittance(const Scene& scene, Ray ray) {
+  if (!scene.has_transparency()) return scene.occluded(ray) ? Color(0) : Color(1);
   Color T(1);
   for (int i = 0; i < kMaxTransparentHits; ++i) {
     Hit h;
-    if (!scene.intersect(o, d, 0, tfar, &h)) return T;
-    SurfacePoint sp = scene.surface(h, d);
-    T *= surface_transparency(scene, sp, d);
+    if (!scene.intersect(ray, &h)) return T;
+    SurfacePoint sp = scene.surface(h, ray.d);
+    T *= surface_transparency(scene, sp, ray.d);
     if (is_black(T)) return T;
-    o = offset_ray_origin(sp.p, sp.ng, d);
-    tfar = tfar >= kInf ? kInf : tfar - h.t;
-    if (!(tfar > 0)) return T;
+    continue_past(sp, h.t, &ray);
+    if (!(ray.tmax > 0)) return T;
   }
   return Color(0);
 }
@@ -189,9 +189,8 @@ inline Color direct_light_nee(const Scene& scene, const SurfacePoint& sp, const 
   float bpdf;
   Color f = bsdf.eval(wo, ls.wi, &bpdf);
   if (is_black(f)) return Color(0);
-  Vec3 so = offset_ray_origin(sp.p, sp.ng, ls.wi);
-  float tfar = ls.dist >= kInf ? kInf : ls.dist * (1 - 1e-4f);
-  Color vis = shadow_transmittance(scene, so, ls.wi, tfar);
+  const float tfar = ls.dist >= kInf ? kInf : ls.dist * (1 - 1e-4f);
+  Color vis = shadow_transmittance(scene, Ray{offset_ray_origin(sp.p, sp.ng, ls.wi), ls.wi, 0, tfar});
   if (is_black(vis)) return Color(0);
   float lpdf = pmf * ls.pdf;
   float w = ls.delta ? 1.0f : power_heuristic(lpdf, side_pdf(bpdf, ls.wi, ls.dist, scene.lights()[li]));
@@ -214,14 +213,14 @@ inline Color direct_light_mis(const Scene& scene, const SurfacePoint& sp, const 
   bool singular = (bs.flags & kLobeSingular) != 0;
   // The BSDF ray's emission, through transparent surfaces as the path tracer would pass them
   // (deterministically weighted here), with MIS distances from sp.
-  Vec3 o = offset_ray_origin(sp.p, sp.ng, bs.wi);
+  Ray ray{offset_ray_origin(sp.p, sp.ng, bs.wi), bs.wi};
   Color Le(0), T(1);
   float t_acc = 0;
   for (int i = 0; i <= kMaxTransparentHits; ++i) {
     auto w = [&](int li, float t) { return emitter_mis(scene, li, sp.p, sp.ns, bs.wi, t + t_acc, bs.pdf, singular); };
     Hit h;
-    bool hit = scene.intersect(o, bs.wi, 0, kInf, &h);
-    Le += T * emission_along_ray(scene, o, bs.wi, 0, hit ? h.t : kInf, false, true, w);
+    bool hit = scene.intersect(ray, &h);
+    Le += T * emission_along_ray(scene, ray, hit ? h.t : kInf, false, true, w);
     if (!hit) break;
     SurfacePoint s2 = scene.surface(h, bs.wi);
     Bsdf b2;
@@ -237,7 +236,7 @@ inline Color direct_light_mis(const Scene& scene, const SurfacePoint& sp, const 
     T *= sh.transparency;
     if (is_black(T)) break;
     t_acc += h.t;
-    o = offset_ray_origin(s2.p, s2.ng, bs.wi);
+    ray.o = offset_ray_origin(s2.p, s2.ng, bs.wi);
   }
   return L + bs.weight * Le;
 }

@@ -179,7 +179,7 @@ void cancel_checks() {
           mid_build ? "BVH build cancelled mid-way throws Cancelled" : "cancelled BVH build throws Cancelled");
     s->commit();
     Hit h;
-    check(s->intersect(Vec3(0.1f, 0.1f, 2), Vec3(0, 0, -1), 0, 10, &h), "the next commit rebuilds (a ray hits)");
+    check(s->intersect(Ray{Vec3(0.1f, 0.1f, 2), Vec3(0, 0, -1), 0, 10}, &h), "the next commit rebuilds (a ray hits)");
   }
 }
 

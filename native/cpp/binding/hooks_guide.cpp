@@ -78,7 +78,7 @@ void bind_guide_hooks(nb::module_& m, nb::class_<Renderer>& renderer) {
               for (int k = 0; k < 3; ++k) wi[3 * i + k] = w[k];
               pdf[i] = p;
               Hit h;
-              if (sc.intersect(x, w, 1e-4f, kInf, &h) && g->voxel(sc.surface(h, w).p) == target) accepted[i] = 1;
+              if (sc.intersect(Ray{x, w, 1e-4f}, &h) && g->voxel(sc.surface(h, w).p) == target) accepted[i] = 1;
             }
             nb::dict d;
             d["wi"] = make_array<float>({n, 3}, wi);
@@ -102,7 +102,7 @@ void bind_guide_hooks(nb::module_& m, nb::class_<Renderer>& renderer) {
             for (size_t i = 0; i < n; ++i) {
               Vec3 w(wi.data()[3 * i], wi.data()[3 * i + 1], wi.data()[3 * i + 2]);
               Hit h;
-              if (!sc.intersect(x, w, 1e-4f, kInf, &h)) continue;
+              if (!sc.intersect(Ray{x, w, 1e-4f}, &h)) continue;
               Vec3 y = sc.surface(h, w).p;
               out[i] = s >= 0 ? g->pdf(s, x, own, w, y) : g->pdf_global(x, own, w, y);
             }
@@ -142,7 +142,7 @@ void bind_guide_hooks(nb::module_& m, nb::class_<Renderer>& renderer) {
               for (int k = 0; k < 3; ++k) wi[3 * i + k] = w[k];
               pdf[i] = p;
               Hit h;
-              if (!sc.intersect(x, w, 1e-4f, kInf, &h)) {
+              if (!sc.intersect(Ray{x, w, 1e-4f}, &h)) {
                 accepted[i] = from_bsdf;
                 continue;
               }
@@ -181,7 +181,7 @@ void bind_guide_hooks(nb::module_& m, nb::class_<Renderer>& renderer) {
               float pb = std::max(0.0f, dot(w, n)) / kPi;
               float pg = 0;
               Hit h;
-              if ((table >= 0 || v.sp >= 0) && sc.intersect(x, w, 1e-4f, kInf, &h)) {
+              if ((table >= 0 || v.sp >= 0) && sc.intersect(Ray{x, w, 1e-4f}, &h)) {
                 SurfacePoint y = sc.surface(h, w);
                 int64_t cell = g->voxel(y.p);
                 if (!sc.material(y.material).transparent())

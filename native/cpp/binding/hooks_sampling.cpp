@@ -93,7 +93,7 @@ void bind_scene_hooks(nb::class_<Scene>& scene) {
             for (size_t i = 0; i < n; ++i) {
               Vec3 d(wi.data()[3 * i], wi.data()[3 * i + 1], wi.data()[3 * i + 2]);
               Hit h;
-              bool hit = s.intersect(P, d, 0, kInf, &h);
+              bool hit = s.intersect(Ray{P, d}, &h);
               float tg = hit ? h.t : kInf;
               float acc = 0;
               for (int li : s.analytic_lights()) {

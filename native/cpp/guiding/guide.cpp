@@ -165,11 +165,11 @@ void Guide::init_pixels() {
     if (stop_ && stop_->load()) return;  // Esc: the rows left stay invalid; the guide is discarded
     for (int x = 0; x < width_; ++x) {
       GuidePixel& gp = pixels_[y * width_ + x];
-      Vec3 o, d;
-      float tmin, tmax;
-      cam.generate_ray(x + 0.5f, float(y) + 0.5f, &o, &d, &tmin, &tmax);
+      Ray ray;
+      cam.generate_ray(x + 0.5f, float(y) + 0.5f, &ray);
       Hit h;
-      if (!sc.intersect(o, d, tmin, tmax, &h)) continue;
+      if (!sc.intersect(ray, &h)) continue;
+      const Vec3 d = ray.d;
       SurfacePoint sp = sc.surface(h, d);
       gp.valid = true;
       gp.p = sp.p;
@@ -350,11 +350,11 @@ void Guide::reference_injection(int pass) {
     for (int x = 0; x < width_; ++x) {
       size_t pix = y * width_ + x;
       Rng rng(seed_ ^ 0x9e3779b97f4a7c15ULL, pix, uint64_t(pass));
-      Vec3 o, d;
-      float tmin, tmax;
-      cam.generate_ray(x + rng.uniform(), float(y) + rng.uniform(), &o, &d, &tmin, &tmax);
+      Ray ray;
+      cam.generate_ray(x + rng.uniform(), float(y) + rng.uniform(), &ray);
       Hit h;
-      if (!sc.intersect(o, d, tmin, tmax, &h)) continue;
+      if (!sc.intersect(ray, &h)) continue;
+      const Vec3 d = ray.d;
       SurfacePoint sp = sc.surface(h, d);
       Bsdf b;
       surface_bsdf(sc, sp, -d, &b);
@@ -363,8 +363,7 @@ void Guide::reference_injection(int pass) {
       Vec2 u2{rng.uniform(), rng.uniform()};
       if (!b.sample(-d, ul, u2, &bs)) continue;
       Hit h2;
-      Vec3 o2 = offset_ray_origin(sp.p, sp.ng, bs.wi);
-      if (!sc.intersect(o2, bs.wi, 0, kInf, &h2)) continue;
+      if (!sc.intersect(Ray{offset_ray_origin(sp.p, sp.ng, bs.wi), bs.wi}, &h2)) continue;
       SurfacePoint sy = sc.surface(h2, bs.wi);
       Bsdf by;
       surface_bsdf(sc, sy, -bs.wi, &by);
@@ -536,7 +535,7 @@ std::vector<Guide::VisibilitySig> Guide::visibility_signatures(uint64_t rb) cons
       d = d / dist;
       if (dot(v.ny, d) < 0 || dot(r.n, -d) < 0) continue;
       Vec3 o = offset_ray_origin(v.y, v.ny, d);
-      if (!sc.occluded(o, d, 0, dist * (1 - 1e-3f))) sig[i].b[k >> 6] |= 1ULL << (k & 63);
+      if (!sc.occluded(Ray{o, d, 0, dist * (1 - 1e-3f)})) sig[i].b[k >> 6] |= 1ULL << (k & 63);
     }
   });
   return sig;
@@ -638,7 +637,7 @@ void Guide::build_superpixel_tables(uint64_t rb) {
         if (!(dl > 0)) continue;
         d = d / dl;
         if (dot(ny, -d) <= 1e-4f || dot(q.ng, d) <= 1e-4f) continue;
-        if (sc.occluded(offset_ray_origin(q.p, q.ng, d), d, 0, dl * (1 - 1e-3f))) continue;
+        if (sc.occluded(Ray{offset_ray_origin(q.p, q.ng, d), d, 0, dl * (1 - 1e-3f)})) continue;
         SurfacePoint sp;
         sp.p = q.p;
         sp.ng = q.ng;
