@@ -167,7 +167,6 @@ stubs-check: build/.installed313
 	@diff -u native/src/vxpg_core/_core.pyi build/stubs/_core.pyi || \
 	  { echo "native/src/vxpg_core/_core.pyi is stale: run make stubs"; exit 1; }
 
-# Lint: ruff (ruff.toml) over the Python; the native sources are checked by the sanitizer builds.
 .PHONY: lint format
 # Python: ruff (ruff.toml); C++: clang-format (.clang-format), both pinned from PyPI.
 CXX_FILES := $(wildcard native/cpp/*.cpp native/cpp/*.h native/cpp/*/*.cpp native/cpp/*/*.h native/fuzz/*.cpp native/fuzz/*.h)

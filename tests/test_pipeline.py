@@ -16,7 +16,7 @@ from helpers import (ROOT, SAMPLE_BLENDS, layer_pass, msb, open_sample, read_exr
 
 CLI = os.path.join(ROOT, "tools", "vxpg_render.py")
 VENV313_PY = os.path.join(ROOT, "build", "venv313", "bin", "python")
-# The brief's CLI interpreter: Blender 5.3's venv (falls back to this interpreter if it is missing).
+# The CLI interpreter the README documents: Blender 5.3's venv (falls back to this interpreter if it is missing).
 CLI_PY = VENV313_PY if os.path.exists(VENV313_PY) else sys.executable
 
 
