@@ -88,7 +88,9 @@ MaterialSide parse_side(const nb::dict& d);
 std::shared_ptr<const ShaderGraph> parse_graph(const nb::dict& d);
 Material parse_material(const nb::dict& d);
 Light parse_light(const nb::dict& d);
-void check_window(const std::vector<int>& w, int width, int height);
+// A render region (x, y, width, height; pixels from the bottom left) applied to cam, checked
+// to lie inside its frame.
+void apply_window(nb::handle window, const char* key, Camera* cam);
 Camera parse_camera(const nb::dict& d);
 
 // settings.cpp. With `defaults`, also records every key's default (what an empty dict gives).

@@ -153,11 +153,14 @@ Light parse_light(const nb::dict& d) {
   return l;
 }
 
-void check_window(const std::vector<int>& w, int width, int height) {
-  if (w[2] <= 0 || w[3] <= 0 || w[0] < 0 || w[1] < 0 || w[0] + w[2] > width || w[1] + w[3] > height)
+void apply_window(nb::handle window, const char* key, Camera* cam) {
+  auto w = as<std::vector<int>>(window, key, "4 integers (x, y, width, height)");
+  if (w.size() != 4) throw std::invalid_argument(std::string("'") + key + "' must be (x, y, width, height)");
+  if (w[2] <= 0 || w[3] <= 0 || w[0] < 0 || w[1] < 0 || w[0] + w[2] > cam->width || w[1] + w[3] > cam->height)
     throw std::invalid_argument("render window " + std::to_string(w[2]) + "x" + std::to_string(w[3]) + " at (" +
                                 std::to_string(w[0]) + ", " + std::to_string(w[1]) + ") is not inside the " +
-                                std::to_string(width) + "x" + std::to_string(height) + " frame");
+                                std::to_string(cam->width) + "x" + std::to_string(cam->height) + " frame");
+  cam->set_window(w[0], w[1], w[2], w[3]);
 }
 
 Camera parse_camera(const nb::dict& d) {
@@ -171,12 +174,7 @@ Camera parse_camera(const nb::dict& d) {
   c.clip_end = get_f(d, "clip_end", 1e30f);
   c.width = get_i(d, "width", 0);
   c.height = get_i(d, "height", 0);
-  if (d.contains("window") && !d["window"].is_none()) {  // [x, y, w, h]: a render region
-    auto w = as<std::vector<int>>(d["window"], "window", "4 integers");
-    if (w.size() != 4) throw std::invalid_argument("camera window must be [x, y, width, height]");
-    check_window(w, c.width, c.height);
-    c.set_window(w[0], w[1], w[2], w[3]);
-  }
+  if (d.contains("window") && !d["window"].is_none()) apply_window(d["window"], "window", &c);  // a render region
   // Panoramic projection and thin lens: optional keys (the viewport's region cameras have neither).
   std::string pano =
       d.contains("panorama") ? as<std::string>(d["panorama"], "panorama", "a string") : std::string("NONE");

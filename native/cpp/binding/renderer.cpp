@@ -40,12 +40,7 @@ nb::class_<Renderer> bind_renderer(nb::module_& m) {
             RenderSettings rs = parse_settings(settings);  // needs the GIL
             if (!s || !s->committed()) throw std::runtime_error("Renderer: scene is not committed");
             Camera cam = s->camera();
-            if (!window.is_none()) {
-              auto w = nb::cast<std::vector<int>>(window);
-              if (w.size() != 4) throw std::invalid_argument("window must be (x, y, width, height)");
-              check_window(w, cam.width, cam.height);
-              cam.set_window(w[0], w[1], w[2], w[3]);
-            }
+            if (!window.is_none()) apply_window(window, "window", &cam);
             nb::gil_scoped_release nogil;  // the guide's set-up traces rays
             new (r) Renderer(std::move(s), rs, threads, &cam, cancel ? &cancel->flag : nullptr, cache);
           },
