@@ -221,7 +221,9 @@ def main(argv):
     args = parse_args(argv)
     if not os.path.isfile(args.blend):
         raise SystemExit(f"error: no such file: {args.blend}")
-    output_paths(args, frame_list(args, None))  # refuse bad outputs before loading Blender
+    # Outputs are checked once, before loading Blender: their paths depend only on --out and
+    # --frames (one frame writes --out itself, whichever frame it is).
+    plan = output_paths(args, frame_list(args, None))
     interrupt = Interrupt()
     interrupt.install()
     os.environ.setdefault("BLENDER_USER_RESOURCES", os.path.join(ROOT, "build", "blender_user"))
@@ -244,7 +246,8 @@ def main(argv):
         scene.render.engine = 'VXPG'
     set_exr(scene)
     scene.render.use_file_extension = False
-    plan = output_paths(args, frame_list(args, scene))
+    if not args.frames:  # the file's current frame
+        plan = [(scene.frame_current, exr, png) for _, exr, png in plan]
     stats_lines = []
     bpy.app.handlers.render_stats.append(lambda info, *a: stats_lines.append(info))
     os.makedirs(os.path.dirname(plan[0][1]), exist_ok=True)
