@@ -31,14 +31,31 @@ class VXPGPanel:
     def poll(cls, context: bpy.types.Context) -> bool:
         return context.engine in cls.COMPAT_ENGINES
 
+    def split_layout(self) -> bpy.types.UILayout:
+        """The panel's layout with labels left of the values, as Cycles' panels draw."""
+        self.layout.use_property_split = True
+        return self.layout
+
+
+def _column(layout: bpy.types.UILayout, data: bpy.types.AnyType, names: tuple[str | tuple[str, str], ...],
+            **kw: object) -> bpy.types.UILayout:
+    """An aligned column of data's properties; a (name, text) pair relabels one."""
+    col = layout.column(align=True, **kw)
+    for n in names:
+        name, text = n if isinstance(n, tuple) else (n, None)
+        if text is None:
+            col.prop(data, name)
+        else:
+            col.prop(data, name, text=text)
+    return col
+
 
 class RENDER_PT_vxpg_sampling(VXPGPanel, bpy.types.Panel):
     bl_label = "Sampling"
 
     def draw(self, context: bpy.types.Context) -> None:
         p = context.scene.vxpg
-        layout = self.layout
-        layout.use_property_split = True
+        layout = self.split_layout()
         row = layout.row(heading="Noise Threshold")
         row.prop(p, "use_adaptive_sampling", text="")
         sub = row.row()
@@ -50,10 +67,7 @@ class RENDER_PT_vxpg_sampling(VXPGPanel, bpy.types.Panel):
         sub.active = p.use_adaptive_sampling
         sub.prop(p, "adaptive_min_samples")
         col.prop(p, "time_limit")
-        col = layout.column(align=True)
-        col.prop(p, "seed")
-        col.prop(p, "use_animated_seed")
-        col.prop(p, "sampling_pattern")
+        _column(layout, p, ("seed", "use_animated_seed", "sampling_pattern"))
         layout.prop(p, "use_light_tree")
 
 
@@ -62,13 +76,8 @@ class RENDER_PT_vxpg_viewport(VXPGPanel, bpy.types.Panel):
     bl_parent_id = "RENDER_PT_vxpg_sampling"
 
     def draw(self, context: bpy.types.Context) -> None:
-        p = context.scene.vxpg
-        layout = self.layout
-        layout.use_property_split = True
-        col = layout.column(align=True)
-        col.prop(p, "viewport_samples", text="Samples")
-        col.prop(p, "viewport_pixel_size")
-        col.prop(p, "viewport_pause")
+        _column(self.split_layout(), context.scene.vxpg,
+                (("viewport_samples", "Samples"), "viewport_pixel_size", "viewport_pause"))
 
 
 class RENDER_PT_vxpg_denoising(VXPGPanel, bpy.types.Panel):
@@ -77,11 +86,8 @@ class RENDER_PT_vxpg_denoising(VXPGPanel, bpy.types.Panel):
 
     def draw(self, context: bpy.types.Context) -> None:
         p = context.scene.vxpg
-        layout = self.layout
-        layout.use_property_split = True
-        col = layout.column(heading="Denoise", align=True)
-        col.prop(p, "use_denoising", text="Render")
-        col.prop(p, "use_viewport_denoising", text="Viewport")
+        layout = self.split_layout()
+        _column(layout, p, (("use_denoising", "Render"), ("use_viewport_denoising", "Viewport")), heading="Denoise")
         col = layout.column()
         col.active = p.use_denoising or p.use_viewport_denoising
         col.prop(p, "denoising_input_passes")
@@ -102,30 +108,18 @@ class RENDER_PT_vxpg_guiding(VXPGPanel, bpy.types.Panel):
 
     def draw(self, context: bpy.types.Context) -> None:
         p = context.scene.vxpg
-        layout = self.layout
-        layout.use_property_split = True
+        layout = self.split_layout()
         layout.active = p.use_guiding
         layout.prop(p, "guiding_adaptive")
         layout.prop(p, "guiding_estimator")
-        col = layout.column(align=True)
-        col.prop(p, "guiding_resolution")
-        col.prop(p, "guiding_fit_to_primary")
+        col = _column(layout, p, ("guiding_resolution", "guiding_fit_to_primary"))
         if p.guiding_estimator == 'PATH':
-            col = layout.column(align=True)
-            col.prop(p, "guiding_learn_bsdf_fraction")
-            col.prop(p, "guiding_bsdf_fraction")
-            col.prop(p, "guiding_region_size")
-            col.prop(p, "guiding_primary_tables")
+            _column(layout, p, ("guiding_learn_bsdf_fraction", "guiding_bsdf_fraction", "guiding_region_size",
+                                "guiding_primary_tables"))
             return
         col.prop(p, "guiding_mode")
-        col = layout.column(align=True)
-        col.prop(p, "guiding_superpixel_size")
-        col.prop(p, "guiding_supervoxels")
-        col.prop(p, "guiding_fuzzy")
-        col = layout.column(align=True)
-        col.prop(p, "guiding_mis")
-        col.prop(p, "guiding_second_bounce")
-        col.prop(p, "guiding_global_only")
+        _column(layout, p, ("guiding_superpixel_size", "guiding_supervoxels", "guiding_fuzzy"))
+        _column(layout, p, ("guiding_mis", "guiding_second_bounce", "guiding_global_only"))
 
 
 class RENDER_PT_vxpg_light_paths(VXPGPanel, bpy.types.Panel):
@@ -133,16 +127,10 @@ class RENDER_PT_vxpg_light_paths(VXPGPanel, bpy.types.Panel):
 
     def draw(self, context: bpy.types.Context) -> None:
         p = context.scene.vxpg
-        layout = self.layout
-        layout.use_property_split = True
-        col = layout.column(align=True, heading="Max Bounces")
-        col.prop(p, "max_bounces")
-        col.prop(p, "diffuse_bounces")
-        col.prop(p, "glossy_bounces")
-        col.prop(p, "transmission_bounces")
-        col = layout.column(align=True)
-        col.prop(p, "russian_roulette")
-        col.prop(p, "russian_roulette_depth")
+        layout = self.split_layout()
+        _column(layout, p, ("max_bounces", "diffuse_bounces", "glossy_bounces", "transmission_bounces"),
+                heading="Max Bounces")
+        _column(layout, p, ("russian_roulette", "russian_roulette_depth"))
 
 
 class RENDER_PT_vxpg_film(VXPGPanel, bpy.types.Panel):
@@ -150,12 +138,8 @@ class RENDER_PT_vxpg_film(VXPGPanel, bpy.types.Panel):
     bl_options = {'DEFAULT_CLOSED'}
 
     def draw(self, context: bpy.types.Context) -> None:
-        p = context.scene.vxpg
-        layout = self.layout
-        layout.use_property_split = True
-        col = layout.column(align=True)
-        col.prop(p, "filter_type")
-        col.prop(p, "filter_width")
+        layout = self.split_layout()
+        _column(layout, context.scene.vxpg, ("filter_type", "filter_width"))
         layout.prop(context.scene.render, "film_transparent", text="Transparent")
 
 
@@ -165,8 +149,7 @@ class RENDER_PT_vxpg_performance(VXPGPanel, bpy.types.Panel):
 
     def draw(self, context: bpy.types.Context) -> None:
         p = context.scene.vxpg
-        layout = self.layout
-        layout.use_property_split = True
+        layout = self.split_layout()
         layout.prop(p, "threads")
         layout.prop(p, "max_film_memory")
         layout.prop(p, "max_texture_memory")
@@ -179,22 +162,15 @@ class VIEWLAYER_PT_vxpg_passes(VXPGPanel, bpy.types.Panel):
 
     def draw(self, context: bpy.types.Context) -> None:
         vl = context.view_layer
-        layout = self.layout
-        layout.use_property_split = True
-        col = layout.column(heading="Data", align=True)
-        col.prop(vl, "use_pass_combined")
-        col.prop(vl, "use_pass_z")
-        col.prop(vl, "use_pass_normal")
-        col.prop(vl, "use_pass_position")
-        col.prop(vl, "use_pass_object_index")
-        col = layout.column(heading="VXPG", align=True)
-        col.prop(vl.vxpg, "use_pass_denoising_data")
-        col.prop(vl.vxpg, "use_pass_sample_count")
-        col.prop(vl.vxpg, "use_pass_guiding_debug")
+        layout = self.split_layout()
+        _column(layout, vl, ("use_pass_combined", "use_pass_z", "use_pass_normal", "use_pass_position",
+                             "use_pass_object_index"), heading="Data")
+        _column(layout, vl.vxpg, ("use_pass_denoising_data", "use_pass_sample_count", "use_pass_guiding_debug"),
+                heading="VXPG")
 
 
-_classes = (RENDER_PT_vxpg_sampling, RENDER_PT_vxpg_viewport, RENDER_PT_vxpg_denoising, RENDER_PT_vxpg_guiding, RENDER_PT_vxpg_light_paths, RENDER_PT_vxpg_film, RENDER_PT_vxpg_performance,
-            VIEWLAYER_PT_vxpg_passes)
+_classes = (RENDER_PT_vxpg_sampling, RENDER_PT_vxpg_viewport, RENDER_PT_vxpg_denoising, RENDER_PT_vxpg_guiding,
+            RENDER_PT_vxpg_light_paths, RENDER_PT_vxpg_film, RENDER_PT_vxpg_performance, VIEWLAYER_PT_vxpg_passes)
 
 
 def _builtin_panels() -> Iterator[type[bpy.types.Panel]]:
