@@ -7,7 +7,6 @@ import time
 from typing import TYPE_CHECKING, Any
 
 from . import denoise, passes
-from .memory import available_memory
 from .export import export_depsgraph
 from .native import core
 from .persistent import PersistentScene
@@ -119,7 +118,7 @@ def check_memory(width: int, height: int, scene: bpy.types.Scene, props: VXPGRen
     what the process may still take; returns the estimate."""
     rest = memory_estimate(width, height, scene, props, view_layer)
     need = rest + (scn.memory_bytes if scn is not None else 0)
-    cap, avail = props.max_film_memory * 2 ** 30, 0.8 * available_memory()
+    cap, avail = props.max_film_memory * 2 ** 30, 0.8 * core().available_memory()
     if need > cap or rest > avail:
         what = "film, guide, textures and BVHs" if scn is not None else "film and guide"
         raise RuntimeError(f"Resolution {width}x{height} needs about {need / 2**30:.1f} GiB of memory ({what}; "

@@ -40,7 +40,7 @@ nanobind_add_module(_core NB_STATIC NOMINSIZE ${VXPG_STRIP_OPT}
   cpp/adaptive_sampling.cpp cpp/guiding/adaptive.cpp cpp/guiding/box_sampler.cpp cpp/guiding/guide.cpp cpp/guiding/region_guide.cpp
   cpp/binding/module.cpp cpp/binding/parse.cpp cpp/binding/settings.cpp cpp/binding/scene.cpp
   cpp/binding/renderer.cpp cpp/binding/interactive.cpp cpp/binding/hooks_guide.cpp cpp/binding/hooks_sampling.cpp cpp/binding/graph_modes.cpp
-  cpp/bsdf.cpp cpp/graph_modes.cpp cpp/envmap.cpp cpp/lights.cpp cpp/scene.cpp cpp/integrator.cpp cpp/integrator_guided.cpp cpp/interactive.cpp cpp/renderer.cpp cpp/selfcheck.cpp cpp/shader_graph.cpp cpp/spherical_rect.cpp cpp/spherical_triangle.cpp cpp/light_tree.cpp cpp/procedural.cpp cpp/texture.cpp cpp/image_io.cpp cpp/microfacet_albedo.cpp)
+  cpp/bsdf.cpp cpp/graph_modes.cpp cpp/memory.cpp cpp/envmap.cpp cpp/lights.cpp cpp/scene.cpp cpp/integrator.cpp cpp/integrator_guided.cpp cpp/interactive.cpp cpp/renderer.cpp cpp/selfcheck.cpp cpp/shader_graph.cpp cpp/spherical_rect.cpp cpp/spherical_triangle.cpp cpp/light_tree.cpp cpp/procedural.cpp cpp/texture.cpp cpp/image_io.cpp cpp/microfacet_albedo.cpp)
 target_link_libraries(_core PRIVATE embree4 Threads::Threads ${CMAKE_DL_LIBS})
 target_include_directories(_core SYSTEM PRIVATE "${STB_INCLUDE_DIR}")
 set_source_files_properties(cpp/image_io.cpp PROPERTIES COMPILE_OPTIONS "-w")  # third-party header's warnings

@@ -40,3 +40,23 @@ def test_memory_estimate_within_20_percent_of_peak_rss(sample, width, height, gu
     assert denoised == str(prefilter is not None)
     assert 0.8 * measured <= estimate <= 1.2 * measured, \
         f"estimate {estimate / 2**20:.0f} MiB vs measured peak {measured / 2**20:.0f} MiB"
+
+
+def test_available_memory_follows_mem_available_and_the_address_space_limit():
+    """The core's available_memory (every automatic limit's basis) is MemAvailable without a
+    limit, and what is left under RLIMIT_AS with one (a farm's ulimit -v)."""
+    free, mem_available, limited, headroom = run_child("""
+        import resource
+        import vxpg_core
+        with open("/proc/meminfo") as f:
+            mem_available = next(int(ln.split()[1]) * 1024 for ln in f if ln.startswith("MemAvailable:"))
+        free = vxpg_core.available_memory()
+        with open("/proc/self/statm") as f:
+            mapped = int(f.read().split()[0]) * resource.getpagesize()
+        headroom = 1 << 30
+        resource.setrlimit(resource.RLIMIT_AS, (mapped + headroom, resource.RLIM_INFINITY))
+        print("RESULT", free, mem_available, vxpg_core.available_memory(), headroom)
+    """, blender=False)
+    free, mem_available, limited, headroom = int(free), int(mem_available), int(limited), int(headroom)
+    assert abs(free - mem_available) < 0.1 * mem_available
+    assert 0.9 * headroom < limited <= headroom

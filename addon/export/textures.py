@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 import bpy
 import numpy as np
 
-from ..memory import available_memory
+from ..native import core
 
 from .images import (_LINEAR_EXACT, _SRGB_EXACT, _SRGB_LUT, MISSING_RGBA, _is_linear_name, interpolates_srgb_codes,
                      linear_to_srgb)
@@ -58,7 +58,7 @@ PREMUL_BYTES_AS_FILE = bpy.app.version < (5, 1, 0)
 
 def default_texture_limit() -> int:
     """Half of the memory this process may still take: the limit when the scene sets none."""
-    return available_memory() // 2
+    return core().available_memory() // 2
 
 
 def texture_limit(scene: bpy.types.Scene) -> int:

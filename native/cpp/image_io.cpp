@@ -1,9 +1,7 @@
 #include "image_io.h"
+#include "memory.h"
 
 #include "parallel.h"
-
-#include <sys/resource.h>
-#include <unistd.h>
 
 #include <cstdio>
 
@@ -263,24 +261,6 @@ void decode(const ImageSource& src, Plan& plan, DecodedImage& out) {
   out.image = std::move(img);
 }
 
-// A quarter of the memory this process may still take: the machine's, or what is left under an
-// address-space limit (ulimit -v, a farm's RLIMIT_AS) if that is less.
-size_t quarter_of_memory() {
-  long pages = sysconf(_SC_PHYS_PAGES), size = sysconf(_SC_PAGE_SIZE);
-  size_t avail = pages > 0 && size > 0 ? size_t(pages) * size_t(size) : size_t(16) << 30;
-  rlimit lim{};
-  if (getrlimit(RLIMIT_AS, &lim) == 0 && lim.rlim_cur != RLIM_INFINITY) {
-    size_t vm_pages = 0;
-    if (FILE* f = std::fopen("/proc/self/statm", "r")) {
-      if (std::fscanf(f, "%zu", &vm_pages) != 1) vm_pages = 0;
-      std::fclose(f);
-    }
-    const size_t used = vm_pages * size_t(size > 0 ? size : 4096);
-    avail = std::min(avail, size_t(lim.rlim_cur) > used ? size_t(lim.rlim_cur) - used : 0);
-  }
-  return avail / 4;
-}
-
 }  // namespace
 
 size_t last_decode_peak_bytes() { return g_peak.load(); }
@@ -323,7 +303,7 @@ std::vector<DecodedImage> decode_images(const std::vector<ImageSource>& sources,
            true);
     else total += texels, p.accept = true;
   }
-  MemoryBudget budget(limits.in_flight_bytes == SIZE_MAX ? quarter_of_memory() : limits.in_flight_bytes);
+  MemoryBudget budget(limits.in_flight_bytes == SIZE_MAX ? available_memory() / 4 : limits.in_flight_bytes);
   parallel_for(t, n, guarded([&](const ImageSource& src, Plan& p, DecodedImage& o) {
                  if (!p.accept) return;
                  const size_t need = reservation(p);

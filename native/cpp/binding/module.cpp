@@ -3,6 +3,7 @@
 
 #include <algorithm>
 
+#include "../memory.h"
 #include "../selfcheck.h"
 
 using namespace vxpg;
@@ -42,6 +43,10 @@ NB_MODULE(_core, m) {
       },
       "Check the Embree library loaded at run time against the headers the core was built with (versions, a test hit, "
       "a struct-layout canary, packet support); a dict with 'ok' and the details.");
+  m.def("available_memory", &available_memory,
+        "Bytes this process may still allocate: the kernel's MemAvailable, or what is left under an "
+        "address-space limit (ulimit -v, RLIMIT_AS) if that is less. The basis of every automatic memory "
+        "limit (film guard, texture limit, decode budget).");
   m.def("process_cpu_seconds", &process_cpu_seconds,
         "CPU seconds this process has used, user + system, all threads (the benchmarks' time base).");
 

@@ -208,7 +208,7 @@ nb::class_<Scene> bind_scene(nb::module_& m) {
           "Decode image files (str) or file bytes (bytes) in parallel into the given image slots. Returns,\n"
           "per entry, None (loaded) or (error, refused): refused = over max_texel_bytes (all images of this\n"
           "call together, < 0 = no limit) or the largest size, so not to be retried through Blender.\n"
-          "max_in_flight_bytes (0 = a quarter of the machine's memory) bounds the decodes run at once.")
+          "max_in_flight_bytes (0 = a quarter of available_memory()) bounds the decodes run at once.")
       .def_prop_ro(
           "num_images", [](const Scene& s) { return s.images().size(); }, "Number of texture slots.")
       .def(

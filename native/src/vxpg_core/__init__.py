@@ -4,8 +4,8 @@ The import runs an Embree ABI self-check: inside Blender, Blender's own Embree s
 symbols, so a layout mismatch must refuse to load instead of corrupting memory.
 """
 from . import _core
-from ._core import (CancelFlag, Cancelled, GuideCache, InteractiveRenderer, Renderer, Scene, bsdf_eval, bsdf_sample,
-                    graph_modes, process_cpu_seconds)
+from ._core import (CancelFlag, Cancelled, GuideCache, InteractiveRenderer, Renderer, Scene, available_memory,
+                    bsdf_eval, bsdf_sample, graph_modes, process_cpu_seconds)
 
 _check = _core.abi_selfcheck()
 if not _check["ok"]:
@@ -17,5 +17,5 @@ def runtime_info():
     return dict(_check)
 
 
-__all__ = ["CancelFlag", "Cancelled", "Scene", "Renderer", "InteractiveRenderer", "GuideCache", "bsdf_sample", "bsdf_eval", "graph_modes",
+__all__ = ["CancelFlag", "Cancelled", "Scene", "Renderer", "InteractiveRenderer", "GuideCache", "bsdf_sample", "bsdf_eval", "available_memory", "graph_modes",
            "process_cpu_seconds", "runtime_info"]

@@ -28,6 +28,11 @@ def abi_selfcheck() -> dict:
     Check the Embree library loaded at run time against the headers the core was built with (versions, a test hit, a struct-layout canary, packet support); a dict with 'ok' and the details.
     """
 
+def available_memory() -> int:
+    """
+    Bytes this process may still allocate: the kernel's MemAvailable, or what is left under an address-space limit (ulimit -v, RLIMIT_AS) if that is less. The basis of every automatic memory limit (film guard, texture limit, decode budget).
+    """
+
 def process_cpu_seconds() -> float:
     """
     CPU seconds this process has used, user + system, all threads (the benchmarks' time base).
@@ -85,7 +90,7 @@ class Scene:
         Decode image files (str) or file bytes (bytes) in parallel into the given image slots. Returns,
         per entry, None (loaded) or (error, refused): refused = over max_texel_bytes (all images of this
         call together, < 0 = no limit) or the largest size, so not to be retried through Blender.
-        max_in_flight_bytes (0 = a quarter of the machine's memory) bounds the decodes run at once.
+        max_in_flight_bytes (0 = a quarter of available_memory()) bounds the decodes run at once.
         """
 
     @property
