@@ -87,7 +87,6 @@ Renderer::Renderer(std::shared_ptr<Scene> scene, const RenderSettings& settings,
   const Camera& c = camera_;
   if (c.width <= 0 || c.height <= 0) throw std::runtime_error("Renderer: resolution must be positive");
   filter_.build(settings_.filter_type == 0 ? FilterType::Box : FilterType::BlackmanHarris, settings_.filter_width);
-  film_.allocate(c.width, c.height);
   convergence_ = PixelConvergence(settings_.adaptive, c.width, c.height, kTile);
   tiles_x_ = (c.width + kTile - 1) / kTile;
   tiles_y_ = (c.height + kTile - 1) / kTile;
@@ -103,6 +102,9 @@ Renderer::Renderer(std::shared_ptr<Scene> scene, const RenderSettings& settings,
       trial_ = std::make_unique<GuidingTrial>(c.width, c.height, g.adaptive_warmup, g.adaptive_passes, q, rc);
     }
   }
+  // After the guide's set-up, which Esc can stop: a 4K film is ~0.9 GB to zero-fill (0.5 s here)
+  // that a cancelled render would only free again.
+  film_.allocate(c.width, c.height);
 }
 
 // Render threads flush denormals to zero (FTZ/DAZ, as Cycles' render threads): throughput and

@@ -184,6 +184,7 @@ void Guide::init_pixels() {
       gp.b2 = sp.b2;
     }
   });
+  if (stop_ && stop_->load()) return;  // Esc: skip the superpixels (a serial pass over every pixel)
   // Superpixels: SLIC-style, centres at tile centres, one assignment pass over 3x3 tiles.
   const int S = set_.superpixel_size;
   sp_x_ = (width_ + S - 1) / S;
