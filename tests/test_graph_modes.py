@@ -8,7 +8,7 @@ import bpy
 import pytest
 
 import vxpg_core
-from addon.export.shader_graph import mode_values, pack_mode
+from addon.export.shader_graph import GraphBuilder, Unsupported, mode_values, pack_mode
 
 TABLE = vxpg_core._core.graph_modes()
 
@@ -97,6 +97,14 @@ def test_pack_mode_refuses_unknown_missing_and_out_of_range_fields():
     with pytest.raises(ValueError, match="dimensions"):
         pack_mode("WHITE_NOISE", dimensions=8, color=False)
     assert pack_mode("GAMMA") == 0
+
+
+def test_an_option_without_a_core_value_makes_the_material_unsupported():
+    """A Blender option the core has no value for (a newer Blender's Math operation, say) is an
+    Unsupported node: the material falls back with a warning naming it, the render goes on."""
+    g = GraphBuilder("m", None, None)
+    with pytest.raises(Unsupported, match="NEW_OPERATION"):
+        g.node("MATH", [1.0, 2.0], mode={"operation": "NEW_OPERATION"}, kind='float')
 
 
 @pytest.mark.parametrize("op, mode", [("MATH", len(TABLE["enums"]["MATH_OPS"])), ("GAMMA", 1), ("WAVE", 1 << 8),

@@ -137,7 +137,10 @@ class GraphBuilder:
              p: Iterable[float] = (), tex: int = -1, kind: str = 'color') -> Ref:
         """Append a node; `mode` holds its mode's fields by name (pack_mode)."""
         ins = [self.ref(x) for x in ins]
-        m = pack_mode(op, **(mode or {}))
+        try:
+            m = pack_mode(op, **(mode or {}))
+        except ValueError as e:  # an option the core has no value for: the material falls back, named
+            raise Unsupported(str(e)) from e
         self.nodes.append({"op": op, "mode": m, "in": ins, "p": [float(x) for x in p], "tex": int(tex)})
         return Ref(len(self.nodes) - 1, kind)
 
@@ -617,11 +620,18 @@ class GraphBuilder:
                     self.note(f"Image Texture '{node.name}': {node.projection.lower()} projection is rendered flat")
                 # Smart is Cubic, as in Cycles' CPU kernel (no mip-maps to choose between).
                 interp = {'Smart': 'Cubic'}.get(node.interpolation, node.interpolation)
+                if interp not in mode_values("IMAGE_INTERPOLATIONS"):
+                    self.note(f"Image Texture '{node.name}': {interp} interpolation is rendered Linear")
+                    interp = 'Linear'
+                extension = node.extension
+                if extension not in mode_values("IMAGE_EXTENSIONS"):
+                    self.note(f"Image Texture '{node.name}': extension {extension} is rendered as Repeat")
+                    extension = 'REPEAT'
                 if img.source in ('SEQUENCE', 'MOVIE', 'TILED'):
                     self.note(f"Image Texture '{node.name}': {img.source.lower()} images use their first frame/tile")
                 vec = self.vector_input(node, 'Vector', lambda: self.uv(""))
                 tid = self.textures.images.index(img, self.mat_name)
-                mode = {"interpolation": interp, "extension": node.extension}
+                mode = {"interpolation": interp, "extension": extension}
                 self._cache[key] = self.node("IMAGE", [vec], mode=mode, tex=tid, p=image_alpha_flags(node, img)).i
         r = self._cache[key]
         if oname == 'Alpha':

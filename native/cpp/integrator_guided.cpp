@@ -63,6 +63,7 @@ struct LearningRecord {
 // A path's learning records, in uninitialised storage (no per-path clearing of kMaxRecorded).
 class LearningRecords {
  public:
+  LearningRecords() {}  // user-provided: value-initialisation must not zero the slots
   // A record for a continuation from `region` with throughput beta, kept with probability p_rec
   // (then weighted 1 / p_rec); -1 if not kept.
   int add(Rng& rng, int64_t region, const Color& beta, float p_rec) {
