@@ -1,0 +1,126 @@
+"""Where a path's time goes: a perf profile of the unguided renderer, the "before" of issue-10 work
+and the way to measure its "after". Builds the native core from this checkout with -O3 -g and
+symbols kept (VXPG_NOSTRIP) into build/profile (its own CMake build folder: the wheels' cache is
+left alone), renders door_ajar and cornell_box at 256², 8 bounces, on one thread under
+`perf record`, and reports the render's own time (the core, Embree, libm; Python start-up, bpy and
+the export left out) by library and by function (inlined callees count in their caller).
+Results: bench/results/profile.md.
+
+    build/venv313/bin/python bench/bench_profile.py
+"""
+import glob
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+import zipfile
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from common import PY, ROOT, machine, md_table, write_report  # noqa: E402
+
+OUT = os.path.join(ROOT, "build", "profile")
+CASES = [("door_ajar", 24), ("cornell_box", 48)]
+CORE, EMBREE, LIBM = "_core.cpython-313-x86_64-linux-gnu.so", "libembree4.so.4", "libm.so.6"
+# What the numbers say for issue 10's targets (kept with the tables so a rerun shows the same text).
+READING = """## Reading
+
+- Embree's traversal is a quarter of the render (22-29 %): packet or wavefront traversal can speed
+  up only that part, so on its own it cannot give 4x; the other three quarters are our shading,
+  light sampling and sampler code, spread over many functions (none above 15 %).
+- `trace_path` and `render_tile` carry the inlined sampler: the Sobol-Burley numbers (`Rng::uniform`,
+  hashing per dimension for the first 24 dimensions) showed as 14 % of the render in an -O2 build
+  where it was not inlined, the largest single cost; the camera ray and film writes are the rest of
+  `render_tile`.
+- `Scene::surface` (hit -> shading point: instance transform, interpolated normals, UVs) 7-8 %,
+  `build_bsdf` 4-5 %: the per-hit work a constant-material fast path would skip.
+- Cornell box: spherical rectangle sampling of the area light (`spherical_rect_*`) 6 %, with
+  `acos`/`sincos` from libm another 6 %."""
+
+CHILD = """
+import sys, time
+sys.path.insert(0, {tools!r}); sys.path.insert(0, {root!r})
+import bpy, addon
+addon.register()
+from vxpg_testkit.scenes import exported_sample
+import vxpg_core
+scn, settings = exported_sample({scene!r}, 256, 256, bounces=8)
+r = vxpg_core.Renderer(scn, settings, 1)
+t = time.process_time()
+st = r.render({spp}, threads=1)
+dt = time.process_time() - t
+print("RESULT", st["samples_done"] / dt, st["rays"] / st["paths"])
+addon.unregister()
+"""
+
+
+def build():
+    shutil.rmtree(OUT, ignore_errors=True)
+    dist = OUT + "_dist"
+    shutil.rmtree(dist, ignore_errors=True)
+    subprocess.run([PY, "-m", "pip", "wheel", os.path.join(ROOT, "native"), "--no-build-isolation", "--no-deps", "-q",
+                    "-w", dist, "-C", f"build-dir={OUT}_build", "-C", "cmake.define.VXPG_NOSTRIP=ON",
+                    "-C", "cmake.build-type=RelWithDebInfo",
+                    "-C", "cmake.define.CMAKE_CXX_FLAGS_RELWITHDEBINFO=-O3 -g -DNDEBUG"], check=True)
+    with zipfile.ZipFile(glob.glob(os.path.join(dist, "*.whl"))[0]) as z:
+        z.extractall(OUT)
+    so = glob.glob(os.path.join(OUT, "vxpg_core", "_core*.so"))[0]
+    patchelf = os.path.join(os.path.dirname(PY), "patchelf")
+    subprocess.run([patchelf, "--force-rpath", "--set-rpath", os.path.join(ROOT, "build", "deps", "embree4", "lib"), so],
+                   check=True)
+
+
+def report_rows(data, sort, dsos=None):
+    cmd = ["perf", "report", "-i", data, "--no-children", "--sort", sort, "--stdio", "-g", "none"]
+    if dsos:
+        cmd += ["--dsos", dsos]
+    out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
+    rows = []
+    for ln in out.splitlines():
+        m = re.match(r"\s*([\d.]+)%\s+(?:\[\.\]\s+)?(.*?)\s*(?:-\s+-\s*)?$", ln)
+        if m and not ln.startswith("#"):
+            rows.append((float(m.group(1)), m.group(2).strip()))
+    return rows
+
+
+def profile(scene, spp):
+    data = os.path.join(OUT, f"{scene}.perf")
+    env = dict(os.environ, PYTHONPATH=OUT)
+    code = CHILD.format(tools=os.path.join(ROOT, "tools"), root=ROOT, scene=scene, spp=spp)
+    r = subprocess.run(["perf", "record", "-g", "-F", "1999", "-o", data, PY, "-c", code], capture_output=True,
+                       text=True, env=env, cwd=ROOT)
+    line = next((ln for ln in r.stdout.splitlines() if ln.startswith("RESULT")), None)
+    if line is None:
+        raise SystemExit(r.stdout[-2000:] + r.stderr[-3000:])
+    spp_cpu, rays = (float(x) for x in line.split()[1:])
+    dso = {n: p for p, n in report_rows(data, "dso")}
+    parts = {"our code (_core)": dso.get(CORE, 0), "Embree (BVH traversal)": dso.get(EMBREE, 0),
+             "libm (sincos, acos)": dso.get(LIBM, 0)}
+    total = sum(parts.values())
+    funcs = [(p, n) for p, n in report_rows(data, "symbol", f"{CORE},{LIBM}") if not n.startswith("0x")][:14]
+    return spp_cpu, rays, total, {k: v / total for k, v in parts.items()}, [(n, p / total) for p, n in funcs]
+
+
+def main():
+    t0 = time.time()
+    build()
+    info = machine()
+    md = ["# Profile: where the unguided renderer's time goes", "",
+          f"Measured {time.strftime('%Y-%m-%d %H:%M')} on {info['cpu']} ({info['cores']} cores). Core built -O3 -g with symbols (same flags as the wheels otherwise), one render "
+          "thread, 256², 8 bounces, `perf record -F 1999`. Shares are of the render's own samples (the core, "
+          "Embree, libm); inlined functions count in their callers. Rerun: "
+          "`build/venv313/bin/python bench/bench_profile.py`.", ""]
+    for scene, spp in CASES:
+        spp_cpu, rays, total, parts, funcs = profile(scene, spp)
+        md += [f"## {scene} ({spp} spp: {spp_cpu:.2f} spp per CPU-second on one thread, {rays:.2f} path rays per "
+               f"path; render work {total:.0f} % of the process's samples)", "",
+               md_table(["where", "share of render work"], [[k, f"{100 * v:.0f} %"] for k, v in parts.items()]), "",
+               md_table(["function", "share of render work"], [[f"`{re.split(r'[(<]', n)[0]}`", f"{100 * v:.1f} %"]
+                                                               for n, v in funcs]), ""]
+    md += [READING, "", f"({time.time() - t0:.0f} s including the build; spp per CPU-second here is under perf.)"]
+    write_report("profile", md)
+
+
+if __name__ == "__main__":
+    main()
