@@ -7,16 +7,12 @@ this shows a gain. Results: bench/results/cpu_dispatch.md.
 
     build/venv313/bin/python bench/bench_march.py
 """
-import glob
 import os
-import shutil
-import subprocess
 import sys
 import time
-import zipfile
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from common import PY, ROOT, bounce_sets, machine, md_table, run_cli, write_report  # noqa: E402
+from common import ROOT, bounce_sets, build_core_variant, machine, md_table, run_cli, write_report  # noqa: E402
 
 VARIANTS = {"x86-64 (wheels)": "", "x86-64-v3": "-march=x86-64-v3"}
 CASES = [("door_ajar", 128), ("cornell_box", 256)]
@@ -24,18 +20,7 @@ CASES = [("door_ajar", 128), ("cornell_box", 256)]
 
 def build(name, flags):
     out = os.path.join(ROOT, "build", "march", name.split()[0])
-    shutil.rmtree(out, ignore_errors=True)
-    dist = out + "_dist"
-    shutil.rmtree(dist, ignore_errors=True)
-    subprocess.run([PY, "-m", "pip", "wheel", os.path.join(ROOT, "native"), "--no-build-isolation", "--no-deps", "-q",
-                    "-w", dist, "-C", f"build-dir={out}_build", "-C", f"cmake.define.CMAKE_CXX_FLAGS={flags}"],
-                   check=True)
-    with zipfile.ZipFile(glob.glob(os.path.join(dist, "*.whl"))[0]) as z:
-        z.extractall(out)
-    so = glob.glob(os.path.join(out, "vxpg_core", "_core*.so"))[0]
-    patchelf = os.path.join(os.path.dirname(PY), "patchelf")
-    subprocess.run([patchelf, "--force-rpath", "--set-rpath", os.path.join(ROOT, "build", "deps", "embree4", "lib"), so],
-                   check=True)
+    so = build_core_variant(out, [f"cmake.define.CMAKE_CXX_FLAGS={flags}"])
     return out, os.path.getsize(so)
 
 

@@ -8,17 +8,14 @@ Results: bench/results/profile.md.
 
     build/venv313/bin/python bench/bench_profile.py
 """
-import glob
 import os
 import re
-import shutil
 import subprocess
 import sys
 import time
-import zipfile
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from common import PY, ROOT, machine, md_table, write_report  # noqa: E402
+from common import PY, ROOT, build_core_variant, machine, md_table, write_report  # noqa: E402
 
 OUT = os.path.join(ROOT, "build", "profile")
 CASES = [("door_ajar", 24), ("cornell_box", 48)]
@@ -56,19 +53,8 @@ addon.unregister()
 
 
 def build():
-    shutil.rmtree(OUT, ignore_errors=True)
-    dist = OUT + "_dist"
-    shutil.rmtree(dist, ignore_errors=True)
-    subprocess.run([PY, "-m", "pip", "wheel", os.path.join(ROOT, "native"), "--no-build-isolation", "--no-deps", "-q",
-                    "-w", dist, "-C", f"build-dir={OUT}_build", "-C", "cmake.define.VXPG_NOSTRIP=ON",
-                    "-C", "cmake.build-type=RelWithDebInfo",
-                    "-C", "cmake.define.CMAKE_CXX_FLAGS_RELWITHDEBINFO=-O3 -g -DNDEBUG"], check=True)
-    with zipfile.ZipFile(glob.glob(os.path.join(dist, "*.whl"))[0]) as z:
-        z.extractall(OUT)
-    so = glob.glob(os.path.join(OUT, "vxpg_core", "_core*.so"))[0]
-    patchelf = os.path.join(os.path.dirname(PY), "patchelf")
-    subprocess.run([patchelf, "--force-rpath", "--set-rpath", os.path.join(ROOT, "build", "deps", "embree4", "lib"), so],
-                   check=True)
+    build_core_variant(OUT, ["cmake.define.VXPG_NOSTRIP=ON", "cmake.build-type=RelWithDebInfo",
+                             "cmake.define.CMAKE_CXX_FLAGS_RELWITHDEBINFO=-O3 -g -DNDEBUG"])
 
 
 def report_rows(data, sort, dsos=None):

@@ -2,11 +2,14 @@
 time is the render's own), machine description, markdown tables. What the benchmarks share with
 the tests (EXR reading, relMSE and FLIP, scene .blends) is tools/vxpg_testkit's, re-exported here
 so that a benchmark and a test measure the same way."""
+import glob
 import json
 import os
 import platform
+import shutil
 import subprocess
 import sys
+import zipfile
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "tools"))
@@ -73,3 +76,23 @@ def md_table(header, rows):
     for r in rows:
         out.append("| " + " | ".join(str(x) for x in r) + " |")
     return "\n".join(out)
+
+
+def build_core_variant(out, cmake_settings):
+    """Build the native core from this checkout with extra scikit-build settings (e.g.
+    "cmake.define.X=Y") into `out` (its own CMake build folder `out`_build, so the wheels' cache is
+    left alone), with Embree found through the rpath: put `out` first on PYTHONPATH to use it.
+    Returns the module's path."""
+    shutil.rmtree(out, ignore_errors=True)
+    dist = out + "_dist"
+    shutil.rmtree(dist, ignore_errors=True)
+    settings = [a for kv in cmake_settings for a in ("-C", kv)]
+    subprocess.run([PY, "-m", "pip", "wheel", os.path.join(ROOT, "native"), "--no-build-isolation", "--no-deps", "-q",
+                    "-w", dist, "-C", f"build-dir={out}_build", *settings], check=True)
+    with zipfile.ZipFile(glob.glob(os.path.join(dist, "*.whl"))[0]) as z:
+        z.extractall(out)
+    so = glob.glob(os.path.join(out, "vxpg_core", "_core*.so"))[0]
+    patchelf = os.path.join(os.path.dirname(PY), "patchelf")
+    subprocess.run([patchelf, "--force-rpath", "--set-rpath", os.path.join(ROOT, "build", "deps", "embree4", "lib"), so],
+                   check=True)
+    return so
