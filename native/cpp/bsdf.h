@@ -53,7 +53,12 @@ class Bsdf {
   Frame frame;  // shading frame; n oriented to the geometric outside
   Vec3 ng;      // geometric normal, same side as frame.n
   int n_lobes = 0;
-  Lobe lobes[kMaxLobes];
+  // Uninitialised storage, of which add() writes the first n_lobes: Lobe's defaults on all eight
+  // slots cost ~4 % of a path (one Bsdf per hit; bench/results/profile.md).
+  union {
+    Lobe lobes[kMaxLobes];
+  };
+  Bsdf() {}
 
   void add(const Lobe& l, float sel_weight) {
     if (n_lobes >= kMaxLobes || !(sel_weight > 0) || is_black(l.color)) return;

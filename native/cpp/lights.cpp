@@ -34,7 +34,8 @@ bool rect_spherical(const Light& l, const Vec3& p, SphericalRect* sr) {
   // costs ~25 % more time for ~6 % less noise (bench/results/noise_per_sample.md).
   if (4 * (dot(l.axis_u, l.axis_u) + dot(l.axis_v, l.axis_v)) < 0.25f * dot(d, d)) return false;
   // Sheared by a non-uniform object scale: not a rectangle any more.
-  if (std::fabs(dot(l.axis_u, l.axis_v)) > 1e-4f * length(l.axis_u) * length(l.axis_v)) return false;
+  const float uv = dot(l.axis_u, l.axis_v);
+  if (uv * uv > 1e-8f * dot(l.axis_u, l.axis_u) * dot(l.axis_v, l.axis_v)) return false;
   return spherical_rect_init(p, l.pos - l.axis_u - l.axis_v, l.axis_u * 2.0f, l.axis_v * 2.0f, sr);
 }
 

@@ -55,6 +55,11 @@ struct MaterialSide {
   Color emission{0};      // radiance emitted from this side
   Color transparency{0};  // weight of Transparent BSDF closures (pass-through)
   int16_t emission_ref = -1, transparency_ref = -1, normal_ref = -1;
+  // The lobes, built once, when they are the same at every shading point (constant closures whose
+  // lobes do not depend on the viewing angle: Diffuse, Glossy without multiscatter); set by
+  // Material::prepare(). Empty with fixed = false: built per hit.
+  std::vector<Lobe> fixed_lobes;
+  bool fixed = false;
 };
 
 enum EmissionSampling : int { kEmitNone = 0, kEmitFront = 1, kEmitBack = 2, kEmitBoth = 3 };
@@ -72,6 +77,9 @@ struct Material {
            back.transparency_ref >= 0;
   }
   bool needs_graph() const { return graph && !graph->nodes.empty(); }
+  // Pre-builds the lobes of sides that allow it (MaterialSide::fixed); the scene calls it for
+  // every material it stores, so a change of closures is always seen.
+  void prepare();
   // Throws std::invalid_argument when a parameter refers to a node the graph does not have
   // (shading reads the graph's values at these indices unchecked).
   void validate_refs() const {
@@ -240,7 +248,28 @@ inline void build_bsdf(const Closure* closures, int n, float cos_o, Bsdf* b, boo
 }
 
 inline void build_bsdf(const MaterialSide& side, float cos_o, Bsdf* b, bool inside = false) {
+  if (side.fixed) {  // the common diffuse wall: a copy, not a rebuild per hit
+    b->n_lobes = int(side.fixed_lobes.size());
+    for (int i = 0; i < b->n_lobes; ++i) b->lobes[i] = side.fixed_lobes[i];
+    return;
+  }
   build_bsdf(side.closures.data(), int(side.closures.size()), cos_o, b, inside);
+}
+
+inline void Material::prepare() {
+  for (MaterialSide* s : {&front, &back}) {
+    s->fixed = false;
+    s->fixed_lobes.clear();
+    if (needs_graph()) continue;  // the graph may supply closure parameters per hit
+    bool fixed = true;
+    for (const Closure& c : s->closures)
+      fixed = fixed && (c.kind == ClosureKind::Diffuse || (c.kind == ClosureKind::Glossy && !c.multiscatter));
+    if (!fixed) continue;
+    Bsdf b;
+    build_bsdf(s->closures.data(), int(s->closures.size()), 1.0f, &b);
+    s->fixed_lobes.assign(b.lobes, b.lobes + b.n_lobes);
+    s->fixed = true;
+  }
 }
 
 }  // namespace vxpg

@@ -189,6 +189,7 @@ void Scene::set_material(int id, Material&& m) {
   if (id < 0 || id >= int(materials_.size())) throw std::runtime_error("set_material: invalid material id");
   if (m.graph) m.graph->validate(images_.size());
   m.validate_refs();
+  m.prepare();
   materials_[id] = std::move(m);
   lights_dirty_ = true;  // emission may have changed
 }
@@ -273,6 +274,7 @@ int Scene::add_material(Material&& m) {
   check_editable();
   if (m.graph) m.graph->validate(images_.size());
   m.validate_refs();
+  m.prepare();
   materials_.push_back(std::move(m));
   lights_dirty_ = true;
   return int(materials_.size()) - 1;
@@ -346,6 +348,7 @@ void Scene::commit(const std::atomic<bool>* cancel) {
     Material def;
     def.front.closures.push_back(Closure{});
     def.back = def.front;
+    def.prepare();
     materials_.push_back(def);
   }
   // Shading indexes materials_ with these ids unchecked.

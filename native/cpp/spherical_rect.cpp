@@ -1,7 +1,5 @@
 #include "spherical_rect.h"
 
-#include <array>
-
 namespace vxpg {
 
 bool spherical_rect_init(const Vec3& o, const Vec3& s, const Vec3& ex, const Vec3& ey, SphericalRect* r) {
@@ -22,32 +20,21 @@ bool spherical_rect_init(const Vec3& o, const Vec3& s, const Vec3& ex, const Vec
   r->y0 = dot(d, r->y);
   r->x1 = r->x0 + exl;
   r->y1 = r->y0 + eyl;
-  // Double precision for the angles: small distant faces otherwise lose all digits.
-  auto vec = [](double a, double b, double c) { return std::array<double, 3>{a, b, c}; };
-  auto crossd = [](const std::array<double, 3>& a, const std::array<double, 3>& b) {
-    return std::array<double, 3>{a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
-  };
-  auto norm = [](std::array<double, 3> a) {
-    double l = std::sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
-    if (l > 0)
-      for (double& c : a) c /= l;
-    return a;
-  };
-  auto dotd = [](const std::array<double, 3>& a, const std::array<double, 3>& b) {
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-  };
-  auto v00 = vec(r->x0, r->y0, r->z0), v01 = vec(r->x0, r->y1, r->z0), v10 = vec(r->x1, r->y0, r->z0),
-       v11 = vec(r->x1, r->y1, r->z0);
-  auto n0 = norm(crossd(v00, v10)), n1 = norm(crossd(v10, v11)), n2 = norm(crossd(v11, v01)),
-       n3 = norm(crossd(v01, v00));
-  auto ang = [&](const std::array<double, 3>& a, const std::array<double, 3>& b) {
-    return std::acos(std::max(-1.0, std::min(1.0, -dotd(a, b))));
-  };
-  double g0 = ang(n0, n1), g1 = ang(n1, n2), g2 = ang(n2, n3), g3 = ang(n3, n0);
+  // Double precision for the angles: small distant faces otherwise lose all digits. In the local
+  // frame the edge planes' normals have closed forms (Urena et al., Alg. 1): n0 = (0, z0, -y0),
+  // n1 = (-z0, 0, x1), n2 = (0, -z0, y1), n3 = (z0, 0, -x0), each normalised; neighbours share only
+  // their z component, so each corner angle acos(-n_i . n_j) is acos(-n_i.z n_j.z).
+  const double z0 = r->z0, z02 = z0 * z0;
+  const double n0z = -r->y0 / std::sqrt(z02 + double(r->y0) * r->y0);
+  const double n1z = r->x1 / std::sqrt(z02 + double(r->x1) * r->x1);
+  const double n2z = r->y1 / std::sqrt(z02 + double(r->y1) * r->y1);
+  const double n3z = -r->x0 / std::sqrt(z02 + double(r->x0) * r->x0);
+  auto ang = [](double a, double b) { return std::acos(std::max(-1.0, std::min(1.0, -a * b))); };
+  double g0 = ang(n0z, n1z), g1 = ang(n1z, n2z), g2 = ang(n2z, n3z), g3 = ang(n3z, n0z);
   double k = 2 * M_PI - g2 - g3;
   double S = g0 + g1 - k;
-  r->b0 = n0[2];
-  r->b1 = n2[2];
+  r->b0 = n0z;
+  r->b1 = n2z;
   r->k = k;
   r->S = S;
   // No solid-angle threshold here: box_faces() already decided which faces count.
