@@ -18,7 +18,7 @@ BPY42 := bpy==4.2.23
 VERSION := 0.1.0
 WHEEL313 := wheels/vxpg_core-$(VERSION)-cp313-cp313-manylinux_2_34_x86_64.whl
 WHEEL311 := wheels/vxpg_core-$(VERSION)-cp311-cp311-manylinux_2_34_x86_64.whl
-NATIVE_SRC := $(wildcard native/cpp/*.cpp native/cpp/*.h native/cpp/guiding/*.cpp native/cpp/guiding/*.h \
+NATIVE_SRC := $(wildcard native/cpp/*.cpp native/cpp/*.h native/cpp/*.inc native/cpp/guiding/*.cpp native/cpp/guiding/*.h \
                 native/cpp/binding/*.cpp native/cpp/binding/*.h) native/CMakeLists.txt native/pyproject.toml \
               native/src/vxpg_core/__init__.py
 EMBREE := build/deps/embree4/lib/libembree4.so.4
@@ -186,7 +186,7 @@ format: $(CLANG_FORMAT)
 fuzz-toolchain:
 	@command -v $(CLANG) >/dev/null || { apt-get update -qq && apt-get install -y -qq clang-16 libclang-rt-16-dev >/dev/null; }
 
-$(FUZZ)/obj/%.o: native/cpp/%.cpp $(wildcard native/cpp/*.h native/cpp/guiding/*.h) $(EMBREE) $(STB) | fuzz-toolchain
+$(FUZZ)/obj/%.o: native/cpp/%.cpp $(wildcard native/cpp/*.h native/cpp/*.inc native/cpp/guiding/*.h) $(EMBREE) $(STB) | fuzz-toolchain
 	@mkdir -p $(dir $@)
 	$(CLANG) $(SAN) -fsanitize=fuzzer-no-link -c $< -o $@
 

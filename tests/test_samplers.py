@@ -341,6 +341,19 @@ def test_smooth_metal_mirror():
     np.testing.assert_allclose(s["weight"], np.broadcast_to(schlick, s["weight"].shape), rtol=1e-5)
 
 
+def test_compiled_albedo_tables_match_their_integration():
+    """The multiscatter / layering albedo tables are compiled in (microfacet_albedo_data.inc):
+    they must be what integrating the current GGX sampling gives, else the energy compensation
+    is silently that of another BSDF. Regenerate with tools/gen_albedo_tables.py."""
+    compiled = dict(vx._core._albedo_tables(integrate=False))
+    fresh = dict(vx._core._albedo_tables(integrate=True))
+    assert compiled.keys() == fresh.keys() == {"E", "E_avg", "D_ss", "F_avg", "G_out", "G_in"}
+    for name, values in fresh.items():
+        assert len(compiled[name]) == len(values), name
+        np.testing.assert_allclose(compiled[name], values, atol=2e-6, rtol=0, err_msg=name)
+    assert min(fresh["E"]) < 0.9 and max(fresh["G_out"]) > 0.5  # not a table of zeros or ones
+
+
 # --------------------------------------------------------------------------------------------
 # Lights
 # --------------------------------------------------------------------------------------------

@@ -1,6 +1,8 @@
 #include "microfacet_albedo.h"
 
-#include <mutex>
+#include <stdexcept>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "microfacet.h"
@@ -110,10 +112,23 @@ Tables build_tables() {
   return t;
 }
 
-// A function-local static: thread-safe one-time build, then a plain guarded load per call
+// The tables in use: integrated by build_tables() when the core was last regenerated
+// (tools/gen_albedo_tables.py writes microfacet_albedo_data.inc; tests/test_samplers.py checks that
+// it matches a fresh integration). Integrating them here cost ~0.3 s of the first render of
+// every process that shades a Principled, Glossy or Glass surface.
+#include "microfacet_albedo_data.inc"
+
+template <size_t N>
+std::vector<float> table(const float (&a)[N], size_t expect) {
+  if (N != expect) throw std::logic_error("microfacet_albedo_data.inc does not match the table sizes");
+  return std::vector<float>(a, a + N);
+}
+
+// A function-local static: thread-safe one-time copy, then a plain guarded load per call
 // (std::call_once would call pthread_once on every BSDF build).
 const Tables& tables() {
-  static const Tables t = build_tables();
+  static const Tables t{table(kAlbedoE, kN * kN), table(kAlbedoEAvg, kN),           table(kAlbedoDss, kD * kD * kD),
+                        table(kAlbedoFAvg, kF),   table(kAlbedoGOut, kD * kD * kD), table(kAlbedoGIn, kD * kD * kD)};
   return t;
 }
 
@@ -145,6 +160,11 @@ inline float lerp2(const std::vector<float>& v, int n, float x, float y) {
 }
 
 }  // namespace
+
+std::vector<std::pair<std::string, std::vector<float>>> microfacet_albedo_tables(bool integrate) {
+  const Tables t = integrate ? build_tables() : tables();
+  return {{"E", t.E}, {"E_avg", t.E_avg}, {"D_ss", t.D_ss}, {"F_avg", t.F_avg}, {"G_out", t.G_out}, {"G_in", t.G_in}};
+}
 
 float ggx_albedo(float roughness, float mu) { return lerp2(tables().E, kN, roughness, mu); }
 float ggx_average_albedo(float roughness) { return lerp1(tables().E_avg, kN, roughness); }

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "../image_io.h"
+#include "../microfacet_albedo.h"
 #include "../parallel.h"
 
 namespace vxpg::binding {
@@ -151,6 +152,15 @@ void bind_sampling_hooks(nb::module_& m) {
     return ran.load();
   });
 
+  m.def(
+      "_albedo_tables",
+      [](bool integrate) {
+        nb::gil_scoped_release nogil;
+        return microfacet_albedo_tables(integrate);
+      },
+      "integrate"_a,
+      "Test hook: the GGX albedo tables as (name, values) pairs: those compiled in, or (integrate) "
+      "freshly integrated.");
   m.def(
       "mis_weight", [](float a, float b, bool balance) { return mis_weight(a, b, balance); }, "a"_a, "b"_a, "balance"_a,
       "Test hook: the MIS weight of a technique with pdf a against b (power or balance heuristic).");
