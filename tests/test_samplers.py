@@ -350,7 +350,9 @@ def test_compiled_albedo_tables_match_their_integration():
     assert compiled.keys() == fresh.keys() == {"E", "E_avg", "D_ss", "F_avg", "G_out", "G_in"}
     for name, values in fresh.items():
         assert len(compiled[name]) == len(values), name
-        np.testing.assert_allclose(compiled[name], values, atol=2e-6, rtol=0, err_msg=name)
+        # Float rounding of the integration (another sincos, FMA contraction) moves entries by up
+        # to ~5e-6; a changed BSDF or integration by far more.
+        np.testing.assert_allclose(compiled[name], values, atol=2e-5, rtol=0, err_msg=name)
     assert min(fresh["E"]) < 0.9 and max(fresh["G_out"]) > 0.5  # not a table of zeros or ones
 
 

@@ -90,6 +90,11 @@ bool lobe_sample(const Lobe& l, const Vec3& wo_in, float u_c, Vec2 u, Vec3* wi, 
       if (wo.z < 0) w.z = -w.z;
       *wi = w;
       *flags = kLobeDiffuse;
+      if (l.kind == LobeKind::Lambert) {  // lobe_eval's Lambert case, for the known hemisphere
+        *pdf = std::fabs(w.z) * kInvPi;
+        *f_cos = l.color * *pdf;
+        return *pdf > 0;
+      }
       *f_cos = lobe_eval(l, wo, w, pdf);
       return *pdf > 0;
     }
@@ -162,6 +167,18 @@ bool lobe_sample(const Lobe& l, const Vec3& wo_in, float u_c, Vec2 u, Vec3* wi, 
 }
 
 Color Bsdf::eval(const Vec3& wo_w, const Vec3& wi_w, float* pdf_out) const {
+  if (n_lobes == 1 && lobes[0].kind == LobeKind::Lambert) {
+    // The diffuse wall, the most common BSDF: lobe_eval's Lambert case from the two cosines
+    // alone (no change of frame).
+    const float co = dot(wo_w, frame.n), ci = dot(wi_w, frame.n);
+    if (!(co * ci > 0)) {
+      if (pdf_out) *pdf_out = 0;
+      return Color(0);
+    }
+    const float p = std::fabs(ci) * kInvPi;
+    if (pdf_out) *pdf_out = p;
+    return dot(wo_w, ng) * dot(wi_w, ng) > 0 ? lobes[0].color * p : Color(0);
+  }
   Vec3 wo = frame.to_local(wo_w), wi = frame.to_local(wi_w);
   // Reject directions whose side w.r.t. the geometric normal disagrees with the shading frame
   // (shading-normal light leaks).
@@ -212,6 +229,11 @@ bool Bsdf::sample(const Vec3& wo_w, float u_lobe, Vec2 u, BsdfSample* out) const
   if (flags & kLobeSingular) {
     out->pdf = l.sel * pdf;
     out->weight = f_cos / (l.sel * pdf);
+    return true;
+  }
+  if (n_lobes == 1) {  // the mixture is this lobe (sel = 1): no second evaluation
+    out->pdf = pdf;
+    out->weight = f_cos / pdf;
     return true;
   }
   float pdf_all;

@@ -8,18 +8,25 @@ struct Vec2 {
   float x = 0, y = 0;
 };
 
+// sin and cos of t in [-pi/4, pi/4] by their Taylor polynomials (truncation below 3e-8, float
+// rounding level): the concentric mapping needs no more, and libm's sincosf, with its range
+// reduction, was ~40 instructions of every BSDF sample.
+inline void sincos_quarter(float t, float* s, float* c) {
+  const float t2 = t * t;
+  *s = t * (1 + t2 * (-1.0f / 6 + t2 * (1.0f / 120 + t2 * (-1.0f / 5040 + t2 * (1.0f / 362880)))));
+  *c = 1 + t2 * (-0.5f + t2 * (1.0f / 24 + t2 * (-1.0f / 720 + t2 * (1.0f / 40320))));
+}
+
 inline Vec2 sample_uniform_disk_concentric(Vec2 u) {
   float a = 2 * u.x - 1, b = 2 * u.y - 1;
   if (a == 0 && b == 0) return {0, 0};
-  float r, phi;
-  if (std::fabs(a) > std::fabs(b)) {
-    r = a;
-    phi = (kPi / 4) * (b / a);
-  } else {
-    r = b;
-    phi = kPi / 2 - (kPi / 4) * (a / b);
+  float s, c;
+  if (std::fabs(a) > std::fabs(b)) {  // phi = pi/4 b/a
+    sincos_quarter((kPi / 4) * (b / a), &s, &c);
+    return {a * c, a * s};
   }
-  return {r * std::cos(phi), r * std::sin(phi)};
+  sincos_quarter((kPi / 4) * (a / b), &s, &c);  // phi = pi/2 - pi/4 a/b: cos and sin swap
+  return {b * s, b * c};
 }
 
 inline Vec3 sample_cosine_hemisphere(Vec2 u) {
