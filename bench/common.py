@@ -78,16 +78,16 @@ def md_table(header, rows):
     return "\n".join(out)
 
 
-def build_core_variant(out, cmake_settings):
-    """Build the native core from this checkout with extra scikit-build settings (e.g.
-    "cmake.define.X=Y") into `out` (its own CMake build folder `out`_build, so the wheels' cache is
-    left alone), with Embree found through the rpath: put `out` first on PYTHONPATH to use it.
-    Returns the module's path."""
+def build_core_variant(out, cmake_settings, native=os.path.join(ROOT, "native")):
+    """Build the native core from this checkout (or the `native` folder of another source tree)
+    with extra scikit-build settings (e.g. "cmake.define.X=Y") into `out` (its own CMake build
+    folder `out`_build, so the wheels' cache is left alone), with Embree found through the rpath:
+    put `out` first on PYTHONPATH to use it. Returns the module's path."""
     shutil.rmtree(out, ignore_errors=True)
     dist = out + "_dist"
     shutil.rmtree(dist, ignore_errors=True)
     settings = [a for kv in cmake_settings for a in ("-C", kv)]
-    subprocess.run([PY, "-m", "pip", "wheel", os.path.join(ROOT, "native"), "--no-build-isolation", "--no-deps", "-q",
+    subprocess.run([PY, "-m", "pip", "wheel", native, "--no-build-isolation", "--no-deps", "-q",
                     "-w", dist, "-C", f"build-dir={out}_build", *settings], check=True)
     with zipfile.ZipFile(glob.glob(os.path.join(dist, "*.whl"))[0]) as z:
         z.extractall(out)
