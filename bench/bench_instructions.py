@@ -10,7 +10,7 @@ git worktree) -O3 -g with symbols into build/instr/, renders door_ajar and corne
 largest costs by source file and function (inlined code counts where its source is).
 Results: bench/results/instructions.md.
 
-    build/venv313/bin/python bench/bench_instructions.py [--base 62879ee]
+    build/venv313/bin/python bench/bench_instructions.py [--base 62879ee] [--reuse]
 """
 import os
 import re
@@ -41,7 +41,10 @@ print("RESULT", st["paths"], st["rays"])
 
 
 def build(name, src):
-    """The core of source tree `src` (a checkout's root), symbolized, into build/instr/<name>."""
+    """The core of source tree `src` (a checkout's root), symbolized, into build/instr/<name>
+    (with --reuse: the one built there before)."""
+    if "--reuse" in sys.argv and os.path.isdir(os.path.join(OUT, name, "vxpg_core")):
+        return os.path.join(OUT, name)
     deps = os.path.join(ROOT, "build", "deps")
     build_core_variant(os.path.join(OUT, name), SYMBOLS + [
         f"cmake.define.EMBREE4_ROOT={deps}/embree4", f"cmake.define.STB_INCLUDE_DIR={deps}/stb/include"],
@@ -60,23 +63,30 @@ def measure(module_dir, scene, spp):
     if line is None or collected is None:
         raise SystemExit(r.stdout[-2000:] + r.stderr[-3000:])
     paths, rays = (int(x) for x in line.split()[1:])
-    ann = subprocess.run(["callgrind_annotate", "--inclusive=no", "--threshold=100", data],
+    return int(collected.group(1)), paths, rays, self_costs(data)
+
+
+def self_costs(data):
+    """(instructions, 'file:function [object]') of every function, exclusive of its callees."""
+    ann = subprocess.run(["callgrind_annotate", "--inclusive=no", "--threshold=100", "--auto=no", data],
                          capture_output=True, text=True, check=True).stdout
     rows = []
-    for ln in ann.split("file:function", 1)[-1].splitlines():
+    for ln in ann.split("file:function", 1)[-1].splitlines()[2:]:
         m = re.match(r"\s*([\d,]+)\s+\(\s*[\d.]+%\)\s+(.*)", ln)
-        if m:
-            rows.append((int(m.group(1).replace(",", "")), m.group(2)))
-    return int(collected.group(1)), paths, rays, rows
+        if not m:
+            break  # the end of the function table
+        rows.append((int(m.group(1).replace(",", "")), m.group(2)))
+    return rows
 
 
 def where(name):
-    """A row of callgrind_annotate as 'file: function' (Embree's stripped code as one name)."""
+    """The source file of a row of callgrind_annotate (code inlined from a header counts there;
+    Embree's stripped code as one name)."""
     if "libembree4" in name:
         return "Embree (traversal)"
-    file, _, func = name.partition(":")
-    func = re.split(r"[(<\[]", func)[0].strip()
-    return f"{os.path.basename(file)}: `{func}`"
+    if "libm.so" in name:
+        return "libm"
+    return os.path.basename(name.partition(":")[0])
 
 
 def main():
@@ -112,8 +122,9 @@ def main():
                 for n, name in rows:
                     merged[where(name)] = merged.get(where(name), 0) + n
                 top = sorted(merged.items(), key=lambda kv: -kv[1])[:16]
-                details += [f"## {scene}: the largest costs (current)", "",
-                            md_table(["source: function", "instructions per path", "share"],
+                details += [f"## {scene}: instructions by source file (current)", "",
+                            md_table(["source file (inlined code counts where it is written)",
+                                      "instructions per path", "share"],
                                      [[k, f"{v / paths:,.0f}", f"{100 * v / total:.1f} %"] for k, v in top]), ""]
     md += [md_table(["scene", "core", "paths", "path rays per path", "instructions per path", "Embree",
                      "vs first row"], summary), ""] + details
