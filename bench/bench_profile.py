@@ -23,17 +23,18 @@ CORE, EMBREE, LIBM = "_core.cpython-313-x86_64-linux-gnu.so", "libembree4.so.4",
 # What the numbers say for issue 10's targets (kept with the tables so a rerun shows the same text).
 READING = """## Reading
 
-- Embree's traversal is a quarter of the render (22-29 %): packet or wavefront traversal can speed
-  up only that part, so on its own it cannot give 4x; the other three quarters are our shading,
-  light sampling and sampler code, spread over many functions (none above 15 %).
-- `trace_path` and `render_tile` carry the inlined sampler: the Sobol-Burley numbers (`Rng::uniform`,
-  hashing per dimension for the first 24 dimensions) showed as 14 % of the render in an -O2 build
-  where it was not inlined, the largest single cost; the camera ray and film writes are the rest of
-  `render_tile`.
-- `Scene::surface` (hit -> shading point: instance transform, interpolated normals, UVs) 7-8 %,
-  `build_bsdf` 4-5 %: the per-hit work a constant-material fast path would skip.
-- Cornell box: spherical rectangle sampling of the area light (`spherical_rect_*`) 6 %, with
-  `acos`/`sincos` from libm another 6 %."""
+- Embree's traversal is 27-31 % of the render time (24-25 % of the instructions,
+  `bench/results/instructions.md`): packet or wavefront traversal can speed up only that part.
+  Camera rays, the coherent ones a packet would batch, are 22 % (door_ajar) and 42 % (cornell_box)
+  of the rays `rtcIntersect1` traces, so even a 2x faster traversal for them would save under 2 %
+  and 4 % of a path: not built.
+- The Sobol-Burley sampler (`Rng::uniform`, sobol.h: hashing per 2D group for the first 24
+  dimensions) is the largest cost of our own, 7-8 % of the time and 15-16 % of the instructions;
+  vector arithmetic (math.h, inlined everywhere) 17-19 % of the instructions; the rest is spread
+  over shading, light sampling and the film, none above 10 %.
+- `surface_at` (hit -> shading point) 5-7 %, `lobe_sample` 6-7 % (the cosine-hemisphere draw),
+  `sample_light` ~5 %; on the Cornell box the spherical rectangle sampling of the area light
+  (`spherical_rect_*` and `acos`) ~8 %."""
 
 CHILD = """
 import sys, time
