@@ -48,11 +48,21 @@ def main():
     # Time to first sample with ~1M triangles.
     big = os.path.join(tmp, "million.blend")
     make_million_triangle_blend(big)
-    first = run_cli(big, os.path.join(tmp, "million_vxpg.exr"), "VXPG", samples=1, resolution=(256, 256), sets=["use_guiding=0"])
-    cyc1 = run_cli(big, os.path.join(tmp, "million_cyc.exr"), "CYCLES", samples=1, resolution=(64, 64))
+    # Best of three interleaved runs each: one run moves by ~0.2 s on this shared machine.
     empty = os.path.join(ROOT, "sample_blends", "cornell_box.blend")
-    cyc0 = run_cli(empty, os.path.join(tmp, "empty_cyc.exr"), "CYCLES", samples=1, resolution=(64, 64))
-    vx0 = run_cli(empty, os.path.join(tmp, "empty_vx.exr"), "VXPG", samples=1, resolution=(256, 256), sets=["use_guiding=0"])
+    firsts, cyc1s, cyc0s, vx0s = [], [], [], []
+    for _ in range(3):
+        firsts.append(run_cli(big, os.path.join(tmp, "million_vxpg.exr"), "VXPG", samples=1, resolution=(256, 256),
+                              sets=["use_guiding=0"]))
+        cyc1s.append(run_cli(big, os.path.join(tmp, "million_cyc.exr"), "CYCLES", samples=1, resolution=(64, 64)))
+        cyc0s.append(run_cli(empty, os.path.join(tmp, "empty_cyc.exr"), "CYCLES", samples=1, resolution=(64, 64)))
+        vx0s.append(run_cli(empty, os.path.join(tmp, "empty_vx.exr"), "VXPG", samples=1, resolution=(256, 256),
+                            sets=["use_guiding=0"]))
+    first = min(firsts, key=lambda r: r["first_sample_seconds"])
+    cyc1 = min(cyc1s, key=lambda r: r["wall_seconds"])
+    cyc0 = min(cyc0s, key=lambda r: r["wall_seconds"])
+    vx0 = min(vx0s, key=lambda r: r["first_sample_seconds"])
+    first_runs = " / ".join(f"{r['first_sample_seconds']:.3f}" for r in firsts)
     md = ["# Throughput: VXPG path tracer vs Cycles CPU\n",
           f"Measured {time.strftime('%Y-%m-%d %H:%M')} on {info['cpu']} ({info['cores']} cores), load average "
           f"{info['load'][0]:.2f}/{info['load'][1]:.2f}/{info['load'][2]:.2f}. {BOUNCES} bounces (total, diffuse, "
@@ -61,11 +71,11 @@ def main():
           f"listed). Rerun: `make bench` (or `build/venv313/bin/python bench/bench_throughput.py`).\n",
           md_table(["scene", "resolution", "VXPG spp/CPU-s", "Cycles spp/CPU-s", "ratio", "VXPG runs", "Cycles runs"],
                    rows),
-          "\n## Time to first sample (Suzanne + Subdivision 5)\n",
+          "\n## Time to first sample (Suzanne + Subdivision 5; best of 3 runs)\n",
           md_table(["measure", "value"], [
               ["triangles", first.get("triangles")],
               ["VXPG: render() start to first finished sample pass (export + BVH + 1 spp at 256²)",
-               f"{first['first_sample_seconds']:.3f} s"],
+               f"{first['first_sample_seconds']:.3f} s (runs: {first_runs} s)"],
               ["VXPG: export (depsgraph to native arrays)", f"{first['export_seconds']:.3f} s"],
               ["VXPG: same on the 34-triangle Cornell box", f"{vx0['first_sample_seconds']:.3f} s"],
               ["Cycles: 1 spp at 64², 1M-triangle scene (wall, whole render)", f"{cyc1['wall_seconds']:.3f} s"],
@@ -76,7 +86,7 @@ def main():
     with open(os.path.join(RESULTS, "throughput.md"), "w") as f:
         f.write("\n".join(md))
     with open(os.path.join(RESULTS, "throughput.json"), "w") as f:
-        json.dump({"machine": info, "runs": results, "first_sample": first, "cycles_1m": cyc1,
+        json.dump({"machine": info, "runs": results, "first_sample": first, "first_sample_runs": firsts, "cycles_1m": cyc1,
                    "cycles_empty": cyc0}, f, indent=1, default=str)
     try:
         import matplotlib
