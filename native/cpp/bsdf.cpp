@@ -91,7 +91,7 @@ bool lobe_sample(const Lobe& l, const Vec3& wo_in, float u_c, Vec2 u, Vec3* wi, 
       *wi = w;
       *flags = kLobeDiffuse;
       if (l.kind == LobeKind::Lambert) {  // lobe_eval's Lambert case, for the known hemisphere
-        *pdf = std::fabs(w.z) * kInvPi;
+        *pdf = cosine_hemisphere_pdf(std::fabs(w.z));
         *f_cos = l.color * *pdf;
         return *pdf > 0;
       }
@@ -175,7 +175,7 @@ Color Bsdf::eval(const Vec3& wo_w, const Vec3& wi_w, float* pdf_out) const {
       if (pdf_out) *pdf_out = 0;
       return Color(0);
     }
-    const float p = std::fabs(ci) * kInvPi;
+    const float p = cosine_hemisphere_pdf(std::fabs(ci));
     if (pdf_out) *pdf_out = p;
     return dot(wo_w, ng) * dot(wi_w, ng) > 0 ? lobes[0].color * p : Color(0);
   }

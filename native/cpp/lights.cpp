@@ -292,9 +292,8 @@ void LightSampler::build(const std::vector<Light>& lights, bool use_tree) {
 
 int LightSampler::sample(float u, const Vec3& p, const Vec3& n, float* pmf) const {
   if (cdf_.empty()) return -1;
-  int k = 0;  // one entry (a lone lamp, or every finite light in the tree): no search
-  if (cdf_.size() > 1)
-    k = std::min(int(std::upper_bound(cdf_.begin(), cdf_.end(), u) - cdf_.begin()), int(cdf_.size()) - 1);
+  int k = int(std::upper_bound(cdf_.begin(), cdf_.end(), u) - cdf_.begin());
+  k = std::min(k, int(cdf_.size()) - 1);
   if (entry_[k] >= 0) {
     *pmf = pmf_[entry_[k]];
     return entry_[k];

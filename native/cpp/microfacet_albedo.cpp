@@ -1,6 +1,6 @@
 #include "microfacet_albedo.h"
 
-#include <stdexcept>
+#include <iterator>
 #include <string>
 #include <utility>
 #include <vector>
@@ -119,16 +119,19 @@ Tables build_tables() {
 #include "microfacet_albedo_data.inc"
 
 template <size_t N>
-std::vector<float> table(const float (&a)[N], size_t expect) {
-  if (N != expect) throw std::logic_error("microfacet_albedo_data.inc does not match the table sizes");
+std::vector<float> table(const float (&a)[N]) {
   return std::vector<float>(a, a + N);
 }
+static_assert(std::size(kAlbedoE) == kN * kN && std::size(kAlbedoEAvg) == kN && std::size(kAlbedoFAvg) == kF &&
+                  std::size(kAlbedoDss) == kD * kD * kD && std::size(kAlbedoGOut) == kD * kD * kD &&
+                  std::size(kAlbedoGIn) == kD * kD * kD,
+              "microfacet_albedo_data.inc does not match the table sizes: regenerate it");
 
 // A function-local static: thread-safe one-time copy, then a plain guarded load per call
 // (std::call_once would call pthread_once on every BSDF build).
 const Tables& tables() {
-  static const Tables t{table(kAlbedoE, kN * kN), table(kAlbedoEAvg, kN),           table(kAlbedoDss, kD * kD * kD),
-                        table(kAlbedoFAvg, kF),   table(kAlbedoGOut, kD * kD * kD), table(kAlbedoGIn, kD * kD * kD)};
+  static const Tables t{table(kAlbedoE),    table(kAlbedoEAvg), table(kAlbedoDss),
+                        table(kAlbedoFAvg), table(kAlbedoGOut), table(kAlbedoGIn)};
   return t;
 }
 

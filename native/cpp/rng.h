@@ -31,14 +31,13 @@ class Rng {
     // the path gets that far (its hashing was ~1 % of a path).
     r.pcg_pending_ = true;
     r.pcg_base_ = (seed ^ 0x51ed2701u) * 0x9e3779b97f4a7c15ULL + mp;
-    r.sample_ = sample;
     return r;
   }
   Rng(uint64_t seed, uint64_t pixel, uint64_t sample) {
     seed_pcg(seed * 0x9e3779b97f4a7c15ULL + pixel_hash(pixel), sample);
   }
   uint32_t next() {
-    if (pcg_pending_) seed_pcg(pcg_base_, sample_);
+    if (pcg_pending_) seed_pcg(pcg_base_, sobol::reverse_bits(index_reversed_));  // (the sample index)
     uint64_t old = state_;
     state_ = old * 6364136223846793005ULL + inc_;
     uint32_t xorshifted = uint32_t(((old >> 18u) ^ old) >> 27u);
@@ -103,8 +102,7 @@ class Rng {
   uint64_t state_ = 0x853c49e6748fea9bULL, inc_ = 0xda3e39cb94b95bdbULL;
   uint64_t pcg_base_ = 0;  // Rng::sobol: the key of its PCG stream, seeded on first use
   bool qmc_ = false, group_valid_ = false, pcg_pending_ = false;
-  uint32_t index_reversed_ = 0, dim_ = 0, pixel_seed_ = 0, group_ = 0, shuffled_ = 0, seed0_ = 0, seed1_ = 0,
-           sample_ = 0;
+  uint32_t index_reversed_ = 0, dim_ = 0, pixel_seed_ = 0, group_ = 0, shuffled_ = 0, seed0_ = 0, seed1_ = 0;
 };
 
 }  // namespace vxpg
